@@ -1,0 +1,21 @@
+//! The one error enum of `cotrate-core`. Typed fields, no strings where a value will do.
+
+use thiserror::Error;
+
+/// Errors raised by core stages. Per-sample calls never return errors for bad samples:
+/// they count drops instead; errors are for configuration and shape mismatches.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum CoreError {
+    /// A profile value is out of its valid range.
+    #[error("profile field `{field}` is invalid: {reason}")]
+    InvalidProfile { field: &'static str, reason: String },
+    /// A buffer handed to a stage has the wrong length.
+    #[error("shape mismatch for {what}: expected {expected}, got {got}")]
+    Shape { what: &'static str, expected: usize, got: usize },
+    /// A channel name referenced by the profile does not exist.
+    #[error("unknown channel `{name}`")]
+    UnknownChannel { name: String },
+    /// Not enough data to do what was asked (e.g. a reference with no windows).
+    #[error("not enough data for {what}: have {have}, need {need}")]
+    NotEnoughData { what: &'static str, have: usize, need: usize },
+}

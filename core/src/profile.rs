@@ -1,0 +1,230 @@
+//! Robot profiles: the plain, validated configuration every stage is built from.
+//!
+//! A profile names the robot's proprioceptive/inertial channels (where each comes from, at
+//! which nominal rate), the synchronisation grid, the window shape `W x S`, the score-VAE
+//! hyper-parameters (paper, supplementary Tab. "Hyperparameters for score creation VAE") and
+//! the settings of the baseline score sources. Profiles are TOML files parsed by
+//! `cotrate-adapters` (with `deny_unknown_fields`) and checked once by [`Profile::validate`];
+//! after that they are plain structs.
+
+use serde::{Deserialize, Serialize};
+
+use crate::CoreError;
+
+/// One proprioceptive or inertial scalar channel.
+///
+/// `topic` + `field` say where the value comes from. For MCAP logs `topic` is the ROS 2 topic
+/// and `field` a message field path (`linear_acceleration.z`, `twist.twist.linear.x`,
+/// `effort[3]`). For CSV runs `topic` is the file stem prefix (`imu` for `imu_XX.csv`) and
+/// `field` the column name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChannelSpec {
+    pub name: String,
+    pub topic: String,
+    pub field: String,
+    /// Nominal sample rate in Hz (documentation and sanity checks; sync uses timestamps).
+    pub rate_hz: f64,
+}
+
+/// Synchronisation and windowing (paper: frames `X_t in R^{W x S}`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WindowSpec {
+    /// Base rate of the uniform grid, Hz.
+    pub base_rate_hz: f64,
+    /// W: rows per window.
+    pub rows: usize,
+    /// Rows between two consecutive scored/training windows.
+    pub stride: usize,
+    /// Longest gap (s) across which a channel's last value is held / interpolated; beyond it
+    /// windows touching the gap are marked invalid.
+    pub hold_limit_s: f64,
+}
+
+/// Score VAE hyper-parameters (supplementary table of the paper).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VaeSpec {
+    pub latent: usize,
+    pub channels: [usize; 2],
+    pub kernels: [usize; 2],
+    pub alpha: f32,
+    pub beta: f32,
+    pub gamma: f32,
+    /// VICReg temporal positive-pair threshold H, seconds.
+    pub vic_h_s: f64,
+    pub vic_lambda: f32,
+    pub vic_mu: f32,
+    pub vic_nu: f32,
+    pub batch: usize,
+    pub base_epochs: usize,
+    pub online_epochs: usize,
+    pub base_lr: f32,
+    pub online_lr: f32,
+    /// Sensor replay capacity in bytes (full replay, bounded).
+    pub replay_bytes: usize,
+    /// Fraction of each online batch drawn from replayed old windows (paper: 20:80).
+    pub replay_old_fraction: f32,
+}
+
+/// How a traction (velocity-tracking) error is formed from channels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum TractionSpec {
+    /// Commanded vs measured twist components, pairwise (WVN).
+    Twist { commanded: Vec<String>, measured: Vec<String> },
+    /// Skid-steer: yaw rate from wheel speeds `(right - left) / track` vs gyro yaw rate,
+    /// plus nothing else (no independent forward-speed reference on such logs).
+    SkidYaw { left: String, right: String, track_m: f64, gyro_z: String },
+}
+
+/// Baseline score sources (paper, supplementary "score comparison").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SourcesSpec {
+    /// IMU z-acceleration channel for the vibration PSD.
+    pub vibration_channel: String,
+    /// PSD window, seconds (paper: 10.24 s).
+    pub vibration_window_s: f64,
+    /// Motor current / joint effort channels for the raw torque source.
+    pub torque_channels: Vec<String>,
+    pub traction: Option<TractionSpec>,
+}
+
+/// Online schedule for `cotrate run` on unlabelled logs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleSpec {
+    /// Seconds of log (from its start) collected before base training.
+    pub base_train_s: f64,
+    /// Reference terrain A as a time range in seconds from the log start.
+    pub reference_start_s: f64,
+    pub reference_end_s: f64,
+    /// Seconds of new data collected per online training job.
+    pub online_period_s: f64,
+    /// Cycles between submitting a training job and adopting its weights (deterministic mode).
+    pub adopt_delay_cycles: u64,
+}
+
+/// A robot profile.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    pub name: String,
+    pub description: String,
+    pub window: WindowSpec,
+    pub vae: VaeSpec,
+    /// Trailing-minimum filter length on scores, seconds (2.5 s Spot, 10 s Husky).
+    pub trailing_min_s: f64,
+    pub sources: SourcesSpec,
+    pub schedule: ScheduleSpec,
+    pub channels: Vec<ChannelSpec>,
+}
+
+impl Profile {
+    /// S: channels per row.
+    pub fn s(&self) -> usize {
+        self.channels.len()
+    }
+
+    /// W: rows per window.
+    pub fn w(&self) -> usize {
+        self.window.rows
+    }
+
+    /// Index of a channel by name.
+    pub fn channel_index(&self, name: &str) -> Result<usize, CoreError> {
+        self.channels
+            .iter()
+            .position(|c| c.name == name)
+            .ok_or_else(|| CoreError::UnknownChannel { name: name.to_string() })
+    }
+
+    /// Check every value once, at load.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        fn bad(field: &'static str, reason: impl Into<String>) -> CoreError {
+            CoreError::InvalidProfile { field, reason: reason.into() }
+        }
+        let w = &self.window;
+        if !(w.base_rate_hz.is_finite() && w.base_rate_hz > 0.0) {
+            return Err(bad("window.base_rate_hz", "must be finite and > 0"));
+        }
+        let k_total = self.vae.kernels[0] + self.vae.kernels[1] - 1;
+        if w.rows < k_total {
+            return Err(bad("window.rows", format!("must be >= {k_total} (kernel support)")));
+        }
+        if w.stride == 0 {
+            return Err(bad("window.stride", "must be >= 1"));
+        }
+        if !(w.hold_limit_s.is_finite() && w.hold_limit_s > 0.0) {
+            return Err(bad("window.hold_limit_s", "must be finite and > 0"));
+        }
+        if self.channels.is_empty() {
+            return Err(bad("channels", "at least one channel"));
+        }
+        for (i, c) in self.channels.iter().enumerate() {
+            if self.channels[..i].iter().any(|d| d.name == c.name) {
+                return Err(bad("channels", format!("duplicate channel name `{}`", c.name)));
+            }
+            if !(c.rate_hz.is_finite() && c.rate_hz > 0.0) {
+                return Err(bad("channels.rate_hz", format!("channel `{}` must be > 0", c.name)));
+            }
+        }
+        let v = &self.vae;
+        if v.latent == 0 || v.channels.contains(&0) || v.kernels.contains(&0) {
+            return Err(bad("vae", "latent, channels and kernels must be >= 1"));
+        }
+        if v.batch < 2 {
+            return Err(bad("vae.batch", "VICReg needs a batch of at least 2"));
+        }
+        for (field, x) in [
+            ("vae.base_lr", v.base_lr),
+            ("vae.online_lr", v.online_lr),
+            ("vae.alpha", v.alpha),
+            ("vae.beta", v.beta),
+            ("vae.gamma", v.gamma),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(bad(field, "must be finite and >= 0"));
+            }
+        }
+        if !(0.0..1.0).contains(&v.replay_old_fraction) {
+            return Err(bad("vae.replay_old_fraction", "must be in [0, 1)"));
+        }
+        if !(self.trailing_min_s.is_finite() && self.trailing_min_s >= 0.0) {
+            return Err(bad("trailing_min_s", "must be finite and >= 0"));
+        }
+        let s = &self.schedule;
+        if !(s.reference_end_s > s.reference_start_s) {
+            return Err(bad("schedule.reference_end_s", "must be after reference_start_s"));
+        }
+        if !(s.base_train_s > 0.0 && s.online_period_s > 0.0) {
+            return Err(bad("schedule", "base_train_s and online_period_s must be > 0"));
+        }
+        self.channel_index(&self.sources.vibration_channel)?;
+        for c in &self.sources.torque_channels {
+            self.channel_index(c)?;
+        }
+        match &self.sources.traction {
+            Some(TractionSpec::Twist { commanded, measured }) => {
+                if commanded.len() != measured.len() || commanded.is_empty() {
+                    return Err(bad("sources.traction", "commanded and measured must pair up"));
+                }
+                for c in commanded.iter().chain(measured) {
+                    self.channel_index(c)?;
+                }
+            }
+            Some(TractionSpec::SkidYaw { left, right, gyro_z, track_m }) => {
+                for c in [left, right, gyro_z] {
+                    self.channel_index(c)?;
+                }
+                if !(*track_m > 0.0) {
+                    return Err(bad("sources.traction.track_m", "must be > 0"));
+                }
+            }
+            None => {}
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,1 @@
+//! # cotrate (runtime) — the cyclic executive, trainer thread, checkpoints, backbone and CLI
