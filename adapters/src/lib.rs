@@ -2,4 +2,31 @@
 //!
 //! Everything that touches files or wire formats: MCAP logs with ROS 2 CDR messages, BorealTC
 //! style CSV runs, and robot profiles in TOML. Adapters turn outside data into timestamped
-//! scalar samples for the core and never panic on bad input.
+//! scalar samples for the core and never panic on bad input: damage is a typed
+//! [`AdapterError`] or a counted drop.
+//!
+//! | module | what it owns |
+//! |---|---|
+//! | [`profile`] | bundled and file profiles: parse (`deny_unknown_fields`) + validate |
+//! | [`mcap_reader`] | [`mcap_reader::McapLog`]: profile channels from a ROS 2 MCAP log, in log-time order |
+//! | [`mcap_scan`] | damage-tolerant MCAP record walk, [`mcap_scan::Damage`], [`mcap_scan::DropReason`] |
+//! | [`mcap_records`] | bounds-checked MCAP record body parsers |
+//! | [`mcap_writer`] | [`mcap_writer::Ros2McapWriter`]: ROS 2 CDR messages into zstd-chunked MCAP |
+//! | [`ros2_msgs`] | Imu, JointState, Odometry, Twist, TwistStamped as CDR serde structs |
+//! | [`cdr`] | bounded CDR (de)serialisation helpers |
+//! | [`field_path`] | profile field paths (`twist.twist.linear.x`, `effort[3]`) to message scalars |
+//! | [`csv_runs`] | labelled BorealTC-style CSV runs |
+
+pub mod cdr;
+pub mod csv_runs;
+pub mod error;
+pub mod field_path;
+pub mod mcap_reader;
+pub mod mcap_records;
+pub mod mcap_scan;
+pub mod mcap_writer;
+pub mod profile;
+pub mod ros2_msgs;
+pub mod sim;
+
+pub use error::AdapterError;

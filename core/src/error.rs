@@ -18,4 +18,8 @@ pub enum CoreError {
     /// Not enough data to do what was asked (e.g. a reference with no windows).
     #[error("not enough data for {what}: have {have}, need {need}")]
     NotEnoughData { what: &'static str, have: usize, need: usize },
+    /// A computed value that must be finite is not (e.g. a training loss that diverged; the
+    /// update is skipped and the weights stay as they were).
+    #[error("{what} is not finite")]
+    NonFinite { what: &'static str },
 }

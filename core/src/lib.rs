@@ -12,13 +12,28 @@
 //! | [`sync`] | "temporally align ... linearly interpolate lower-frequency sensors" | [`sync::ChannelSync`] |
 //! | [`window`] | frames `X_t in R^{W x S}` | [`window::WindowRing`] |
 //! | [`normalize`] | channel normalisation | [`normalize::RunningNorm`] |
-//! | [`vae`] | score VAE, losses KL/REC/VIC/INC | [`vae::ScoreVae`] and its trainer |
+//! | [`vae`] | score VAE, losses KL/REC/VIC/INC | [`vae::VaeEncoder`], [`vae::VaeTrainer`], [`vae::VaeParams`] |
 //! | [`replay`] | full sensor replay, 20:80 old:new | [`replay::SensorReplay`] |
-//! | [`score`] | `T_S = cos(P_A, P_t)`, trailing minimum | [`score::ReferenceLatent`], [`score::TrailingMin`] |
-//! | [`baselines`] | vibration, traction (WVN), raw torque | score sources behind [`source::ScoreSource`] |
+//! | [`score`] | `T_S = cos(P_A, P_t)`, trailing minimum | [`score::ReferenceLatent`], [`score::TrailingMin`], [`score::CostCalibration`] |
+//! | [`baselines`] | vibration, traction (WVN), raw torque | [`baselines::VibrationSource`], [`baselines::TractionSource`], [`baselines::TorqueSource`] behind [`source::ScoreSource`] |
+//! | [`window_set`] | the new data of one training job | [`window_set::WindowSet`] |
+//! | [`learner`] | base training, online learning with replay and `L_INC` | [`learner::VaeLearner`] |
+//! | [`metrics`] | score-quality metrics: pairwise overlap, average range, stability, Pearson | offline functions |
 
+pub mod baselines;
 pub mod error;
+pub mod learner;
 pub mod profile;
+pub mod metrics;
+pub mod normalize;
+pub mod replay;
+pub mod score;
 pub mod source;
+pub mod sync;
+pub mod window;
+pub mod window_set;
+
+mod fixed_deque;
+pub mod vae;
 
 pub use error::CoreError;

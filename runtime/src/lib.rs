@@ -1,1 +1,24 @@
-//! # cotrate (runtime) — the cyclic executive, trainer thread, checkpoints, backbone and CLI
+//! # cotrate (runtime) — the cyclic executive, trainer thread, checkpoints and CLI
+//!
+//! | module | owns |
+//! |---|---|
+//! | [`executive`] | the cyclic executive: rate groups, bounded queues, weight hand-over |
+//! | [`trainer`] | the score-VAE trainer on its own lower-priority thread |
+//! | [`bench`] | timed training steps for `cotrate bench vae-step` |
+//! | [`checkpoint`] | atomic checkpoints of all learned and executive state |
+//! | [`digest`] | the output digest that proves replay determinism |
+//! | [`replay`] | driving the executive from a log (`cotrate run`) |
+//! | [`score_eval`] | the paper's score-quality protocol on labelled runs |
+//! | [`plot`] | PNG pictures of score distributions |
+
+pub mod bench;
+pub mod checkpoint;
+pub mod digest;
+pub mod error;
+pub mod executive;
+pub mod plot;
+pub mod replay;
+pub mod score_eval;
+pub mod trainer;
+
+pub use error::RuntimeError;

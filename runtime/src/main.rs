@@ -1,1 +1,264 @@
-fn main() {}
+//! `cotrate`: the command-line program. Subcommands and JSON keys are a contract other tools
+//! depend on (see README.md).
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use cotrate::executive::{ExecutiveConfig, Mode};
+use cotrate::replay::{run_log, RunOptions};
+use cotrate::score_eval::{evaluate, prepare_run, EvalConfig, EvalReport, SourceKind};
+use cotrate::{bench, plot};
+use cotrate_adapters::csv_runs::read_csv_runs;
+use cotrate_adapters::profile::load_profile;
+
+#[derive(Parser)]
+#[command(name = "cotrate", version, about = "Self-supervised, online, robot-agnostic traversability estimation")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// The paper's score-quality protocol on labelled runs.
+    ScoreEval(ScoreEvalArgs),
+    /// Replay a log through the realtime executive.
+    Run(RunArgs),
+    /// The main job on the bundled data.
+    Demo(DemoArgs),
+    /// Timings printed and written as JSON.
+    #[command(subcommand)]
+    Bench(BenchCmd),
+}
+
+#[derive(Args)]
+struct ScoreEvalArgs {
+    /// Directory of labelled runs: `<TERRAIN>/<topic>_XX.csv`.
+    #[arg(long)]
+    csv_dir: PathBuf,
+    /// Continual order of terrains, comma separated.
+    #[arg(long, value_delimiter = ',')]
+    order: Vec<String>,
+    /// Number of terrains (from the start of --order) for base training.
+    #[arg(long)]
+    base: usize,
+    /// Reference terrain A.
+    #[arg(long)]
+    reference: String,
+    #[arg(long, value_enum, default_value = "vae")]
+    source: SourceKind,
+    /// Bundled profile name or TOML file.
+    #[arg(long, default_value = "husky-borealtc")]
+    profile: String,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    json: PathBuf,
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[arg(long)]
+    profile: String,
+    #[arg(long)]
+    log: PathBuf,
+    /// Resume from this checkpoint.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// Write a checkpoint of all learned and executive state at the end.
+    #[arg(long)]
+    save: Option<PathBuf>,
+    #[arg(long)]
+    out_json: PathBuf,
+    /// Stop after this log time (absolute seconds), e.g. to checkpoint mid-log.
+    #[arg(long)]
+    until: Option<f64>,
+    /// Never wait for the trainer (robot mode); the default is deterministic replay.
+    #[arg(long)]
+    live: bool,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Score time series as PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct DemoArgs {
+    /// Where the demo writes its JSON and PNG files.
+    #[arg(long, default_value = "demo-out")]
+    out_dir: PathBuf,
+    /// BorealTC-style data directory (default: the shared dev data).
+    #[arg(long)]
+    csv_dir: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+enum BenchCmd {
+    /// One full score-VAE training step at the profile's batch size.
+    VaeStep {
+        #[arg(long, default_value = "spot")]
+        profile: String,
+        #[arg(long)]
+        json: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        runs: usize,
+        #[arg(long, default_value_t = 2)]
+        warmup: usize,
+    },
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.cmd {
+        Cmd::ScoreEval(a) => score_eval_cmd(&a).map(|_| ()),
+        Cmd::Run(a) => run_cmd(&a),
+        Cmd::Demo(a) => demo_cmd(&a),
+        Cmd::Bench(BenchCmd::VaeStep { profile, json, runs, warmup }) => {
+            bench_vae_cmd(&profile, &json, runs, warmup)
+        }
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}
+
+fn score_eval_cmd(a: &ScoreEvalArgs) -> Result<EvalReport> {
+    let profile = load_profile(&a.profile)?;
+    let runs = read_csv_runs(&a.csv_dir, &profile)?;
+    if runs.is_empty() {
+        bail!("{}: no runs found", a.csv_dir.display());
+    }
+    let prepared = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| prepare_run(&profile, r, i as u32))
+        .collect::<Result<Vec<_>, _>>()?;
+    let cfg = EvalConfig {
+        order: a.order.clone(),
+        base: a.base,
+        reference: a.reference.clone(),
+        source: a.source,
+        seed: a.seed,
+    };
+    let pb = bar(1, &format!("{} train", a.source.name()));
+    let report = evaluate(&profile, &prepared, &cfg, &mut |done, total| {
+        pb.set_length(total);
+        pb.set_position(done);
+    })?;
+    pb.finish_and_clear();
+    write_json(&a.json, &report)?;
+    if let Some(p) = &a.plot {
+        let series: Vec<(String, Vec<f32>)> =
+            report.final_scores.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        plot::score_distributions(p, &format!("{} scores per terrain ({})", a.source.name(), profile.name), &series)?;
+    }
+    Ok(report)
+}
+
+fn run_cmd(a: &RunArgs) -> Result<()> {
+    let profile = load_profile(&a.profile)?;
+    let opts = RunOptions {
+        exec: ExecutiveConfig {
+            mode: if a.live { Mode::Live } else { Mode::Deterministic },
+            seed: a.seed,
+            ..ExecutiveConfig::default()
+        },
+        checkpoint_in: a.checkpoint.clone(),
+        save: a.save.clone(),
+        until_s: a.until,
+    };
+    let pb = bar(1000, "replay");
+    let report = run_log(&profile, &a.log, &opts, &mut |f| pb.set_position((f * 1000.0) as u64))?;
+    pb.finish_and_clear();
+    write_json(&a.out_json, &report)?;
+    if let Some(p) = &a.plot {
+        plot::score_timeline(p, &format!("{} scores, {}", profile.name, a.log.display()), &report.scores)?;
+    }
+    let c = report.counters;
+    println!(
+        "messages read {} dropped {} | windows scored {} | train steps {} | adoptions {} | digest {}",
+        c.messages_read, c.messages_dropped, c.windows_scored, c.train_steps, c.weight_adoptions, report.digest
+    );
+    Ok(())
+}
+
+fn demo_cmd(a: &DemoArgs) -> Result<()> {
+    let csv_dir = match &a.csv_dir {
+        Some(d) => d.clone(),
+        None => default_data_dir().join("borealtc"),
+    };
+    fs::create_dir_all(&a.out_dir).with_context(|| format!("creating {}", a.out_dir.display()))?;
+    println!("COTRATE demo: score-eval protocol on {} (Husky, BorealTC)", csv_dir.display());
+    let mut rows = Vec::new();
+    for source in [SourceKind::Vae, SourceKind::Vibration, SourceKind::Torque, SourceKind::Traction] {
+        let args = ScoreEvalArgs {
+            csv_dir: csv_dir.clone(),
+            order: ["ASPHALT", "FLOORING", "SANDY_LOAM", "SNOW", "ICE"].map(String::from).to_vec(),
+            base: 3,
+            reference: "ASPHALT".into(),
+            source,
+            profile: "husky-borealtc".into(),
+            seed: 0,
+            json: a.out_dir.join(format!("score-eval-{}.json", source.name())),
+            plot: Some(a.out_dir.join(format!("score-eval-{}.png", source.name()))),
+        };
+        let r = score_eval_cmd(&args)?;
+        rows.push(r);
+    }
+    println!("\n| source | pearson_effort | pairwise_overlap | average_range | stability |");
+    println!("|---|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            r.source, r.pearson_effort, r.pairwise_overlap, r.average_range, r.stability
+        );
+    }
+    println!("\nJSON and PNG files in {}", a.out_dir.display());
+    Ok(())
+}
+
+/// `../shared/data` next to the repository (the bundled development data).
+fn default_data_dir() -> PathBuf {
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    here.join("../../shared/data")
+}
+
+fn bench_vae_cmd(profile: &str, json: &Path, runs: usize, warmup: usize) -> Result<()> {
+    let profile = load_profile(profile)?;
+    let r = bench::vae_step(&profile, warmup, runs, 0)?;
+    println!(
+        "vae-step {} (W={}, S={}, batch {}): median {:.2} ms, min {:.2} ms over {} runs",
+        profile.name,
+        profile.w(),
+        profile.s(),
+        profile.vae.batch,
+        r.median_ms,
+        r.min_ms,
+        r.runs
+    );
+    write_json(json, &r)
+}

@@ -1,0 +1,99 @@
+//! The one error enum of `cotrate-adapters`.
+//!
+//! Every variant carries typed fields (file, topic, offset, expected and found schema, ...) and
+//! displays as one line that names the file (or profile) and the damage, so the CLI can print
+//! it as is. Per-message damage is *not* an error: readers count it as a drop (see
+//! [`crate::mcap_reader::ReadStats`] and [`crate::csv_runs::LabelledRun::dropped`]).
+
+use std::path::PathBuf;
+
+use cotrate_core::CoreError;
+use thiserror::Error;
+
+use crate::mcap_scan::Damage;
+
+/// Errors raised at the edges: files, wire formats, profiles.
+#[derive(Debug, Error)]
+pub enum AdapterError {
+    /// The operating system refused a read or write.
+    #[error("{}: I/O error: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file does not start with the MCAP magic.
+    #[error("{}: not an MCAP file (bad or missing magic at offset 0)", path.display())]
+    NotMcap { path: PathBuf },
+    /// The file is so damaged that no record of the profile's topics could be read.
+    #[error("{}: nothing readable: {damage}", path.display())]
+    Unreadable { path: PathBuf, damage: Damage },
+    /// A topic the profile needs has no channel in the log.
+    #[error("{}: topic `{topic}` is not in the log{}", path.display(),
+        damage.as_ref().map(|d| format!(" (file damaged: {d})")).unwrap_or_default())]
+    MissingTopic { path: PathBuf, topic: String, damage: Option<Damage> },
+    /// A profile topic carries a message type the profile's field paths do not fit.
+    #[error("{}: topic `{topic}` has schema `{got}`, the profile's fields need `{expected}`",
+        path.display())]
+    WrongSchema { path: PathBuf, topic: String, expected: String, got: String },
+    /// A profile topic is not CDR-encoded.
+    #[error("{}: topic `{topic}` has message encoding `{got}`, expected `cdr`", path.display())]
+    WrongEncoding { path: PathBuf, topic: String, got: String },
+    /// A channel's field path fits none of the supported ROS 2 message types.
+    #[error("profile channel `{channel}`: field `{field}` of topic `{topic}` fits no supported \
+        ROS 2 message (Imu, JointState, Odometry, Twist, TwistStamped)")]
+    BadFieldPath { channel: String, topic: String, field: String },
+    /// The MCAP writer failed.
+    #[error("{}: MCAP write failed: {source}", path.display())]
+    McapWrite {
+        path: PathBuf,
+        #[source]
+        source: mcap::McapError,
+    },
+    /// A topic id handed to the writer was never returned by `add_topic`, or has another type.
+    #[error("{}: writer topic id {id} is {}, cannot write a {wanted}", path.display(),
+        registered.unwrap_or("not registered"))]
+    WriterTopic { path: PathBuf, id: u16, registered: Option<&'static str>, wanted: &'static str },
+    /// CDR serialisation failed.
+    #[error("CDR encode of {msg_type} failed: {source}")]
+    CdrEncode {
+        msg_type: &'static str,
+        #[source]
+        source: cdr::Error,
+    },
+    /// A CDR payload is not a valid message of the expected type.
+    #[error("CDR decode of {msg_type} failed ({len} bytes): {source}")]
+    CdrDecode {
+        msg_type: &'static str,
+        len: usize,
+        #[source]
+        source: cdr::Error,
+    },
+    /// A CSV run directory holds no `<TERRAIN>/<topic>_XX.csv` files.
+    #[error("{}: no runs found (expected <TERRAIN>/<topic>_XX.csv for topics {topics:?})",
+        path.display())]
+    NoRuns { path: PathBuf, topics: Vec<String> },
+    /// A run lacks the file one of the profile's channels is read from.
+    #[error("{}: missing, needed for channel `{channel}`", path.display())]
+    MissingFile { path: PathBuf, channel: String },
+    /// A CSV file has no header row, or one that cannot be read.
+    #[error("{}: bad CSV header: {reason}", path.display())]
+    CsvHeader { path: PathBuf, reason: String },
+    /// A CSV file lacks the column a profile channel (or the time axis) is read from.
+    #[error("{}: no column `{column}` (needed for channel `{channel}`)", path.display())]
+    MissingColumn { path: PathBuf, column: String, channel: String },
+    /// Neither a bundled profile name nor a readable file.
+    #[error("unknown profile `{name}` (bundled: {}; or give a path to a .toml file)",
+        known.join(", "))]
+    UnknownProfile { name: String, known: Vec<&'static str> },
+    /// The profile TOML does not parse (syntax, unknown field, wrong type).
+    #[error("{origin}: profile TOML, line {line}: {reason}")]
+    ProfileParse { origin: String, line: usize, reason: String },
+    /// The profile parses but a value is out of range.
+    #[error("{origin}: invalid profile: {source}")]
+    ProfileInvalid {
+        origin: String,
+        #[source]
+        source: CoreError,
+    },
+}

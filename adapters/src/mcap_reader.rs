@@ -1,0 +1,395 @@
+//! Read a ROS 2 MCAP log into the profile's timestamped channel samples.
+//!
+//! [`McapLog::open`] checks each profile topic's channel (CDR encoding; a schema whose type
+//! fits the profile's field paths, see [`crate::field_path`]), decodes every message on those
+//! topics, and keeps per message its log time (ns) and the `(channel index, value)` pairs of the
+//! profile channels it carries, sorted by log time (stable, so equal times keep file order).
+//! Sample time is the message's MCAP `log_time`.
+//!
+//! Bad input never panics and loses no good data: a message that fails to decode, lacks a
+//! field or holds NaN/inf is dropped and counted by reason; damaged files (cut, corrupt chunk,
+//! bad CRC) are read as far as they are intact ([`crate::mcap_scan`]). Errors are for what
+//! makes the log unusable for the profile: not MCAP, a missing topic, a wrong schema, or
+//! nothing readable. Memory: the decoded values (8 bytes each) plus 16 bytes per message;
+//! other topics (images, clouds) are skipped without being read.
+//!
+//! ```no_run
+//! use cotrate_adapters::{mcap_reader::McapLog, profile::load_profile};
+//! let profile = load_profile("jackal")?;
+//! let mut log = McapLog::open("jackal_imu_odom.mcap", &profile)?;
+//! let mut values = Vec::with_capacity(profile.s());
+//! while let Some(t_ns) = log.next_message(&mut values) {
+//!     for &(channel, value) in &values { /* feed the sync stage */ }
+//! }
+//! println!("{:?}", log.stats());
+//! # Ok::<(), cotrate_adapters::AdapterError>(())
+//! ```
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufReader, Cursor};
+use std::path::{Path, PathBuf};
+
+use cotrate_core::profile::Profile;
+use cotrate_core::CoreError;
+
+use crate::field_path::FieldGetter;
+use crate::mcap_records::{ChannelRec, SchemaRec};
+use crate::mcap_scan::{walk, Damage, DropReason, RecordSink};
+use crate::ros2_msgs::{MsgType, Ros2Msg};
+use crate::AdapterError;
+
+/// Per-topic counts.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicStats {
+    pub topic: String,
+    /// Schema name found in the log.
+    pub schema: String,
+    pub read: u64,
+    pub dropped: u64,
+}
+
+/// What a read found. `messages_read + messages_dropped` = messages seen on profile topics.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ReadStats {
+    /// Messages on the profile's topics decoded and kept.
+    pub messages_read: u64,
+    /// Messages on the profile's topics lost (bad payload, NaN, damaged chunk, cut file).
+    pub messages_dropped: u64,
+    pub drops_by_reason: BTreeMap<DropReason, u64>,
+    /// Damage notes, in file order.
+    pub damage: Vec<Damage>,
+    /// Per profile topic, in profile order.
+    pub per_topic: Vec<TopicStats>,
+}
+
+/// A decoded log, iterated in log-time order.
+#[derive(Debug)]
+pub struct McapLog {
+    path: PathBuf,
+    entries: Vec<Entry>,
+    values: Vec<(u16, f32)>,
+    cursor: usize,
+    stats: ReadStats,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    t_ns: u64,
+    start: u32,
+    len: u32,
+}
+
+impl McapLog {
+    /// Read and decode the log at `path` for `profile`.
+    pub fn open(path: impl AsRef<Path>, profile: &Profile) -> Result<Self, AdapterError> {
+        let path = path.as_ref();
+        let io = |source| AdapterError::Io { path: path.to_path_buf(), source };
+        let file = File::open(path).map_err(io)?;
+        let len = file.metadata().map_err(io)?.len();
+        Self::read(BufReader::with_capacity(1 << 16, file), len, path, profile)
+    }
+
+    /// Decode an in-memory log (tests, fuzzing); errors name it `<memory>`.
+    pub fn from_bytes(bytes: &[u8], profile: &Profile) -> Result<Self, AdapterError> {
+        Self::read(Cursor::new(bytes), bytes.len() as u64, Path::new("<memory>"), profile)
+    }
+
+    fn read<R: std::io::Read + std::io::Seek>(
+        src: R,
+        len: u64,
+        path: &Path,
+        profile: &Profile,
+    ) -> Result<Self, AdapterError> {
+        let mut sink = Sink::new(path, profile)?;
+        let damage = walk(src, len, path, &mut sink)?;
+        sink.finish(damage)
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn stats(&self) -> &ReadStats {
+        &self.stats
+    }
+
+    /// Messages kept.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Log time of the first and last kept message, ns.
+    pub fn time_range_ns(&self) -> Option<(u64, u64)> {
+        Some((self.entries.first()?.t_ns, self.entries.last()?.t_ns))
+    }
+
+    /// The next message in log-time order: fills `out` (cleared first) with its
+    /// `(channel index, value)` pairs and returns its log time in ns. Allocates nothing once
+    /// `out` has capacity for the profile's S channels.
+    pub fn next_message(&mut self, out: &mut Vec<(u16, f32)>) -> Option<u64> {
+        let e = *self.entries.get(self.cursor)?;
+        self.cursor += 1;
+        out.clear();
+        out.extend_from_slice(self.slice(e));
+        Some(e.t_ns)
+    }
+
+    /// Start [`Self::next_message`] from the first message again.
+    pub fn rewind(&mut self) {
+        self.cursor = 0;
+    }
+
+    /// All messages in log-time order, borrowing.
+    pub fn messages(&self) -> impl Iterator<Item = (u64, &[(u16, f32)])> + '_ {
+        self.entries.iter().map(|&e| (e.t_ns, self.slice(e)))
+    }
+
+    fn slice(&self, e: Entry) -> &[(u16, f32)] {
+        let start = e.start as usize;
+        &self.values[start..start + e.len as usize]
+    }
+}
+
+/// One profile topic: its channels and what the log says about it.
+struct TopicPlan {
+    topic: String,
+    /// The type the field paths fit first (for error messages).
+    expected: MsgType,
+    /// (profile channel index, field path).
+    fields: Vec<(u16, String)>,
+    schema: Option<String>,
+    read: u64,
+    dropped: u64,
+}
+
+/// A log channel on a profile topic.
+struct ChannelPlan {
+    topic: usize,
+    schema_id: u16,
+    /// Decoding plan, once the schema is known.
+    resolved: Option<(MsgType, Vec<(u16, FieldGetter)>)>,
+}
+
+struct Sink {
+    path: PathBuf,
+    topics: Vec<TopicPlan>,
+    schemas: BTreeMap<u16, SchemaRec>,
+    channels: BTreeMap<u16, ChannelPlan>,
+    /// Channel ids seen on other topics (their lost messages do not count).
+    other_channels: std::collections::BTreeSet<u16>,
+    lost: Vec<(Option<u16>, u64, DropReason)>,
+    drops: BTreeMap<DropReason, u64>,
+    entries: Vec<Entry>,
+    values: Vec<(u16, f32)>,
+    scratch: Vec<(u16, f32)>,
+}
+
+impl Sink {
+    fn new(path: &Path, profile: &Profile) -> Result<Self, AdapterError> {
+        if profile.s() > usize::from(u16::MAX) {
+            return Err(AdapterError::ProfileInvalid {
+                origin: profile.name.clone(),
+                source: CoreError::Shape { what: "channels of an MCAP profile", expected: 65535, got: profile.s() },
+            });
+        }
+        let mut topics: Vec<TopicPlan> = Vec::new();
+        for (i, c) in profile.channels.iter().enumerate() {
+            let field = (i as u16, c.field.clone());
+            match topics.iter_mut().find(|t| t.topic == c.topic) {
+                Some(t) => t.fields.push(field),
+                None => topics.push(TopicPlan {
+                    topic: c.topic.clone(),
+                    expected: MsgType::Imu,
+                    fields: vec![field],
+                    schema: None,
+                    read: 0,
+                    dropped: 0,
+                }),
+            }
+        }
+        for t in &mut topics {
+            t.expected = FieldGetter::infer_type(t.fields.iter().map(|(_, f)| f.as_str())).ok_or_else(|| {
+                let bad = t
+                    .fields
+                    .iter()
+                    .find(|(_, f)| MsgType::ALL.iter().all(|&ty| FieldGetter::resolve(ty, f).is_none()))
+                    .or(t.fields.first());
+                let (i, field) = bad.cloned().unwrap_or_default();
+                AdapterError::BadFieldPath {
+                    channel: profile.channels.get(usize::from(i)).map(|c| c.name.clone()).unwrap_or_default(),
+                    topic: t.topic.clone(),
+                    field,
+                }
+            })?;
+        }
+        Ok(Sink {
+            path: path.to_path_buf(),
+            topics,
+            schemas: BTreeMap::new(),
+            channels: BTreeMap::new(),
+            other_channels: Default::default(),
+            lost: Vec::new(),
+            drops: BTreeMap::new(),
+            entries: Vec::new(),
+            values: Vec::new(),
+            scratch: Vec::new(),
+        })
+    }
+
+    /// Resolve a channel's decoding plan against its schema, if the schema is known.
+    fn resolve(&mut self, channel_id: u16) -> Result<(), AdapterError> {
+        let Some(ch) = self.channels.get(&channel_id) else { return Ok(()) };
+        if ch.resolved.is_some() {
+            return Ok(());
+        }
+        let Some(schema) = self.schemas.get(&ch.schema_id) else { return Ok(()) };
+        let topic = &mut self.topics[ch.topic];
+        topic.schema = Some(schema.name.clone());
+        let wrong = || AdapterError::WrongSchema {
+            path: self.path.clone(),
+            topic: topic.topic.clone(),
+            expected: topic.expected.schema_name().to_string(),
+            got: schema.name.clone(),
+        };
+        let ty = MsgType::from_schema_name(&schema.name).ok_or_else(wrong)?;
+        let getters = topic
+            .fields
+            .iter()
+            .map(|(i, f)| FieldGetter::resolve(ty, f).map(|g| (*i, g)))
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(wrong)?;
+        if let Some(ch) = self.channels.get_mut(&channel_id) {
+            ch.resolved = Some((ty, getters));
+        }
+        Ok(())
+    }
+
+    fn drop_msg(&mut self, topic: usize, reason: DropReason) {
+        self.topics[topic].dropped += 1;
+        *self.drops.entry(reason).or_default() += 1;
+    }
+
+    fn finish(mut self, damage: Vec<Damage>) -> Result<McapLog, AdapterError> {
+        for (channel, count, reason) in std::mem::take(&mut self.lost) {
+            match channel {
+                Some(id) if self.other_channels.contains(&id) => {}
+                Some(id) if self.channels.contains_key(&id) => {
+                    let topic = self.channels[&id].topic;
+                    self.topics[topic].dropped += count;
+                    *self.drops.entry(reason).or_default() += count;
+                }
+                _ => *self.drops.entry(reason).or_default() += count,
+            }
+        }
+        let messages_read = self.entries.len() as u64;
+        if messages_read == 0 && !damage.is_empty() {
+            return Err(AdapterError::Unreadable { path: self.path, damage: damage[0].clone() });
+        }
+        let known: Vec<bool> = (0..self.topics.len()).map(|i| self.channels.values().any(|c| c.topic == i)).collect();
+        if let Some(i) = known.iter().position(|k| !k) {
+            return Err(AdapterError::MissingTopic {
+                path: self.path,
+                topic: self.topics[i].topic.clone(),
+                damage: damage.first().cloned(),
+            });
+        }
+        self.entries.sort_by_key(|e| e.t_ns);
+        let stats = ReadStats {
+            messages_read,
+            messages_dropped: self.drops.values().sum(),
+            drops_by_reason: self.drops,
+            damage,
+            per_topic: self
+                .topics
+                .iter()
+                .map(|t| TopicStats {
+                    topic: t.topic.clone(),
+                    schema: t.schema.clone().unwrap_or_default(),
+                    read: t.read,
+                    dropped: t.dropped,
+                })
+                .collect(),
+        };
+        Ok(McapLog { path: self.path, entries: self.entries, values: self.values, cursor: 0, stats })
+    }
+}
+
+impl RecordSink for Sink {
+    fn wants(&self, channel_id: u16) -> bool {
+        self.channels.contains_key(&channel_id)
+    }
+
+    fn schema(&mut self, s: SchemaRec) {
+        self.schemas.entry(s.id).or_insert(s);
+    }
+
+    fn channel(&mut self, c: ChannelRec) -> Result<(), AdapterError> {
+        if self.channels.contains_key(&c.id) || self.other_channels.contains(&c.id) {
+            return Ok(());
+        }
+        let Some(topic) = self.topics.iter().position(|t| t.topic == c.topic) else {
+            self.other_channels.insert(c.id);
+            return Ok(());
+        };
+        if c.message_encoding != "cdr" {
+            return Err(AdapterError::WrongEncoding {
+                path: self.path.clone(),
+                topic: c.topic,
+                got: c.message_encoding,
+            });
+        }
+        self.channels.insert(c.id, ChannelPlan { topic, schema_id: c.schema_id, resolved: None });
+        self.resolve(c.id)
+    }
+
+    fn message(&mut self, channel_id: u16, log_time: u64, payload: &[u8]) -> Result<(), AdapterError> {
+        self.resolve(channel_id)?;
+        let Some(ch) = self.channels.get(&channel_id) else { return Ok(()) };
+        let topic = ch.topic;
+        let Some((ty, getters)) = &ch.resolved else {
+            self.drop_msg(topic, DropReason::BadRecord);
+            return Ok(());
+        };
+        let Ok(msg) = Ros2Msg::decode(*ty, payload) else {
+            self.drop_msg(topic, DropReason::Decode);
+            return Ok(());
+        };
+        self.scratch.clear();
+        let mut reason = None;
+        for (i, g) in getters {
+            match g.get(&msg) {
+                None => reason = reason.or(Some(DropReason::FieldMissing)),
+                Some(v) => {
+                    let v = v as f32;
+                    if !v.is_finite() {
+                        reason = reason.or(Some(DropReason::NonFinite));
+                    }
+                    self.scratch.push((*i, v));
+                }
+            }
+        }
+        if let Some(r) = reason {
+            self.drop_msg(topic, r);
+            return Ok(());
+        }
+        let start = u32::try_from(self.values.len()).ok();
+        let len = u32::try_from(self.scratch.len()).ok();
+        let (Some(start), Some(len)) = (start, len) else {
+            self.drop_msg(topic, DropReason::BadRecord);
+            return Ok(());
+        };
+        self.values.extend_from_slice(&self.scratch);
+        self.entries.push(Entry { t_ns: log_time, start, len });
+        self.topics[topic].read += 1;
+        Ok(())
+    }
+
+    fn lost(&mut self, channel_id: Option<u16>, count: u64, reason: DropReason) {
+        self.lost.push((channel_id, count, reason));
+    }
+}

@@ -1,0 +1,145 @@
+//! A preallocated set of raw sensor windows with their end times and segments: the payload
+//! of one training job (paper: "online learning ... using a single training epoch" over the
+//! data collected since the last update). Capacity is fixed in `new`; a full set rejects the
+//! window and the caller counts the drop.
+
+use serde::{Deserialize, Serialize};
+
+/// Per-window metadata inside a [`WindowSet`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WindowMeta {
+    /// Time (s) of the window's last row.
+    pub t_end: f64,
+    /// Segment id (run or unbroken log stretch).
+    pub segment: u32,
+    /// The window lies inside the reference-terrain interval.
+    pub reference: bool,
+}
+
+/// Deserialisation restores the full capacity, so a set read from a checkpoint still never
+/// reallocates on `push`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(from = "WindowSetRepr")]
+pub struct WindowSet {
+    window_len: usize,
+    capacity: usize,
+    data: Vec<f32>,
+    meta: Vec<WindowMeta>,
+}
+
+#[derive(Deserialize)]
+struct WindowSetRepr {
+    window_len: usize,
+    capacity: usize,
+    data: Vec<f32>,
+    meta: Vec<WindowMeta>,
+}
+
+impl From<WindowSetRepr> for WindowSet {
+    fn from(r: WindowSetRepr) -> Self {
+        let mut set = WindowSet::new(r.window_len, r.capacity);
+        set.data.extend_from_slice(&r.data[..r.data.len().min(r.window_len * r.capacity)]);
+        set.meta.extend_from_slice(&r.meta[..r.meta.len().min(r.capacity)]);
+        set
+    }
+}
+
+impl WindowSet {
+    pub fn new(window_len: usize, capacity: usize) -> Self {
+        WindowSet {
+            window_len,
+            capacity,
+            data: Vec::with_capacity(window_len * capacity),
+            meta: Vec::with_capacity(capacity),
+        }
+    }
+
+    pub fn window_len(&self) -> usize {
+        self.window_len
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    pub fn len(&self) -> usize {
+        self.meta.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.meta.is_empty()
+    }
+
+    pub fn is_full(&self) -> bool {
+        self.meta.len() == self.capacity
+    }
+
+    pub fn clear(&mut self) {
+        self.data.clear();
+        self.meta.clear();
+    }
+
+    /// Append a window (copied); `Err(())` when full — never reallocates.
+    #[allow(clippy::result_unit_err)]
+    pub fn push(&mut self, window: &[f32], meta: WindowMeta) -> Result<(), ()> {
+        if self.is_full() || window.len() != self.window_len {
+            return Err(());
+        }
+        self.data.extend_from_slice(window);
+        self.meta.push(meta);
+        Ok(())
+    }
+
+    pub fn window(&self, i: usize) -> &[f32] {
+        &self.data[i * self.window_len..(i + 1) * self.window_len]
+    }
+
+    pub fn meta(&self, i: usize) -> WindowMeta {
+        self.meta[i]
+    }
+
+    /// Temporal positive of window `i` within `h` seconds in the same segment, else `i`.
+    pub fn positive(&self, i: usize, h: f64) -> usize {
+        nearest_positive(i, self.meta.len(), h, |j| (self.meta[j].t_end, self.meta[j].segment))
+    }
+}
+
+/// The VICReg positive of item `i` among `n` time-ordered items (paper: the reference of
+/// `P_{t1}` is `P_{t2}` if `|t1 - t2| < H`, else `P_{t1}`): the nearest other item of the same
+/// segment within `h` seconds, searched among the neighbouring slots; `i` itself if none.
+pub fn nearest_positive(i: usize, n: usize, h: f64, key: impl Fn(usize) -> (f64, u32)) -> usize {
+    let (t, seg) = key(i);
+    let mut best = i;
+    let mut best_dt = f64::INFINITY;
+    for j in i.saturating_sub(4)..(i + 5).min(n) {
+        if j == i {
+            continue;
+        }
+        let (tj, sj) = key(j);
+        let dt = (tj - t).abs();
+        if sj == seg && dt > 0.0 && dt < h && dt < best_dt {
+            best = j;
+            best_dt = dt;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn full_set_rejects_without_growing() {
+        let mut s = WindowSet::new(2, 2);
+        let m = WindowMeta { t_end: 0.0, segment: 0, reference: false };
+        assert!(s.push(&[1.0, 2.0], m).is_ok());
+        assert!(s.push(&[3.0, 4.0], WindowMeta { t_end: 1.0, ..m }).is_ok());
+        assert!(s.push(&[5.0, 6.0], m).is_err());
+        assert_eq!(s.window(1), &[3.0, 4.0]);
+        assert_eq!(s.positive(0, 1.6), 1);
+        assert_eq!(s.positive(0, 0.5), 0);
+        s.clear();
+        assert!(s.is_empty());
+    }
+}

@@ -1,0 +1,143 @@
+//! Zero-allocation proof for the signal path of `cotrate-core` (STYLE.md: "a counting
+//! allocator test proves it"): after `new`, `ChannelSync::push` / `pop_row`,
+//! `WindowRing::push_row` / `copy_window`, `RunningNorm::update` / `apply`,
+//! `TrailingMin::push`, the three baselines' `push_row`, `ReferenceLatent::push` / `score`
+//! and `CostCalibration::score` / `fit_in_place` allocate nothing. Counted on this thread only
+//! (a thread-local flag), so other tests running in parallel cannot disturb the count.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use cotrate_core::baselines::{TorqueSource, TractionSource, VibrationSource};
+use cotrate_core::normalize::RunningNorm;
+use cotrate_core::score::{CostCalibration, ReferenceLatent, TrailingMin};
+use cotrate_core::source::ScoreSource;
+use cotrate_core::sync::ChannelSync;
+use cotrate_core::window::WindowRing;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn note() {
+    if COUNTING.try_with(Cell::get).unwrap_or(false) {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+    }
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        note();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    f();
+    COUNTING.with(|c| c.set(false));
+    ALLOCATIONS.load(Ordering::Relaxed) - before
+}
+
+#[test]
+fn counting_allocator_sees_allocations() {
+    assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
+}
+
+#[test]
+fn signal_path_allocates_nothing_after_new() {
+    let profile = common::husky_borealtc();
+    let streams = common::borealtc_streams("SNOW", "06");
+    // Merge once, outside the counted region: (channel, t, value) in time order.
+    let mut samples: Vec<(usize, f64, f32)> =
+        streams.iter().enumerate().flat_map(|(c, s)| s.iter().map(move |&(t, v)| (c, t, v))).collect();
+    samples.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+    // A few bad samples so the drop paths run too.
+    samples.insert(5000, (3, f64::NAN, 0.0));
+    samples.insert(6000, (4, 1.0, f32::INFINITY));
+    samples.insert(7000, (11, 1.0, 0.0));
+
+    let s = profile.s();
+    let mut sync = ChannelSync::new(&profile).unwrap();
+    let mut ring = WindowRing::new(profile.w(), s);
+    let mut norm = RunningNorm::new(s);
+    let mut tmin = TrailingMin::for_profile(&profile).unwrap();
+    let mut sources: Vec<Box<dyn ScoreSource>> = vec![
+        Box::new(VibrationSource::new(&profile).unwrap()),
+        Box::new(TractionSource::new(&profile).unwrap()),
+        Box::new(TorqueSource::new(&profile).unwrap()),
+    ];
+    let mut reference = ReferenceLatent::new(profile.vae.latent);
+    let calibration = CostCalibration::from_parts(1.0, 0.5);
+    let mut row = vec![0.0f32; s];
+    let mut normalised = vec![0.0f32; s];
+    let mut window = vec![0.0f32; profile.w() * s];
+    let mut latent = vec![0.0f32; profile.vae.latent];
+    let mut cost_scratch = vec![0.0f32; 64];
+    let mut fit_scratch: Vec<f32> = (0..64).map(|i| i as f32 * 0.1).collect();
+    let mut fitted = 0.0f32;
+    let (mut rows, mut costs, mut checksum) = (0usize, 0usize, 0.0f64);
+
+    let mut cycle = |batch: &[(usize, f64, f32)]| {
+        for &(c, t, v) in batch {
+            let _ = sync.push(c, t, v);
+            while let Some(meta) = sync.pop_row(&mut row) {
+                rows += 1;
+                norm.update(&row);
+                norm.apply(&row, &mut normalised);
+                ring.push_row(&normalised, meta.t, meta.valid);
+                for (i, source) in sources.iter_mut().enumerate() {
+                    if let Some(cost) = source.push_row(meta.t, &row) {
+                        costs += 1;
+                        cost_scratch[costs % 64] = cost;
+                        checksum += f64::from(tmin.push(meta.t, calibration.score(cost)));
+                        checksum += i as f64;
+                    }
+                }
+                if ring.is_full() && ring.pushed() % profile.window.stride as u64 == 0 {
+                    ring.copy_window(&mut window);
+                    norm.apply_in_place(&mut window[..s]);
+                    latent.copy_from_slice(&window[..profile.vae.latent.min(window.len())]);
+                    reference.push(&latent);
+                    checksum += f64::from(reference.score(&latent).unwrap_or(0.0));
+                    checksum += f64::from(ring.window_valid() as u8);
+                }
+            }
+        }
+    };
+
+    // Warm-up: the first 20 s (grid start, first full window, first PSD).
+    let split = samples.iter().position(|x| x.1 > 20.0).unwrap();
+    cycle(&samples[..split]);
+    let counted = allocations_in(|| {
+        cycle(&samples[split..]);
+        fitted = CostCalibration::fit_in_place(&mut fit_scratch).unwrap().median;
+    });
+    assert_eq!(counted, 0, "allocations on the signal path after warm-up");
+    assert!(rows > 10_000 && costs > 300 && checksum.is_finite(), "{rows} {costs} {checksum}");
+    assert!(cost_scratch.iter().all(|c| c.is_finite()) && (fitted - 3.15).abs() < 1e-5);
+    assert_eq!(sync.drops().total(), 3);
+}

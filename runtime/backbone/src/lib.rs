@@ -1,0 +1,34 @@
+//! COTRATE's frozen visual backbone (paper, "Visual model"): an ONNX ViT (DINOv3 in
+//! production, the committed `models/tiny_dinov3.onnx` in tests) run through tract, turning
+//! an rgb8 image into a grid of D-dim patch features.
+//!
+//! Crate map:
+//!
+//! | module | owns |
+//! |---|---|
+//! | [`backbone`] | [`Backbone`]: load once, contract checks, optimised plan, reused state, inference into caller buffers |
+//! | [`preprocess`] | resize + ImageNet normalisation of rgb8 into an NCHW buffer, allocation-free |
+//! | [`npy`] | `.npy` float32 read/write for numeric comparison with onnxruntime / PyTorch |
+//! | [`profile`] | wall time per tract operator kind, for `bench backbone --profile` |
+//! | [`cli`] | `cotrate features` and `cotrate bench backbone` as functions with clap `Args` |
+//! | [`error`] | [`BackboneError`], the crate's one error enum |
+//!
+//! The model contract (input `pixel_values` [1, 3, H, W] f32 ImageNet-normalised, output
+//! tokens [1, 1 + R + (H/16)(W/16), D], drop 1 + R prefix tokens) is written in
+//! `models/MODEL_CARD.md`; `models/export_dinov3.py` makes conforming files.
+//!
+//! Depends on `tract-onnx` (inference), `image` (PNG decoding in the CLI), `clap`,
+//! `serde_json`, `anyhow` (CLI only) and `thiserror`. The optional `multithread` feature
+//! turns on tract-linalg's rayon executor so `threads > 1` works.
+
+pub mod backbone;
+pub mod cli;
+pub mod error;
+pub mod npy;
+pub mod preprocess;
+pub mod profile;
+
+pub use backbone::{Backbone, BackboneOptions, DEFAULT_REGISTER_TOKENS, PATCH_SIZE};
+pub use cli::{bench_backbone, run_bench_backbone, run_features, BenchBackboneArgs, BenchResult, FeaturesArgs};
+pub use error::BackboneError;
+pub use profile::OpProfile;

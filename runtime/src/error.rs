@@ -1,0 +1,25 @@
+//! The one error enum of the runtime crate (the CLI wraps it in `anyhow`).
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum RuntimeError {
+    #[error(transparent)]
+    Core(#[from] cotrate_core::CoreError),
+    #[error(transparent)]
+    Adapter(#[from] cotrate_adapters::error::AdapterError),
+    /// The trainer thread is gone (it panicked or its channel closed).
+    #[error("trainer thread stopped: {what}")]
+    TrainerGone { what: &'static str },
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint { path: PathBuf, reason: String },
+    #[error("checkpoint {path} was made for profile `{found}`, not `{expected}`")]
+    CheckpointProfile { path: PathBuf, expected: String, found: String },
+    /// The evaluation protocol cannot run on the given data or arguments.
+    #[error("score-eval: {reason}")]
+    Eval { reason: String },
+    #[error("io error on {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+}

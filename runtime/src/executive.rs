@@ -1,0 +1,522 @@
+//! The cyclic executive (DESIGN "The realtime shape"): rate groups driven by the input's
+//! time, bounded input queues with counted drops, the proprioceptive score path and the
+//! hand-over of training jobs and weights to and from the trainer thread.
+//!
+//! One cycle is one base period of the profile's sync grid. [`Executive::cycle`] drains the
+//! input queue into the sync stage, runs the proprio rate group on every grid row that became
+//! available (window ring, training-set collection, VAE scoring, trailing minimum, output),
+//! then the learning rate group (job submission on the schedule, weight adoption at a cycle
+//! boundary). Everything is allocated in [`Executive::new`]; a counting-allocator test proves
+//! `cycle` allocates nothing after warm-up.
+//!
+//! Determinism: in [`Mode::Deterministic`] a job submitted at cycle `c` is adopted exactly at
+//! cycle `c + adopt_delay_cycles`, the executive waiting if the trainer is late, so outputs do
+//! not depend on thread timing. In [`Mode::Live`] the cycle never waits: results are adopted
+//! at the first cycle boundary after they arrive.
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+use cotrate_core::learner::{normalize_window, LearnerState, Phase};
+use cotrate_core::normalize::RunningNorm;
+use cotrate_core::profile::Profile;
+use cotrate_core::score::{cosine_score, TrailingMin};
+use cotrate_core::sync::ChannelSync;
+use cotrate_core::vae::{VaeEncoder, VaeParams, VaeShape};
+use cotrate_core::window::WindowRing;
+use cotrate_core::window_set::{WindowMeta, WindowSet};
+
+use crate::digest::Digest;
+use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
+use crate::RuntimeError;
+
+/// How the executive treats a late trainer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mode {
+    /// Replay and tests: adopt at a fixed later cycle, waiting if needed.
+    Deterministic,
+    /// On the robot: never wait; adopt when ready.
+    Live,
+}
+
+/// Executive settings that are not part of the robot profile.
+#[derive(Debug, Clone)]
+pub struct ExecutiveConfig {
+    pub mode: Mode,
+    pub seed: u64,
+    pub input_capacity: usize,
+    pub output_capacity: usize,
+    pub trainer: TrainerOptions,
+}
+
+impl Default for ExecutiveConfig {
+    fn default() -> Self {
+        ExecutiveConfig {
+            mode: Mode::Deterministic,
+            seed: 0,
+            input_capacity: 4096,
+            output_capacity: 4096,
+            trainer: TrainerOptions::default(),
+        }
+    }
+}
+
+/// One scalar sample for channel `channel` (profile order) at time `t` (s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    pub channel: u16,
+    pub t: f64,
+    pub value: f32,
+}
+
+/// Everything the executive counts. Drops are never silent.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Counters {
+    pub cycles: u64,
+    pub samples_in: u64,
+    pub input_queue_dropped: u64,
+    pub sync_dropped: u64,
+    pub rows: u64,
+    pub windows: u64,
+    pub windows_invalid: u64,
+    pub windows_scored: u64,
+    pub job_windows_dropped: u64,
+    pub train_jobs: u64,
+    pub train_steps: u64,
+    pub weight_adoptions: u64,
+    pub outputs_overrun: u64,
+}
+
+/// Where the schedule stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+enum Stage {
+    Collecting,
+    Online,
+}
+
+/// A job in flight: its id, the cycle its result is due (deterministic mode) and, once
+/// received, the result itself.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+struct InFlight {
+    id: u64,
+    due: u64,
+}
+
+/// The serialisable part of the executive (checkpoints).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ExecState {
+    sync: ChannelSync,
+    ring: WindowRing,
+    norm: RunningNorm,
+    tmin: TrailingMin,
+    collecting: WindowSet,
+    weights: VaeParams,
+    reference: Vec<f32>,
+    scoring: bool,
+    counters: Counters,
+    digest: Digest,
+    cycle: u64,
+    t0: Option<f64>,
+    /// Largest sample time handed to `push_sample` (resume skips input up to it).
+    input_horizon: f64,
+    /// Time of cycle 0 (`None` until the first input); cycle k runs at `t_start + k / rate`.
+    t_start: Option<f64>,
+    segment: u32,
+    rows_since_window: usize,
+    stage: Stage,
+    next_online_t: f64,
+    next_job_id: u64,
+    in_flight: Option<InFlight>,
+}
+
+/// A finished job kept across a checkpoint (its adoption cycle is still ahead).
+#[derive(Clone, Serialize, Deserialize)]
+pub struct ReadyResult {
+    id: u64,
+    due: u64,
+    params: VaeParams,
+    reference: Option<Vec<f32>>,
+    steps: u64,
+}
+
+/// Everything a checkpoint holds.
+#[derive(Serialize, Deserialize)]
+pub struct Snapshot {
+    pub profile_name: String,
+    pub exec: ExecState,
+    pub ready: Option<ReadyResult>,
+    /// Samples queued for the next cycle.
+    pub input: Vec<Sample>,
+    pub learner: LearnerState,
+}
+
+/// The cyclic executive.
+pub struct Executive {
+    profile: Profile,
+    mode: Mode,
+    adopt_delay: u64,
+    st: ExecState,
+    trainer: TrainerThread,
+    /// Result received in live mode or early in deterministic mode, waiting for its cycle.
+    ready: Option<TrainResult>,
+    restored_ready: Option<ReadyResult>,
+    spare_sets: Vec<Box<WindowSet>>,
+    spare_weights: Option<Box<VaeParams>>,
+    input: VecDeque<Sample>,
+    outputs: VecDeque<(f64, f32)>,
+    encoder: VaeEncoder,
+    row: Vec<f32>,
+    window: Vec<f32>,
+    normed: Vec<f32>,
+    mu: Vec<f32>,
+}
+
+impl Executive {
+    pub fn new(profile: &Profile, cfg: ExecutiveConfig) -> Result<Self, RuntimeError> {
+        profile.validate()?;
+        let shape = VaeShape::from_profile(profile)?;
+        let (s, w) = (shape.s, shape.w);
+        let wl = s * w;
+        let rate = profile.window.base_rate_hz;
+        let stride = profile.window.stride as f64;
+        let sched = &profile.schedule;
+        let per_base = (sched.base_train_s * rate / stride).ceil() as usize;
+        let per_online = (sched.online_period_s * rate / stride).ceil() as usize;
+        // A job holds one period's windows; slack for a late trainer in live mode.
+        let job_cap = per_base.max(per_online) * 2 + 16;
+        let trailing_cap = ((profile.trailing_min_s * rate / stride).ceil() as usize + 4).max(8);
+        let st = ExecState {
+            sync: ChannelSync::new(profile)?,
+            ring: WindowRing::new(w, s),
+            norm: RunningNorm::new(s),
+            tmin: TrailingMin::new(profile.trailing_min_s, trailing_cap)?,
+            collecting: WindowSet::new(wl, job_cap),
+            weights: VaeParams::init(shape, cfg.seed),
+            reference: vec![0.0; shape.latent],
+            scoring: false,
+            counters: Counters::default(),
+            digest: Digest::default(),
+            cycle: 0,
+            t0: None,
+            input_horizon: f64::NEG_INFINITY,
+            t_start: None,
+            segment: 0,
+            rows_since_window: 0,
+            stage: Stage::Collecting,
+            next_online_t: f64::INFINITY,
+            next_job_id: 0,
+            in_flight: None,
+        };
+        let trainer = TrainerThread::spawn(profile, job_cap, cfg.seed, cfg.trainer.clone())?;
+        Ok(Executive {
+            profile: profile.clone(),
+            mode: cfg.mode,
+            adopt_delay: sched.adopt_delay_cycles,
+            spare_sets: vec![Box::new(WindowSet::new(wl, job_cap))],
+            spare_weights: Some(Box::new(VaeParams::init(shape, cfg.seed))),
+            trainer,
+            ready: None,
+            restored_ready: None,
+            input: VecDeque::with_capacity(cfg.input_capacity),
+            outputs: VecDeque::with_capacity(cfg.output_capacity),
+            encoder: VaeEncoder::new(shape),
+            row: vec![0.0; s],
+            window: vec![0.0; wl],
+            normed: vec![0.0; wl],
+            mu: vec![0.0; shape.latent],
+            st,
+        })
+    }
+
+    pub fn profile(&self) -> &Profile {
+        &self.profile
+    }
+
+    pub fn counters(&self) -> Counters {
+        self.st.counters
+    }
+
+    /// The sync stage's drops by reason.
+    pub fn sync_drops(&self) -> cotrate_core::sync::DropCounters {
+        self.st.sync.drops()
+    }
+
+    pub fn cycle_index(&self) -> u64 {
+        self.st.cycle
+    }
+
+    /// Base period of the grid, seconds.
+    pub fn period(&self) -> f64 {
+        1.0 / self.profile.window.base_rate_hz
+    }
+
+    /// Largest input time seen (checkpoint resume skips input up to it).
+    pub fn input_horizon(&self) -> f64 {
+        self.st.input_horizon
+    }
+
+    /// Run every cycle whose time is before `t` (input time drives the executive: call this
+    /// before pushing samples stamped `t`). The first call starts the clock at `t`.
+    pub fn advance_to(&mut self, t: f64) -> Result<(), RuntimeError> {
+        let start = *self.st.t_start.get_or_insert(t);
+        let period = self.period();
+        loop {
+            let next = start + self.st.cycle as f64 * period;
+            if next >= t {
+                return Ok(());
+            }
+            self.cycle(next)?;
+        }
+    }
+
+    /// One more cycle at the end of the input, so queued samples are processed.
+    pub fn finish(&mut self) -> Result<(), RuntimeError> {
+        let start = self.st.t_start.unwrap_or(0.0);
+        self.cycle(start + self.st.cycle as f64 * self.period())
+    }
+
+    /// Running output digest (hex), counters folded in.
+    pub fn digest_hex(&self) -> String {
+        let mut d = self.st.digest;
+        let c = self.st.counters;
+        for x in [c.windows_scored, c.train_steps, c.weight_adoptions, c.sync_dropped] {
+            d.u64(x);
+        }
+        d.hex()
+    }
+
+    /// Queue one input sample; a full queue drops it (counted).
+    pub fn push_sample(&mut self, s: Sample) -> bool {
+        self.st.counters.samples_in += 1;
+        if s.t > self.st.input_horizon {
+            self.st.input_horizon = s.t;
+        }
+        if self.input.len() == self.input.capacity() {
+            self.st.counters.input_queue_dropped += 1;
+            return false;
+        }
+        self.input.push_back(s);
+        true
+    }
+
+    /// Hand every published `(t, score)` to `f`, oldest first.
+    pub fn drain_outputs(&mut self, mut f: impl FnMut(f64, f32)) {
+        while let Some((t, s)) = self.outputs.pop_front() {
+            f(t, s);
+        }
+    }
+
+    /// Run one cycle at time `now` (s). Allocation-free after warm-up.
+    pub fn cycle(&mut self, now: f64) -> Result<(), RuntimeError> {
+        // Input: drain the bounded queue into the sync stage.
+        while let Some(s) = self.input.pop_front() {
+            if self.st.sync.push(s.channel as usize, s.t, s.value).is_err() {
+                self.st.counters.sync_dropped += 1;
+            }
+        }
+        // Proprio rate group: every grid row that became available.
+        while let Some(meta) = self.st.sync.pop_row(&mut self.row) {
+            self.proprio_row(meta.t, meta.valid);
+        }
+        // Learning rate group: adoption at the cycle boundary, then the schedule.
+        self.adopt_due()?;
+        self.schedule(now)?;
+        self.st.cycle += 1;
+        self.st.counters.cycles += 1;
+        Ok(())
+    }
+
+    fn proprio_row(&mut self, t: f64, valid: bool) {
+        let st = &mut self.st;
+        st.counters.rows += 1;
+        let t0 = *st.t0.get_or_insert(t);
+        if valid && st.stage == Stage::Collecting {
+            st.norm.update(&self.row);
+        }
+        st.ring.push_row(&self.row, t, valid);
+        if !valid {
+            // A gap: windows before and after it are different segments for VICReg.
+            st.segment = st.segment.wrapping_add(1);
+        }
+        st.rows_since_window += 1;
+        if !st.ring.is_full() || st.rows_since_window < self.profile.window.stride {
+            return;
+        }
+        st.rows_since_window = 0;
+        st.counters.windows += 1;
+        if !st.ring.window_valid() {
+            st.counters.windows_invalid += 1;
+            return;
+        }
+        st.ring.copy_window(&mut self.window);
+        let rel = t - t0;
+        let sched = &self.profile.schedule;
+        let meta = WindowMeta {
+            t_end: t,
+            segment: st.segment,
+            reference: rel >= sched.reference_start_s && rel <= sched.reference_end_s,
+        };
+        if st.collecting.push(&self.window, meta).is_err() {
+            st.counters.job_windows_dropped += 1;
+        }
+        if st.scoring {
+            normalize_window(&st.norm, self.row.len(), &self.window, &mut self.normed);
+            if self.encoder.encode(&st.weights, &self.normed, &mut self.mu).is_err() {
+                // Shapes are fixed at `new`; an error here means corrupted state: count it.
+                st.counters.windows_invalid += 1;
+                return;
+            }
+            let raw = cosine_score(&st.reference, &self.mu);
+            let score = st.tmin.push(t, raw);
+            st.counters.windows_scored += 1;
+            st.digest.f64(t);
+            st.digest.f32(score);
+            if self.outputs.len() == self.outputs.capacity() {
+                self.outputs.pop_front();
+                st.counters.outputs_overrun += 1;
+            }
+            self.outputs.push_back((t, score));
+        }
+    }
+
+    fn schedule(&mut self, now: f64) -> Result<(), RuntimeError> {
+        let Some(t0) = self.st.t0 else { return Ok(()) };
+        let rel = now - t0;
+        let (base_train_s, online_period_s) =
+            (self.profile.schedule.base_train_s, self.profile.schedule.online_period_s);
+        match self.st.stage {
+            Stage::Collecting if rel >= base_train_s && self.st.collecting.len() >= 2 => {
+                self.st.norm.freeze();
+                self.submit(Phase::Base)?;
+                self.st.stage = Stage::Online;
+                self.st.next_online_t = rel + online_period_s;
+            }
+            Stage::Online if rel >= self.st.next_online_t && self.st.collecting.len() >= 2 => {
+                if self.st.in_flight.is_none() && self.ready.is_none() {
+                    self.submit(Phase::Online)?;
+                    self.st.next_online_t = rel + online_period_s;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn submit(&mut self, phase: Phase) -> Result<(), RuntimeError> {
+        let (Some(mut fresh), Some(out)) = (self.spare_sets.pop(), self.spare_weights.take())
+        else {
+            return Ok(()); // live mode with a late trainer: keep collecting
+        };
+        // Swap contents, not boxes: the filled set travels in the recycled box.
+        fresh.clear();
+        std::mem::swap(&mut self.st.collecting, &mut *fresh);
+        let norm = (phase == Phase::Base).then(|| Box::new(self.st.norm.clone()));
+        let id = self.st.next_job_id;
+        self.st.next_job_id += 1;
+        self.trainer.submit(TrainJob {
+            id,
+            cycle: self.st.cycle,
+            phase,
+            set: fresh,
+            norm,
+            out,
+        })?;
+        self.st.in_flight = Some(InFlight { id, due: self.st.cycle + self.adopt_delay });
+        self.st.counters.train_jobs += 1;
+        Ok(())
+    }
+
+    fn adopt_due(&mut self) -> Result<(), RuntimeError> {
+        let Some(job) = self.st.in_flight else { return Ok(()) };
+        if let Some(r) = self.restored_ready.take() {
+            if self.st.cycle >= r.due {
+                self.adopt_params(r.params, r.reference.as_deref(), r.steps);
+                self.st.in_flight = None;
+            } else {
+                self.restored_ready = Some(r);
+            }
+            return Ok(());
+        }
+        if self.ready.is_none() {
+            self.ready = match self.mode {
+                Mode::Deterministic if self.st.cycle >= job.due => {
+                    Some(self.trainer.wait_result(job.id)?)
+                }
+                Mode::Deterministic => None,
+                Mode::Live => self.trainer.try_result(),
+            };
+        }
+        let due = match self.mode {
+            Mode::Deterministic => self.st.cycle >= job.due,
+            Mode::Live => true,
+        };
+        if due {
+            if let Some(r) = self.ready.take() {
+                self.adopt(r);
+                self.st.in_flight = None;
+            }
+        }
+        Ok(())
+    }
+
+    /// Swap the back buffer in at the cycle boundary and recycle every box.
+    fn adopt(&mut self, mut r: TrainResult) {
+        std::mem::swap(&mut self.st.weights, &mut *r.params);
+        self.spare_weights = Some(r.params);
+        self.spare_sets.push(r.set);
+        if let Some(reference) = &r.reference {
+            self.st.reference.copy_from_slice(reference);
+            self.st.scoring = true;
+        }
+        self.st.counters.train_steps += r.report.steps;
+        self.st.counters.weight_adoptions += 1;
+    }
+
+    fn adopt_params(&mut self, params: VaeParams, reference: Option<&[f32]>, steps: u64) {
+        self.st.weights = params;
+        if let Some(reference) = reference {
+            self.st.reference.copy_from_slice(reference);
+            self.st.scoring = true;
+        }
+        self.st.counters.train_steps += steps;
+        self.st.counters.weight_adoptions += 1;
+    }
+
+    /// Wait for the trainer to finish everything and capture all state (checkpoint). The
+    /// run may go on afterwards exactly as if no snapshot had been taken.
+    pub fn snapshot(&mut self) -> Result<Snapshot, RuntimeError> {
+        if let (Some(job), None, None) = (self.st.in_flight, &self.ready, &self.restored_ready) {
+            self.ready = Some(self.trainer.wait_result(job.id)?);
+        }
+        let ready = match (&self.ready, &self.restored_ready, self.st.in_flight) {
+            (Some(r), _, Some(job)) => Some(ReadyResult {
+                id: r.id,
+                due: job.due,
+                params: (*r.params).clone(),
+                reference: r.reference.clone(),
+                steps: r.report.steps,
+            }),
+            (None, Some(r), _) => Some(r.clone()),
+            _ => None,
+        };
+        Ok(Snapshot {
+            profile_name: self.profile.name.clone(),
+            exec: self.st.clone(),
+            ready,
+            input: self.input.iter().copied().collect(),
+            learner: *self.trainer.snapshot()?,
+        })
+    }
+
+    /// Resume from a snapshot taken by [`Executive::snapshot`] with the same profile.
+    pub fn restore(&mut self, snap: Snapshot) -> Result<(), RuntimeError> {
+        self.st = snap.exec;
+        self.ready = None;
+        self.restored_ready = snap.ready;
+        self.input.clear();
+        self.input.extend(snap.input);
+        self.trainer.restore(Box::new(snap.learner))?;
+        Ok(())
+    }
+}

@@ -1,0 +1,118 @@
+//! PNG pictures of results people look at: score distributions per terrain (score-eval) and
+//! score time series (run). Drawn with plotters' bitmap backend.
+
+use std::path::Path;
+
+use plotters::prelude::*;
+
+use crate::RuntimeError;
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+];
+
+fn plot_err(path: &Path, e: impl std::fmt::Display) -> RuntimeError {
+    RuntimeError::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) }
+}
+
+/// Normalised 50-bin histograms on [0, 1] of each terrain's scores, overlaid, with the
+/// terrain mean as a vertical line.
+pub fn score_distributions(
+    path: &Path,
+    title: &str,
+    series: &[(String, Vec<f32>)],
+) -> Result<(), RuntimeError> {
+    const BINS: usize = 50;
+    let hists: Vec<Vec<f64>> = series
+        .iter()
+        .map(|(_, v)| {
+            let mut h = vec![0.0; BINS];
+            for &x in v {
+                let b = ((x.clamp(0.0, 1.0) * BINS as f32) as usize).min(BINS - 1);
+                h[b] += 1.0;
+            }
+            let n = v.len().max(1) as f64;
+            h.iter().map(|c| c / n).collect()
+        })
+        .collect();
+    let ymax = hists.iter().flatten().cloned().fold(0.05, f64::max) * 1.1;
+    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 24))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0f64..1.0, 0.0..ymax)
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("traversability score")
+        .y_desc("fraction of windows")
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    for (k, ((name, v), h)) in series.iter().zip(&hists).enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        let pts: Vec<(f64, f64)> = h
+            .iter()
+            .enumerate()
+            .flat_map(|(b, &y)| {
+                let x0 = b as f64 / BINS as f64;
+                [(x0, y), (x0 + 1.0 / BINS as f64, y)]
+            })
+            .collect();
+        let mean = v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64;
+        chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(|e| plot_err(path, e))?
+            .label(format!("{name} (mean {mean:.2}, n {})", v.len()))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
+        chart
+            .draw_series(LineSeries::new([(mean, 0.0), (mean, ymax)], color.mix(0.5)))
+            .map_err(|e| plot_err(path, e))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    root.present().map_err(|e| plot_err(path, e))?;
+    Ok(())
+}
+
+/// Score over time of one replay.
+pub fn score_timeline(path: &Path, title: &str, scores: &[[f64; 2]]) -> Result<(), RuntimeError> {
+    let root = BitMapBackend::new(path, (1000, 400)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let (t0, t1) = match (scores.first(), scores.last()) {
+        (Some(a), Some(b)) if b[0] > a[0] => (a[0], b[0]),
+        (Some(a), _) => (a[0], a[0] + 1.0),
+        _ => (0.0, 1.0),
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(t0..t1, 0.0f64..1.0)
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .configure_mesh()
+        .x_desc("log time [s]")
+        .y_desc("score")
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    chart
+        .draw_series(LineSeries::new(scores.iter().map(|p| (p[0], p[1])), PALETTE[0].stroke_width(2)))
+        .map_err(|e| plot_err(path, e))?;
+    root.present().map_err(|e| plot_err(path, e))?;
+    Ok(())
+}

@@ -1,0 +1,420 @@
+//! The paper's score-quality protocol on labelled runs (paper, "Experimental Settings" and
+//! the supplementary "score creation" study): base-train the score VAE on the runs of the
+//! first N terrains (13 epochs), learn every further terrain online (1 epoch) in order, score
+//! every run after every step, and report pairwise overlap, average range, stability and the
+//! Pearson correlation with (minus) terrain effort. Baseline sources (vibration, traction,
+//! raw torque) are scored through the same windows and trailing minimum.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use cotrate_adapters::csv_runs::LabelledRun;
+use cotrate_core::baselines::{TorqueSource, TractionSource, VibrationSource};
+use cotrate_core::learner::{Phase, VaeLearner};
+use cotrate_core::metrics;
+use cotrate_core::normalize::RunningNorm;
+use cotrate_core::profile::Profile;
+use cotrate_core::score::{cosine_score, CostCalibration, TrailingMin};
+use cotrate_core::source::ScoreSource;
+use cotrate_core::sync::sync_streams;
+use cotrate_core::window::WindowRing;
+use cotrate_core::window_set::{WindowMeta, WindowSet};
+
+use crate::RuntimeError;
+
+/// Which score source to evaluate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SourceKind {
+    Vae,
+    Vibration,
+    Torque,
+    Traction,
+}
+
+impl SourceKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SourceKind::Vae => "vae",
+            SourceKind::Vibration => "vibration",
+            SourceKind::Torque => "torque",
+            SourceKind::Traction => "traction",
+        }
+    }
+}
+
+/// Protocol settings.
+#[derive(Debug, Clone)]
+pub struct EvalConfig {
+    pub order: Vec<String>,
+    pub base: usize,
+    pub reference: String,
+    pub source: SourceKind,
+    pub seed: u64,
+}
+
+/// Per-terrain summary in the JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct TerrainSummary {
+    pub mean: f64,
+    pub std: f64,
+    pub n: usize,
+    pub effort: f64,
+}
+
+/// The `score-eval` JSON (exact keys: other tools read them).
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    pub source: String,
+    pub terrains: BTreeMap<String, TerrainSummary>,
+    pub pairwise_overlap: f64,
+    pub average_range: f64,
+    pub stability: f64,
+    pub pearson_effort: f64,
+    pub steps: Vec<BTreeMap<String, f64>>,
+    /// Final-step scores per terrain (for the plot; not part of the JSON).
+    #[serde(skip)]
+    pub final_scores: BTreeMap<String, Vec<f32>>,
+}
+
+/// One run turned into synchronised rows and windows.
+pub struct PreparedRun {
+    pub terrain: String,
+    pub run: String,
+    pub rows: Vec<f32>,
+    pub times: Vec<f64>,
+    pub valid: Vec<bool>,
+    pub windows: WindowSet,
+    /// Mean |torque channel| over the run's raw samples, and their count.
+    pub effort_sum: f64,
+    pub effort_n: usize,
+}
+
+/// Synchronise a labelled run and cut it into windows (segment = run index).
+pub fn prepare_run(profile: &Profile, run: &LabelledRun, segment: u32) -> Result<PreparedRun, RuntimeError> {
+    let synced = sync_streams(profile, &run.streams)?;
+    let (rows, times, valid) = (synced.rows, synced.times, synced.valid);
+    let s = profile.s();
+    let w = profile.w();
+    let stride = profile.window.stride;
+    let n_rows = times.len();
+    let cap = if n_rows >= w { (n_rows - w) / stride + 1 } else { 0 };
+    let mut windows = WindowSet::new(w * s, cap.max(1));
+    let mut ring = WindowRing::new(w, s);
+    let mut buf = vec![0.0f32; w * s];
+    let mut since = 0usize;
+    for i in 0..n_rows {
+        ring.push_row(&rows[i * s..(i + 1) * s], times[i], valid[i]);
+        since += 1;
+        if ring.is_full() && since >= stride {
+            since = 0;
+            if ring.window_valid() {
+                ring.copy_window(&mut buf);
+                let meta = WindowMeta { t_end: times[i], segment, reference: false };
+                // Capacity was computed from the row count: a push cannot fail here.
+                let _ = windows.push(&buf, meta);
+            }
+        }
+    }
+    let mut effort_sum = 0.0;
+    let mut effort_n = 0usize;
+    let torque: Vec<usize> = profile
+        .sources
+        .torque_channels
+        .iter()
+        .map(|c| profile.channel_index(c))
+        .collect::<Result<_, _>>()?;
+    if let Some(&first) = torque.first() {
+        // Per raw sample of the first torque channel, mean |value| over the torque channels
+        // sampled together (BorealTC: (|curL| + |curR|) / 2 on the same `pro` rows).
+        for k in 0..run.streams[first].len() {
+            let mut acc = 0.0;
+            let mut m = 0;
+            for &c in &torque {
+                if let Some(&(_, v)) = run.streams[c].get(k) {
+                    acc += (v as f64).abs();
+                    m += 1;
+                }
+            }
+            if m > 0 {
+                effort_sum += acc / m as f64;
+                effort_n += 1;
+            }
+        }
+    }
+    Ok(PreparedRun {
+        terrain: run.terrain.clone(),
+        run: run.run.clone(),
+        rows,
+        times,
+        valid,
+        windows,
+        effort_sum,
+        effort_n,
+    })
+}
+
+/// Scores of every run (one `Vec<f32>` per run, trailing minimum applied).
+type RunScores = Vec<Vec<f32>>;
+
+/// Run the protocol. `progress(done, total)` is called after every training step.
+pub fn evaluate(
+    profile: &Profile,
+    runs: &[PreparedRun],
+    cfg: &EvalConfig,
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<EvalReport, RuntimeError> {
+    let missing: Vec<&String> =
+        cfg.order.iter().filter(|t| !runs.iter().any(|r| &r.terrain == *t)).collect();
+    if let Some(t) = missing.first() {
+        return Err(RuntimeError::Eval { reason: format!("terrain `{t}` has no runs") });
+    }
+    if !cfg.order.contains(&cfg.reference) {
+        return Err(RuntimeError::Eval {
+            reason: format!("reference terrain `{}` is not in --order", cfg.reference),
+        });
+    }
+    if cfg.base == 0 || cfg.base > cfg.order.len() {
+        return Err(RuntimeError::Eval {
+            reason: format!("--base {} must be in 1..={}", cfg.base, cfg.order.len()),
+        });
+    }
+    let in_order: Vec<usize> =
+        (0..runs.len()).filter(|&i| cfg.order.contains(&runs[i].terrain)).collect();
+    let mut steps_scores: Vec<RunScores> = Vec::new();
+    match cfg.source {
+        SourceKind::Vae => vae_protocol(profile, runs, &in_order, cfg, progress, &mut steps_scores)?,
+        other => {
+            let scores = baseline_scores(profile, runs, &in_order, cfg, other)?;
+            // Baselines do not learn: every continual step sees the same scores.
+            for _ in 0..=(cfg.order.len() - cfg.base) {
+                steps_scores.push(scores.clone());
+            }
+        }
+    }
+    Ok(summarise(runs, &in_order, cfg, &steps_scores))
+}
+
+fn vae_protocol(
+    profile: &Profile,
+    runs: &[PreparedRun],
+    in_order: &[usize],
+    cfg: &EvalConfig,
+    progress: &mut dyn FnMut(u64, u64),
+    steps_scores: &mut Vec<RunScores>,
+) -> Result<(), RuntimeError> {
+    let s = profile.s();
+    let wl = profile.w() * s;
+    let terrain_set = |terrains: &[String]| -> WindowSet {
+        let sel: Vec<&PreparedRun> =
+            in_order.iter().map(|&i| &runs[i]).filter(|r| terrains.contains(&r.terrain)).collect();
+        let n: usize = sel.iter().map(|r| r.windows.len()).sum();
+        let mut set = WindowSet::new(wl, n.max(1));
+        for r in sel {
+            for k in 0..r.windows.len() {
+                let _ = set.push(r.windows.window(k), r.windows.meta(k));
+            }
+        }
+        set
+    };
+    let base_terrains = &cfg.order[..cfg.base];
+    let base_set = terrain_set(base_terrains);
+    let max_job = in_order.iter().map(|&i| runs[i].windows.len()).sum::<usize>().max(1);
+    let mut learner = VaeLearner::new(profile, max_job, cfg.seed)?;
+    // Channel statistics from the base terrains' rows, frozen after base training.
+    let mut norm = RunningNorm::new(s);
+    for &i in in_order {
+        let r = &runs[i];
+        if base_terrains.contains(&r.terrain) {
+            for (k, row) in r.rows.chunks_exact(s).enumerate() {
+                if r.valid[k] {
+                    norm.update(row);
+                }
+            }
+        }
+    }
+    norm.freeze();
+    learner.set_norm(&norm);
+
+    let batch = profile.vae.batch as u64;
+    let steps_of = |n: usize, epochs: usize| epochs as u64 * (n as u64).div_ceil(batch);
+    let mut total = steps_of(base_set.len(), profile.vae.base_epochs);
+    for t in &cfg.order[cfg.base..] {
+        let n: usize = in_order.iter().filter(|&&i| &runs[i].terrain == t).map(|&i| runs[i].windows.len()).sum();
+        total += steps_of(n, profile.vae.online_epochs);
+    }
+    let mut done = 0u64;
+    let report = learner.learn(&base_set, Phase::Base)?;
+    done += report.steps;
+    progress(done, total);
+    drop(base_set);
+    set_reference(&mut learner, runs, in_order, &cfg.reference)?;
+    steps_scores.push(score_all(profile, &mut learner, runs, in_order)?);
+    for t in &cfg.order[cfg.base..] {
+        let set = terrain_set(std::slice::from_ref(t));
+        let report = learner.learn(&set, Phase::Online)?;
+        done += report.steps;
+        progress(done, total);
+        steps_scores.push(score_all(profile, &mut learner, runs, in_order)?);
+    }
+    Ok(())
+}
+
+fn set_reference(
+    learner: &mut VaeLearner,
+    runs: &[PreparedRun],
+    in_order: &[usize],
+    reference: &str,
+) -> Result<(), RuntimeError> {
+    let windows: Vec<&[f32]> = in_order
+        .iter()
+        .map(|&i| &runs[i])
+        .filter(|r| r.terrain == reference)
+        .flat_map(|r| (0..r.windows.len()).map(move |k| r.windows.window(k)))
+        .collect();
+    learner.set_reference_from(&windows)?;
+    Ok(())
+}
+
+fn score_all(
+    profile: &Profile,
+    learner: &mut VaeLearner,
+    runs: &[PreparedRun],
+    in_order: &[usize],
+) -> Result<RunScores, RuntimeError> {
+    let latent = learner.shape().latent;
+    let reference = learner.reference().map(|r| r.to_vec()).unwrap_or_else(|| vec![1.0; latent]);
+    let mut mu = vec![0.0; latent];
+    let mut out = Vec::with_capacity(in_order.len());
+    for &i in in_order {
+        let r = &runs[i];
+        let mut tmin = trailing(profile, r.windows.len())?;
+        let mut scores = Vec::with_capacity(r.windows.len());
+        for k in 0..r.windows.len() {
+            learner.encode(r.windows.window(k), &mut mu)?;
+            scores.push(tmin.push(r.windows.meta(k).t_end, cosine_score(&reference, &mu)));
+        }
+        out.push(scores);
+    }
+    Ok(out)
+}
+
+fn trailing(profile: &Profile, n: usize) -> Result<TrailingMin, RuntimeError> {
+    let per_s = profile.window.base_rate_hz / profile.window.stride as f64;
+    let cap = ((profile.trailing_min_s * per_s).ceil() as usize + 4).min(n.max(1) + 4);
+    Ok(TrailingMin::new(profile.trailing_min_s, cap)?)
+}
+
+fn baseline_scores(
+    profile: &Profile,
+    runs: &[PreparedRun],
+    in_order: &[usize],
+    cfg: &EvalConfig,
+    kind: SourceKind,
+) -> Result<RunScores, RuntimeError> {
+    let mut source: Box<dyn ScoreSource> = match kind {
+        SourceKind::Vibration => Box::new(VibrationSource::new(profile)?),
+        SourceKind::Torque => Box::new(TorqueSource::new(profile)?),
+        SourceKind::Traction => Box::new(TractionSource::new(profile)?),
+        SourceKind::Vae => unreachable!("handled by vae_protocol"),
+    };
+    let s = profile.s();
+    // Costs with their times, per run.
+    let costs: Vec<Vec<(f64, f32)>> = in_order
+        .iter()
+        .map(|&i| {
+            let r = &runs[i];
+            source.reset();
+            let mut out = Vec::new();
+            for (k, row) in r.rows.chunks_exact(s).enumerate() {
+                if !r.valid[k] {
+                    source.reset();
+                    continue;
+                }
+                if let Some(c) = source.push_row(r.times[k], row) {
+                    out.push((r.times[k], c));
+                }
+            }
+            out
+        })
+        .collect();
+    let reference: Vec<f32> = in_order
+        .iter()
+        .zip(&costs)
+        .filter(|(&i, _)| runs[i].terrain == cfg.reference)
+        .flat_map(|(_, c)| c.iter().map(|&(_, v)| v))
+        .collect();
+    let calib = CostCalibration::fit(&reference)?;
+    costs
+        .iter()
+        .map(|c| {
+            let mut tmin = trailing(profile, c.len())?;
+            Ok(c.iter().map(|&(t, v)| tmin.push(t, calib.score(v))).collect())
+        })
+        .collect()
+}
+
+fn summarise(runs: &[PreparedRun], in_order: &[usize], cfg: &EvalConfig, steps: &[RunScores]) -> EvalReport {
+    let terrain_scores = |step: &RunScores, t: &str| -> Vec<f32> {
+        in_order
+            .iter()
+            .zip(step)
+            .filter(|(&i, _)| runs[i].terrain == t)
+            .flat_map(|(_, s)| s.iter().copied())
+            .collect()
+    };
+    let final_step = steps.last().expect("at least the base step");
+    let mut terrains = BTreeMap::new();
+    let mut means = Vec::new();
+    let mut efforts = Vec::new();
+    let mut finals = Vec::new();
+    for t in &cfg.order {
+        let sc = terrain_scores(final_step, t);
+        let (mean, std) = metrics::mean_std(&sc);
+        let (mean, std) = (f64::from(mean), f64::from(std));
+        let (sum, n): (f64, usize) = in_order
+            .iter()
+            .filter(|&&i| &runs[i].terrain == t)
+            .fold((0.0, 0), |(s, n), &i| (s + runs[i].effort_sum, n + runs[i].effort_n));
+        let effort = if n > 0 { sum / n as f64 } else { f64::NAN };
+        terrains.insert(t.clone(), TerrainSummary { mean, std, n: sc.len(), effort });
+        means.push(mean as f32);
+        efforts.push(-effort as f32);
+        finals.push(sc);
+    }
+    let refs: Vec<&[f32]> = finals.iter().map(|v| v.as_slice()).collect();
+    let final_scores = cfg.order.iter().cloned().zip(finals.iter().cloned()).collect();
+    let pairwise_overlap = f64::from(metrics::pairwise_overlap(&refs));
+    let per_run: Vec<&[f32]> = final_step.iter().filter(|s| !s.is_empty()).map(|s| s.as_slice()).collect();
+    let average_range = f64::from(metrics::average_range(&per_run));
+    // First = the step right after the terrain was learned (base terrains: step 0).
+    let mut first = Vec::new();
+    let mut last = Vec::new();
+    for (k, t) in cfg.order.iter().enumerate() {
+        let learned_at = if k < cfg.base { 0 } else { (k + 1 - cfg.base).min(steps.len() - 1) };
+        first.push(metrics::mean_std(&terrain_scores(&steps[learned_at], t)));
+        last.push(metrics::mean_std(&terrain_scores(final_step, t)));
+    }
+    let stability = f64::from(metrics::stability(&first, &last));
+    let pearson_effort = f64::from(metrics::pearson(&means, &efforts));
+    let steps_json = steps
+        .iter()
+        .map(|step| {
+            cfg.order
+                .iter()
+                .map(|t| (t.clone(), f64::from(metrics::mean_std(&terrain_scores(step, t)).0)))
+                .collect()
+        })
+        .collect();
+    EvalReport {
+        source: cfg.source.name().to_string(),
+        terrains,
+        pairwise_overlap,
+        average_range,
+        stability,
+        pearson_effort,
+        steps: steps_json,
+        final_scores,
+    }
+}

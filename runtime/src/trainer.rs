@@ -1,0 +1,214 @@
+//! The score-VAE trainer on its own lower-priority thread (DESIGN "The realtime shape":
+//! gradient updates on a lower-priority thread; new weights come back through a double buffer
+//! swapped at a cycle boundary).
+//!
+//! The executive sends [`TrainJob`]s over a bounded crossbeam channel and gets
+//! [`TrainResult`]s back. Every box that crosses the channels is recycled: the job's window
+//! set and the weight buffer travel back and forth, so after warm-up no side allocates for a
+//! hand-over. The thread is niced (Linux `setpriority`) so the executive wins the CPU.
+
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use crossbeam_channel::{bounded, Receiver, Sender};
+
+use cotrate_core::learner::{JobReport, LearnerState, Phase, VaeLearner};
+use cotrate_core::normalize::RunningNorm;
+use cotrate_core::profile::Profile;
+use cotrate_core::vae::VaeParams;
+use cotrate_core::window_set::WindowSet;
+
+use crate::RuntimeError;
+
+/// One training job, tagged with the cycle that submitted it.
+pub struct TrainJob {
+    pub id: u64,
+    pub cycle: u64,
+    pub phase: Phase,
+    pub set: Box<WindowSet>,
+    /// Frozen normalisation to adopt before learning (sent with the base job).
+    pub norm: Option<Box<RunningNorm>>,
+    /// An empty weight buffer for the result (recycled from the previous hand-over).
+    pub out: Box<VaeParams>,
+}
+
+/// The result of a job: new weights (the back buffer) and the job's window set to recycle.
+pub struct TrainResult {
+    pub id: u64,
+    pub cycle: u64,
+    pub params: Box<VaeParams>,
+    pub reference: Option<Vec<f32>>,
+    pub set: Box<WindowSet>,
+    pub norm: Option<Box<RunningNorm>>,
+    pub report: JobReport,
+}
+
+enum Command {
+    Train(TrainJob),
+    Snapshot,
+    Restore(Box<LearnerState>),
+}
+
+enum Reply {
+    Trained(TrainResult),
+    Snapshot(Box<LearnerState>),
+}
+
+/// Knobs for tests: an artificial delay makes the trainer late on purpose.
+#[derive(Debug, Clone, Default)]
+pub struct TrainerOptions {
+    pub artificial_delay: Duration,
+}
+
+/// Handle to the trainer thread.
+pub struct TrainerThread {
+    tx: Sender<Command>,
+    rx: Receiver<Reply>,
+    handle: Option<JoinHandle<()>>,
+    /// Training results that arrived while waiting for a snapshot or another job.
+    parked: Vec<TrainResult>,
+}
+
+impl TrainerThread {
+    /// Spawn the thread with a learner built for `profile`.
+    pub fn spawn(
+        profile: &Profile,
+        max_job_windows: usize,
+        seed: u64,
+        opts: TrainerOptions,
+    ) -> Result<Self, RuntimeError> {
+        let (tx, crx) = bounded::<Command>(4);
+        let (ctx, rx) = bounded::<Reply>(4);
+        let mut learner = VaeLearner::new(profile, max_job_windows, seed)?;
+        let handle = std::thread::Builder::new()
+            .name("cotrate-trainer".into())
+            .spawn(move || {
+                lower_priority();
+                trainer_loop(&mut learner, crx, ctx, opts);
+            })
+            .map_err(|e| RuntimeError::Io { path: "<thread>".into(), source: e })?;
+        Ok(TrainerThread { tx, rx, handle: Some(handle), parked: Vec::with_capacity(8) })
+    }
+
+    /// Submit a job; fails only if the thread is gone. The channel is bounded: the caller
+    /// keeps at most a few jobs in flight (the executive never has more than two).
+    pub fn submit(&self, job: TrainJob) -> Result<(), RuntimeError> {
+        self.tx
+            .send(Command::Train(job))
+            .map_err(|_| RuntimeError::TrainerGone { what: "submit" })
+    }
+
+    /// A finished result, if one is ready (live mode: never blocks).
+    pub fn try_result(&mut self) -> Option<TrainResult> {
+        if let Some(r) = self.parked.pop() {
+            return Some(r);
+        }
+        match self.rx.try_recv() {
+            Ok(Reply::Trained(r)) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// Block until the result of job `id` arrives (deterministic mode).
+    pub fn wait_result(&mut self, id: u64) -> Result<TrainResult, RuntimeError> {
+        if let Some(pos) = self.parked.iter().position(|r| r.id == id) {
+            return Ok(self.parked.swap_remove(pos));
+        }
+        loop {
+            match self.rx.recv() {
+                Ok(Reply::Trained(r)) if r.id == id => return Ok(r),
+                Ok(Reply::Trained(r)) => self.parked.push(r),
+                Ok(Reply::Snapshot(_)) => {}
+                Err(_) => return Err(RuntimeError::TrainerGone { what: "wait_result" }),
+            }
+        }
+    }
+
+    /// The learner's full state after every submitted job has finished.
+    pub fn snapshot(&mut self) -> Result<Box<LearnerState>, RuntimeError> {
+        self.tx
+            .send(Command::Snapshot)
+            .map_err(|_| RuntimeError::TrainerGone { what: "snapshot" })?;
+        loop {
+            match self.rx.recv() {
+                Ok(Reply::Snapshot(s)) => return Ok(s),
+                Ok(Reply::Trained(r)) => self.parked.push(r),
+                Err(_) => return Err(RuntimeError::TrainerGone { what: "snapshot" }),
+            }
+        }
+    }
+
+    /// Replace the learner's state (checkpoint resume).
+    pub fn restore(&self, state: Box<LearnerState>) -> Result<(), RuntimeError> {
+        self.tx
+            .send(Command::Restore(state))
+            .map_err(|_| RuntimeError::TrainerGone { what: "restore" })
+    }
+}
+
+impl Drop for TrainerThread {
+    fn drop(&mut self) {
+        // Closing the command channel ends the loop.
+        let (dead, _) = bounded(0);
+        self.tx = dead;
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+fn trainer_loop(
+    learner: &mut VaeLearner,
+    rx: Receiver<Command>,
+    tx: Sender<Reply>,
+    opts: TrainerOptions,
+) {
+    while let Ok(cmd) = rx.recv() {
+        let reply = match cmd {
+            Command::Train(mut job) => {
+                if let Some(norm) = &job.norm {
+                    learner.set_norm(norm);
+                }
+                let report = match learner.learn(&job.set, job.phase) {
+                    Ok(r) => r,
+                    // Shapes are fixed at spawn: a failure is a bug; end the thread, the
+                    // executive reports `TrainerGone`.
+                    Err(_) => return,
+                };
+                if job.out.copy_from(learner.params()).is_err() {
+                    return;
+                }
+                if !opts.artificial_delay.is_zero() {
+                    std::thread::sleep(opts.artificial_delay);
+                }
+                Reply::Trained(TrainResult {
+                    id: job.id,
+                    cycle: job.cycle,
+                    params: job.out,
+                    reference: learner.reference().map(|r| r.to_vec()),
+                    set: job.set,
+                    norm: job.norm,
+                    report,
+                })
+            }
+            Command::Snapshot => Reply::Snapshot(Box::new(learner.state().clone())),
+            Command::Restore(state) => {
+                learner.restore(*state);
+                continue;
+            }
+        };
+        if tx.send(reply).is_err() {
+            return;
+        }
+    }
+}
+
+/// Nice the calling thread on Linux so the executive keeps priority; elsewhere a no-op.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority on the calling thread's tid has no memory-safety preconditions.
+    unsafe {
+        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
+        let _ = libc::setpriority(libc::PRIO_PROCESS, tid, 10);
+    }
+}

@@ -1,0 +1,41 @@
+//! Replay determinism: the same log replayed twice — once with the trainer thread slowed on
+//! purpose — gives the same output digest and the same scores, bit for bit.
+
+use std::time::Duration;
+
+use cotrate::executive::ExecutiveConfig;
+use cotrate::replay::{run_log, RunOptions};
+use cotrate::trainer::TrainerOptions;
+use cotrate_adapters::profile::load_profile;
+use cotrate_tests::jackal_log;
+
+#[test]
+fn slow_trainer_same_digest() {
+    let profile = load_profile("jackal").unwrap();
+    let fast = run_log(&profile, &jackal_log(), &RunOptions::default(), &mut |_| {}).unwrap();
+    let slow_opts = RunOptions {
+        exec: ExecutiveConfig {
+            trainer: TrainerOptions { artificial_delay: Duration::from_millis(150) },
+            ..ExecutiveConfig::default()
+        },
+        ..RunOptions::default()
+    };
+    let slow = run_log(&profile, &jackal_log(), &slow_opts, &mut |_| {}).unwrap();
+    assert!(fast.counters.windows_scored > 100, "{:?}", fast.counters);
+    assert!(fast.counters.weight_adoptions >= 2, "{:?}", fast.counters);
+    assert_eq!(fast.counters, slow.counters);
+    assert_eq!(fast.scores, slow.scores);
+    assert_eq!(fast.digest, slow.digest);
+}
+
+#[test]
+fn different_seed_different_digest() {
+    let profile = load_profile("jackal").unwrap();
+    let a = run_log(&profile, &jackal_log(), &RunOptions::default(), &mut |_| {}).unwrap();
+    let opts = RunOptions {
+        exec: ExecutiveConfig { seed: 7, ..ExecutiveConfig::default() },
+        ..RunOptions::default()
+    };
+    let b = run_log(&profile, &jackal_log(), &opts, &mut |_| {}).unwrap();
+    assert_ne!(a.digest, b.digest, "the digest must depend on the learned weights");
+}
