@@ -15,7 +15,8 @@ The exporter is torch.onnx's dynamo exporter, opset 18, with eager attention: th
 TorchScript exporter is numerically off for DINOv3 (relL2 ~3e-3 against PyTorch), the dynamo
 one matches to ~1e-6. Before export the RoPE prefix/patch split is rewritten as static slicing
 on the known prefix count (1 class + R register tokens), which is numerically identical and lets
-tract type one plan with symbolic H and W.
+tract type one plan with symbolic H and W; the RoPE cos/sin tables are expanded to the full
+[B, heads, P, head_dim] so tract multiplies same-shape tensors (its fast path).
 
 Extra outputs:
   --reference-prefix P --reference-size H W  writes P_input.npy (a seeded NCHW input) and
@@ -82,6 +83,11 @@ def static_rope(num_prefix: int):
     def apply_rotary_pos_emb(q, k, cos, sin, **kwargs):
         q_prefix, q_patches = q[..., :num_prefix, :], q[..., num_prefix:, :]
         k_prefix, k_patches = k[..., :num_prefix, :], k[..., num_prefix:, :]
+        # cos/sin are [P, head_dim]; expanded to the full [B, heads, P, head_dim] the
+        # multiplications are same-shape. Broadcast over the heads axis, tract moves that
+        # axis to the middle and falls back to its generic (slow) broadcasting Mul.
+        cos = cos.expand(q_patches.shape)
+        sin = sin.expand(q_patches.shape)
         rot = modeling_dinov3_vit.rotate_half
         q_patches = (q_patches * cos) + (rot(q_patches) * sin)
         k_patches = (k_patches * cos) + (rot(k_patches) * sin)

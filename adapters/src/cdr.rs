@@ -34,9 +34,17 @@ pub const MAX_SEQ_LEN: usize = 1 << 16;
 const PREALLOC: usize = 64;
 
 /// Decode a CDR payload (with its encapsulation header) into `T`; `msg_type` names it in errors.
-pub fn decode<T: DeserializeOwned>(payload: &[u8], msg_type: &'static str) -> Result<T, AdapterError> {
-    cdr::deserialize_from::<_, T, _>(payload, cdr::Bounded(payload.len() as u64))
-        .map_err(|source| AdapterError::CdrDecode { msg_type, len: payload.len(), source })
+pub fn decode<T: DeserializeOwned>(
+    payload: &[u8],
+    msg_type: &'static str,
+) -> Result<T, AdapterError> {
+    cdr::deserialize_from::<_, T, _>(payload, cdr::Bounded(payload.len() as u64)).map_err(
+        |source| AdapterError::CdrDecode {
+            msg_type,
+            len: payload.len(),
+            source,
+        },
+    )
 }
 
 /// Encode `value` as a little-endian CDR payload with its encapsulation header.
@@ -161,7 +169,10 @@ pub mod bounded_string_seq {
 pub mod fixed_array {
     use super::*;
 
-    pub fn serialize<S: Serializer, const N: usize>(a: &[f64; N], ser: S) -> Result<S::Ok, S::Error> {
+    pub fn serialize<S: Serializer, const N: usize>(
+        a: &[f64; N],
+        ser: S,
+    ) -> Result<S::Ok, S::Error> {
         let mut t = ser.serialize_tuple(N)?;
         for x in a {
             t.serialize_element(x)?;
@@ -169,7 +180,9 @@ pub mod fixed_array {
         t.end()
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>, const N: usize>(de: D) -> Result<[f64; N], D::Error> {
+    pub fn deserialize<'de, D: Deserializer<'de>, const N: usize>(
+        de: D,
+    ) -> Result<[f64; N], D::Error> {
         de.deserialize_tuple(N, ArrayVisitor::<N>)
     }
 
@@ -183,7 +196,9 @@ pub mod fixed_array {
         fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; N], A::Error> {
             let mut out = [0.0; N];
             for (i, slot) in out.iter_mut().enumerate() {
-                *slot = seq.next_element()?.ok_or_else(|| A::Error::invalid_length(i, &self))?;
+                *slot = seq
+                    .next_element()?
+                    .ok_or_else(|| A::Error::invalid_length(i, &self))?;
             }
             Ok(out)
         }
@@ -193,7 +208,9 @@ pub mod fixed_array {
 fn check_len<E: serde::de::Error>(hint: Option<usize>) -> Result<usize, E> {
     let len = hint.unwrap_or(0);
     if len > MAX_SEQ_LEN {
-        return Err(E::custom(format!("sequence length {len} exceeds {MAX_SEQ_LEN}")));
+        return Err(E::custom(format!(
+            "sequence length {len} exceeds {MAX_SEQ_LEN}"
+        )));
     }
     Ok(len)
 }

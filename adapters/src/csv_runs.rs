@@ -75,7 +75,9 @@ pub fn read_csv_runs(dir: &Path, profile: &Profile) -> Result<Vec<LabelledRun>, 
     for (terrain, tdir) in terrains {
         let mut ids: BTreeSet<(u64, String)> = BTreeSet::new();
         for file in read_dir(&tdir)? {
-            let Some(name) = file.file_name().and_then(|n| n.to_str()) else { continue };
+            let Some(name) = file.file_name().and_then(|n| n.to_str()) else {
+                continue;
+            };
             for topic in &topics {
                 if let Some(id) = run_id(name, topic) {
                     ids.insert((id.parse().unwrap_or(u64::MAX), id.to_string()));
@@ -97,12 +99,18 @@ pub fn read_csv_runs(dir: &Path, profile: &Profile) -> Result<Vec<LabelledRun>, 
 
 /// `XX` of `<topic>_XX.csv`, if `name` is such a file (XX all digits).
 fn run_id<'a>(name: &'a str, topic: &str) -> Option<&'a str> {
-    let id = name.strip_prefix(topic)?.strip_prefix('_')?.strip_suffix(".csv")?;
+    let id = name
+        .strip_prefix(topic)?
+        .strip_prefix('_')?
+        .strip_suffix(".csv")?;
     (!id.is_empty() && id.bytes().all(|b| b.is_ascii_digit())).then_some(id)
 }
 
 fn read_dir(dir: &Path) -> Result<Vec<PathBuf>, AdapterError> {
-    let io = |source| AdapterError::Io { path: dir.to_path_buf(), source };
+    let io = |source| AdapterError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
     let mut out = Vec::new();
     for e in std::fs::read_dir(dir).map_err(io)? {
         out.push(e.map_err(io)?.path());
@@ -129,42 +137,80 @@ fn read_run(
             .map(|(i, c)| (i, c.name.as_str(), c.field.as_str()))
             .collect();
         let file = std::fs::File::open(&path).map_err(|source| match source.kind() {
-            std::io::ErrorKind::NotFound => {
-                AdapterError::MissingFile { path: path.clone(), channel: wanted[0].1.to_string() }
-            }
-            _ => AdapterError::Io { path: path.clone(), source },
+            std::io::ErrorKind::NotFound => AdapterError::MissingFile {
+                path: path.clone(),
+                channel: wanted[0].1.to_string(),
+            },
+            _ => AdapterError::Io {
+                path: path.clone(),
+                source,
+            },
         })?;
-        let columns: Vec<(&str, &str)> = wanted.iter().map(|&(_, name, field)| (name, field)).collect();
+        let columns: Vec<(&str, &str)> = wanted
+            .iter()
+            .map(|&(_, name, field)| (name, field))
+            .collect();
         let parsed = parse_csv_streams(std::io::BufReader::new(file), &path, &columns)?;
         dropped += parsed.dropped;
         for ((i, _, _), s) in wanted.iter().zip(parsed.streams) {
             streams[*i] = s;
         }
     }
-    Ok(LabelledRun { terrain: terrain.to_string(), run: run.to_string(), path: tdir.to_path_buf(), streams, dropped })
+    Ok(LabelledRun {
+        terrain: terrain.to_string(),
+        run: run.to_string(),
+        path: tdir.to_path_buf(),
+        streams,
+        dropped,
+    })
 }
 
 /// Parse one CSV (header row first) into streams for `columns` = `(channel name, column)`.
 /// `path` names the source in errors. Never panics; bad rows are counted, not fatal.
-pub fn parse_csv_streams<R: Read>(reader: R, path: &Path, columns: &[(&str, &str)]) -> Result<CsvStreams, AdapterError> {
-    let mut rdr = csv::ReaderBuilder::new().has_headers(true).flexible(true).from_reader(reader);
+pub fn parse_csv_streams<R: Read>(
+    reader: R,
+    path: &Path,
+    columns: &[(&str, &str)],
+) -> Result<CsvStreams, AdapterError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .from_reader(reader);
     let header = rdr
         .byte_headers()
-        .map_err(|e| AdapterError::CsvHeader { path: path.to_path_buf(), reason: e.to_string() })?
+        .map_err(|e| AdapterError::CsvHeader {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?
         .clone();
     if header.is_empty() {
-        return Err(AdapterError::CsvHeader { path: path.to_path_buf(), reason: "empty file".into() });
+        return Err(AdapterError::CsvHeader {
+            path: path.to_path_buf(),
+            reason: "empty file".into(),
+        });
     }
     let find = |name: &str, channel: &str| {
-        header.iter().position(|h| h.trim_ascii() == name.as_bytes()).ok_or_else(|| AdapterError::MissingColumn {
-            path: path.to_path_buf(),
-            column: name.to_string(),
-            channel: channel.to_string(),
-        })
+        header
+            .iter()
+            .position(|h| h.trim_ascii() == name.as_bytes())
+            .ok_or_else(|| AdapterError::MissingColumn {
+                path: path.to_path_buf(),
+                column: name.to_string(),
+                channel: channel.to_string(),
+            })
     };
-    let time_col = find(TIME_COLUMN, columns.first().map(|c| c.0).unwrap_or(TIME_COLUMN))?;
-    let cols = columns.iter().map(|(ch, col)| find(col, ch)).collect::<Result<Vec<_>, _>>()?;
-    let mut out = CsvStreams { streams: vec![Vec::new(); columns.len()], dropped: 0 };
+    let time_col = find(
+        TIME_COLUMN,
+        columns.first().map(|c| c.0).unwrap_or(TIME_COLUMN),
+    )?;
+    let cols = columns
+        .iter()
+        .map(|(ch, col)| find(col, ch))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut out = CsvStreams {
+        streams: vec![Vec::new(); columns.len()],
+        dropped: 0,
+    };
     let mut last_t = f64::NEG_INFINITY;
     let mut row = csv::ByteRecord::new();
     let mut values = vec![0f32; cols.len()];

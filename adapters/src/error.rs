@@ -31,18 +31,37 @@ pub enum AdapterError {
     /// A topic the profile needs has no channel in the log.
     #[error("{}: topic `{topic}` is not in the log{}", path.display(),
         damage.as_ref().map(|d| format!(" (file damaged: {d})")).unwrap_or_default())]
-    MissingTopic { path: PathBuf, topic: String, damage: Option<Damage> },
+    MissingTopic {
+        path: PathBuf,
+        topic: String,
+        damage: Option<Damage>,
+    },
     /// A profile topic carries a message type the profile's field paths do not fit.
     #[error("{}: topic `{topic}` has schema `{got}`, the profile's fields need `{expected}`",
         path.display())]
-    WrongSchema { path: PathBuf, topic: String, expected: String, got: String },
+    WrongSchema {
+        path: PathBuf,
+        topic: String,
+        expected: String,
+        got: String,
+    },
     /// A profile topic is not CDR-encoded.
     #[error("{}: topic `{topic}` has message encoding `{got}`, expected `cdr`", path.display())]
-    WrongEncoding { path: PathBuf, topic: String, got: String },
+    WrongEncoding {
+        path: PathBuf,
+        topic: String,
+        got: String,
+    },
     /// A channel's field path fits none of the supported ROS 2 message types.
-    #[error("profile channel `{channel}`: field `{field}` of topic `{topic}` fits no supported \
-        ROS 2 message (Imu, JointState, Odometry, Twist, TwistStamped)")]
-    BadFieldPath { channel: String, topic: String, field: String },
+    #[error(
+        "profile channel `{channel}`: field `{field}` of topic `{topic}` fits no supported \
+        ROS 2 message (Imu, JointState, Odometry, Twist, TwistStamped)"
+    )]
+    BadFieldPath {
+        channel: String,
+        topic: String,
+        field: String,
+    },
     /// The MCAP writer failed.
     #[error("{}: MCAP write failed: {source}", path.display())]
     McapWrite {
@@ -53,7 +72,12 @@ pub enum AdapterError {
     /// A topic id handed to the writer was never returned by `add_topic`, or has another type.
     #[error("{}: writer topic id {id} is {}, cannot write a {wanted}", path.display(),
         registered.unwrap_or("not registered"))]
-    WriterTopic { path: PathBuf, id: u16, registered: Option<&'static str>, wanted: &'static str },
+    WriterTopic {
+        path: PathBuf,
+        id: u16,
+        registered: Option<&'static str>,
+        wanted: &'static str,
+    },
     /// CDR serialisation failed.
     #[error("CDR encode of {msg_type} failed: {source}")]
     CdrEncode {
@@ -81,14 +105,25 @@ pub enum AdapterError {
     CsvHeader { path: PathBuf, reason: String },
     /// A CSV file lacks the column a profile channel (or the time axis) is read from.
     #[error("{}: no column `{column}` (needed for channel `{channel}`)", path.display())]
-    MissingColumn { path: PathBuf, column: String, channel: String },
+    MissingColumn {
+        path: PathBuf,
+        column: String,
+        channel: String,
+    },
     /// Neither a bundled profile name nor a readable file.
     #[error("unknown profile `{name}` (bundled: {}; or give a path to a .toml file)",
         known.join(", "))]
-    UnknownProfile { name: String, known: Vec<&'static str> },
+    UnknownProfile {
+        name: String,
+        known: Vec<&'static str>,
+    },
     /// The profile TOML does not parse (syntax, unknown field, wrong type).
     #[error("{origin}: profile TOML, line {line}: {reason}")]
-    ProfileParse { origin: String, line: usize, reason: String },
+    ProfileParse {
+        origin: String,
+        line: usize,
+        reason: String,
+    },
     /// The profile parses but a value is out of range.
     #[error("{origin}: invalid profile: {source}")]
     ProfileInvalid {

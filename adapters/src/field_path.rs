@@ -57,7 +57,12 @@ impl Part {
             Part::Vec3(p) => member(p, &["x", "y", "z"]),
             Part::Quat(p) => member(p, &["x", "y", "z", "w"]),
             Part::Array(p, n) => {
-                let i: usize = path.strip_prefix(p)?.strip_prefix('[')?.strip_suffix(']')?.parse().ok()?;
+                let i: usize = path
+                    .strip_prefix(p)?
+                    .strip_prefix('[')?
+                    .strip_suffix(']')?
+                    .parse()
+                    .ok()?;
                 (i < n).then_some(i)
             }
         }
@@ -83,8 +88,11 @@ const ODOMETRY_LAYOUT: &[Part] = &[
     Part::Array("twist.covariance", 36),
 ];
 const TWIST_LAYOUT: &[Part] = &[Part::Vec3("linear"), Part::Vec3("angular")];
-const TWIST_STAMPED_LAYOUT: &[Part] =
-    &[Part::Stamp("header.stamp"), Part::Vec3("twist.linear"), Part::Vec3("twist.angular")];
+const TWIST_STAMPED_LAYOUT: &[Part] = &[
+    Part::Stamp("header.stamp"),
+    Part::Vec3("twist.linear"),
+    Part::Vec3("twist.angular"),
+];
 const JOINT_STATE_LAYOUT: &[Part] = &[Part::Stamp("header.stamp")];
 
 fn layout(ty: MsgType) -> &'static [Part] {
@@ -172,7 +180,9 @@ impl FieldGetter {
                 slots.get(*slot).copied()
             }
             FieldGetter::Joint { array, key } => {
-                let Ros2Msg::JointState(js) = msg else { return None };
+                let Ros2Msg::JointState(js) = msg else {
+                    return None;
+                };
                 let values = match array {
                     JointArray::Position => &js.position,
                     JointArray::Velocity => &js.velocity,
@@ -278,7 +288,11 @@ mod tests {
             ..Default::default()
         };
         let m = Ros2Msg::JointState(js);
-        let get = |p| FieldGetter::resolve(MsgType::JointState, p).unwrap().get(&m);
+        let get = |p| {
+            FieldGetter::resolve(MsgType::JointState, p)
+                .unwrap()
+                .get(&m)
+        };
         assert_eq!(get("position[1]"), Some(2.0));
         assert_eq!(get("position[b]"), Some(2.0));
         assert_eq!(get("effort[b]"), None);
@@ -288,9 +302,15 @@ mod tests {
     #[test]
     fn inference_picks_the_type_the_fields_name() {
         let t = |ps: &[&str]| FieldGetter::infer_type(ps.iter().copied());
-        assert_eq!(t(&["linear_acceleration.z", "angular_velocity.x"]), Some(MsgType::Imu));
+        assert_eq!(
+            t(&["linear_acceleration.z", "angular_velocity.x"]),
+            Some(MsgType::Imu)
+        );
         assert_eq!(t(&["twist.twist.linear.x"]), Some(MsgType::Odometry));
-        assert_eq!(t(&["position[3]", "effort[knee]"]), Some(MsgType::JointState));
+        assert_eq!(
+            t(&["position[3]", "effort[knee]"]),
+            Some(MsgType::JointState)
+        );
         assert_eq!(t(&["linear.x"]), Some(MsgType::Twist));
         assert_eq!(t(&["twist.linear.x"]), Some(MsgType::TwistStamped));
         assert_eq!(t(&["linear.x", "twist.linear.x"]), None);

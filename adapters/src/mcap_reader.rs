@@ -84,7 +84,10 @@ impl McapLog {
     /// Read and decode the log at `path` for `profile`.
     pub fn open(path: impl AsRef<Path>, profile: &Profile) -> Result<Self, AdapterError> {
         let path = path.as_ref();
-        let io = |source| AdapterError::Io { path: path.to_path_buf(), source };
+        let io = |source| AdapterError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         let file = File::open(path).map_err(io)?;
         let len = file.metadata().map_err(io)?.len();
         Self::read(BufReader::with_capacity(1 << 16, file), len, path, profile)
@@ -92,7 +95,12 @@ impl McapLog {
 
     /// Decode an in-memory log (tests, fuzzing); errors name it `<memory>`.
     pub fn from_bytes(bytes: &[u8], profile: &Profile) -> Result<Self, AdapterError> {
-        Self::read(Cursor::new(bytes), bytes.len() as u64, Path::new("<memory>"), profile)
+        Self::read(
+            Cursor::new(bytes),
+            bytes.len() as u64,
+            Path::new("<memory>"),
+            profile,
+        )
     }
 
     fn read<R: std::io::Read + std::io::Seek>(
@@ -194,7 +202,11 @@ impl Sink {
         if profile.s() > usize::from(u16::MAX) {
             return Err(AdapterError::ProfileInvalid {
                 origin: profile.name.clone(),
-                source: CoreError::Shape { what: "channels of an MCAP profile", expected: 65535, got: profile.s() },
+                source: CoreError::Shape {
+                    what: "channels of an MCAP profile",
+                    expected: 65535,
+                    got: profile.s(),
+                },
             });
         }
         let mut topics: Vec<TopicPlan> = Vec::new();
@@ -213,19 +225,28 @@ impl Sink {
             }
         }
         for t in &mut topics {
-            t.expected = FieldGetter::infer_type(t.fields.iter().map(|(_, f)| f.as_str())).ok_or_else(|| {
-                let bad = t
-                    .fields
-                    .iter()
-                    .find(|(_, f)| MsgType::ALL.iter().all(|&ty| FieldGetter::resolve(ty, f).is_none()))
-                    .or(t.fields.first());
-                let (i, field) = bad.cloned().unwrap_or_default();
-                AdapterError::BadFieldPath {
-                    channel: profile.channels.get(usize::from(i)).map(|c| c.name.clone()).unwrap_or_default(),
-                    topic: t.topic.clone(),
-                    field,
-                }
-            })?;
+            t.expected = FieldGetter::infer_type(t.fields.iter().map(|(_, f)| f.as_str()))
+                .ok_or_else(|| {
+                    let bad = t
+                        .fields
+                        .iter()
+                        .find(|(_, f)| {
+                            MsgType::ALL
+                                .iter()
+                                .all(|&ty| FieldGetter::resolve(ty, f).is_none())
+                        })
+                        .or(t.fields.first());
+                    let (i, field) = bad.cloned().unwrap_or_default();
+                    AdapterError::BadFieldPath {
+                        channel: profile
+                            .channels
+                            .get(usize::from(i))
+                            .map(|c| c.name.clone())
+                            .unwrap_or_default(),
+                        topic: t.topic.clone(),
+                        field,
+                    }
+                })?;
         }
         Ok(Sink {
             path: path.to_path_buf(),
@@ -243,11 +264,15 @@ impl Sink {
 
     /// Resolve a channel's decoding plan against its schema, if the schema is known.
     fn resolve(&mut self, channel_id: u16) -> Result<(), AdapterError> {
-        let Some(ch) = self.channels.get(&channel_id) else { return Ok(()) };
+        let Some(ch) = self.channels.get(&channel_id) else {
+            return Ok(());
+        };
         if ch.resolved.is_some() {
             return Ok(());
         }
-        let Some(schema) = self.schemas.get(&ch.schema_id) else { return Ok(()) };
+        let Some(schema) = self.schemas.get(&ch.schema_id) else {
+            return Ok(());
+        };
         let topic = &mut self.topics[ch.topic];
         topic.schema = Some(schema.name.clone());
         let wrong = || AdapterError::WrongSchema {
@@ -288,9 +313,14 @@ impl Sink {
         }
         let messages_read = self.entries.len() as u64;
         if messages_read == 0 && !damage.is_empty() {
-            return Err(AdapterError::Unreadable { path: self.path, damage: damage[0].clone() });
+            return Err(AdapterError::Unreadable {
+                path: self.path,
+                damage: damage[0].clone(),
+            });
         }
-        let known: Vec<bool> = (0..self.topics.len()).map(|i| self.channels.values().any(|c| c.topic == i)).collect();
+        let known: Vec<bool> = (0..self.topics.len())
+            .map(|i| self.channels.values().any(|c| c.topic == i))
+            .collect();
         if let Some(i) = known.iter().position(|k| !k) {
             return Err(AdapterError::MissingTopic {
                 path: self.path,
@@ -315,7 +345,13 @@ impl Sink {
                 })
                 .collect(),
         };
-        Ok(McapLog { path: self.path, entries: self.entries, values: self.values, cursor: 0, stats })
+        Ok(McapLog {
+            path: self.path,
+            entries: self.entries,
+            values: self.values,
+            cursor: 0,
+            stats,
+        })
     }
 }
 
@@ -343,13 +379,27 @@ impl RecordSink for Sink {
                 got: c.message_encoding,
             });
         }
-        self.channels.insert(c.id, ChannelPlan { topic, schema_id: c.schema_id, resolved: None });
+        self.channels.insert(
+            c.id,
+            ChannelPlan {
+                topic,
+                schema_id: c.schema_id,
+                resolved: None,
+            },
+        );
         self.resolve(c.id)
     }
 
-    fn message(&mut self, channel_id: u16, log_time: u64, payload: &[u8]) -> Result<(), AdapterError> {
+    fn message(
+        &mut self,
+        channel_id: u16,
+        log_time: u64,
+        payload: &[u8],
+    ) -> Result<(), AdapterError> {
         self.resolve(channel_id)?;
-        let Some(ch) = self.channels.get(&channel_id) else { return Ok(()) };
+        let Some(ch) = self.channels.get(&channel_id) else {
+            return Ok(());
+        };
         let topic = ch.topic;
         let Some((ty, getters)) = &ch.resolved else {
             self.drop_msg(topic, DropReason::BadRecord);
@@ -384,7 +434,11 @@ impl RecordSink for Sink {
             return Ok(());
         };
         self.values.extend_from_slice(&self.scratch);
-        self.entries.push(Entry { t_ns: log_time, start, len });
+        self.entries.push(Entry {
+            t_ns: log_time,
+            start,
+            len,
+        });
         self.topics[topic].read += 1;
         Ok(())
     }

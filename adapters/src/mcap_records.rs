@@ -94,7 +94,12 @@ pub fn channel(body: &[u8]) -> Result<ChannelRec, RecordError> {
     let schema_id = c.u16("channel schema id")?;
     let topic = c.string("channel topic")?;
     let message_encoding = c.string("channel message encoding")?;
-    Ok(ChannelRec { id, schema_id, topic, message_encoding })
+    Ok(ChannelRec {
+        id,
+        schema_id,
+        topic,
+        message_encoding,
+    })
 }
 
 /// Bytes of a message record before its payload.
@@ -127,9 +132,17 @@ pub fn chunk(body: &[u8]) -> Result<ChunkRec<'_>, RecordError> {
     let uncompressed_crc = c.u32("chunk uncompressed crc")?;
     let compression = c.string("chunk compression")?;
     let n = c.u64("chunk records length")?;
-    let n = usize::try_from(n).map_err(|_| RecordError { at: c.at, what: "chunk records" })?;
+    let n = usize::try_from(n).map_err(|_| RecordError {
+        at: c.at,
+        what: "chunk records",
+    })?;
     let records = c.bytes(n, "chunk records")?;
-    Ok(ChunkRec { uncompressed_size, uncompressed_crc, compression, records })
+    Ok(ChunkRec {
+        uncompressed_size,
+        uncompressed_crc,
+        compression,
+        records,
+    })
 }
 
 /// Message index record (op 0x07): `(channel_id, number of entries)`.
@@ -170,6 +183,10 @@ mod tests {
         assert_eq!(e.what, "channel topic");
         assert!(chunk(&[0; 10]).is_err());
         assert!(message_header(&[0; 21]).is_err());
-        assert_eq!(message_header(&[7, 0, 0, 0, 0, 0, 5, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]).unwrap(), (7, 5));
+        assert_eq!(
+            message_header(&[7, 0, 0, 0, 0, 0, 5, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0])
+                .unwrap(),
+            (7, 5)
+        );
     }
 }

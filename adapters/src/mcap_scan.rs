@@ -48,7 +48,11 @@ impl fmt::Display for Damage {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum DamageKind {
     /// A record (or its framing) runs past the end of the file: the file was cut.
-    Truncated { opcode: u8, needed: u64, available: u64 },
+    Truncated {
+        opcode: u8,
+        needed: u64,
+        available: u64,
+    },
     /// A record body does not parse.
     BadRecord { opcode: u8, what: &'static str },
     /// A chunk's records do not match its CRC.
@@ -141,7 +145,12 @@ pub(crate) trait RecordSink {
     fn wants(&self, channel_id: u16) -> bool;
     fn schema(&mut self, s: rec::SchemaRec);
     fn channel(&mut self, c: rec::ChannelRec) -> Result<(), AdapterError>;
-    fn message(&mut self, channel_id: u16, log_time: u64, payload: &[u8]) -> Result<(), AdapterError>;
+    fn message(
+        &mut self,
+        channel_id: u16,
+        log_time: u64,
+        payload: &[u8],
+    ) -> Result<(), AdapterError>;
     /// `count` messages lost; `channel_id` if known (then only profile topics count).
     fn lost(&mut self, channel_id: Option<u16>, count: u64, reason: DropReason);
 }
@@ -153,10 +162,19 @@ pub(crate) fn walk<R: Read + Seek>(
     path: &std::path::Path,
     sink: &mut dyn RecordSink,
 ) -> Result<Vec<Damage>, AdapterError> {
-    let mut w = Walker { src, pos: 0, len, damage: Vec::new() };
+    let mut w = Walker {
+        src,
+        pos: 0,
+        len,
+        damage: Vec::new(),
+    };
     match w.read_at(0, 8) {
         Ok(m) if m.as_slice() == mcap::MAGIC => {}
-        _ => return Err(AdapterError::NotMcap { path: path.to_path_buf() }),
+        _ => {
+            return Err(AdapterError::NotMcap {
+                path: path.to_path_buf(),
+            })
+        }
     }
     let summary = w.summary(sink)?;
     let (data_end, resume) = match &summary {
@@ -197,25 +215,41 @@ impl<R: Read + Seek> Walker<R> {
 
     /// Footer + summary: delivers summary schemas/channels, returns the summary start and the
     /// chunk start offsets. `None` if there is no usable footer or summary.
-    fn summary(&mut self, sink: &mut dyn RecordSink) -> Result<Option<(u64, Vec<u64>)>, AdapterError> {
+    fn summary(
+        &mut self,
+        sink: &mut dyn RecordSink,
+    ) -> Result<Option<(u64, Vec<u64>)>, AdapterError> {
         if self.len < 8 + FOOTER_TAIL {
             return Ok(None);
         }
         let footer_at = self.len - FOOTER_TAIL;
-        let Ok(tail) = self.read_at(footer_at, FOOTER_TAIL) else { return Ok(None) };
-        if tail[0] != op::FOOTER || tail[1..9] != 20u64.to_le_bytes() || &tail[29..] != mcap::MAGIC {
+        let Ok(tail) = self.read_at(footer_at, FOOTER_TAIL) else {
+            return Ok(None);
+        };
+        if tail[0] != op::FOOTER || tail[1..9] != 20u64.to_le_bytes() || &tail[29..] != mcap::MAGIC
+        {
             return Ok(None);
         }
-        let Ok((start, crc)) = rec::footer(&tail[9..29]) else { return Ok(None) };
+        let Ok((start, crc)) = rec::footer(&tail[9..29]) else {
+            return Ok(None);
+        };
         if start < 8 || start > footer_at || footer_at - start > MAX_RECORD_BYTES {
             return Ok(None);
         }
         let crc_end = footer_at + FRAME + 16;
-        let Ok(section) = self.read_at(start, crc_end - start) else { return Ok(None) };
+        let Ok(section) = self.read_at(start, crc_end - start) else {
+            return Ok(None);
+        };
         if crc != 0 {
             let calculated = crc32fast::hash(&section);
             if calculated != crc {
-                self.note(start, DamageKind::BadSummaryCrc { saved: crc, calculated });
+                self.note(
+                    start,
+                    DamageKind::BadSummaryCrc {
+                        saved: crc,
+                        calculated,
+                    },
+                );
                 return Ok(None);
             }
         }
@@ -248,24 +282,46 @@ impl<R: Read + Seek> Walker<R> {
     }
 
     /// The data section from `from` to `end`.
-    fn data(&mut self, from: u64, end: u64, resume: &[u64], sink: &mut dyn RecordSink) -> Result<(), AdapterError> {
+    fn data(
+        &mut self,
+        from: u64,
+        end: u64,
+        resume: &[u64],
+        sink: &mut dyn RecordSink,
+    ) -> Result<(), AdapterError> {
         let mut pos = from;
         let mut bad_chunk: Option<BadChunk> = None;
         let mut ended = false;
         while pos < end {
             let left = end - pos;
             ended = true;
-            let head = if left >= FRAME { self.read_at(pos, FRAME) } else { self.read_at(pos, left) };
+            let head = if left >= FRAME {
+                self.read_at(pos, FRAME)
+            } else {
+                self.read_at(pos, left)
+            };
             let head = match head {
                 Ok(h) => h,
                 Err(e) => {
-                    self.note(pos, DamageKind::Io { reason: e.to_string() });
+                    self.note(
+                        pos,
+                        DamageKind::Io {
+                            reason: e.to_string(),
+                        },
+                    );
                     break;
                 }
             };
             let opcode = head[0];
             if left < FRAME {
-                self.note(pos, DamageKind::Truncated { opcode, needed: FRAME, available: left });
+                self.note(
+                    pos,
+                    DamageKind::Truncated {
+                        opcode,
+                        needed: FRAME,
+                        available: left,
+                    },
+                );
                 break;
             }
             let mut len_bytes = [0u8; 8];
@@ -275,7 +331,14 @@ impl<R: Read + Seek> Walker<R> {
                 flush_bad_chunk(&mut bad_chunk, sink);
             }
             if rlen > left - FRAME {
-                self.note(pos, DamageKind::Truncated { opcode, needed: rlen, available: left - FRAME });
+                self.note(
+                    pos,
+                    DamageKind::Truncated {
+                        opcode,
+                        needed: rlen,
+                        available: left - FRAME,
+                    },
+                );
                 if opcode == op::CHUNK || opcode == op::MESSAGE {
                     sink.lost(None, 1, DropReason::Truncated);
                 }
@@ -322,15 +385,30 @@ impl<R: Read + Seek> Walker<R> {
         bad_chunk: &mut Option<BadChunk>,
         sink: &mut dyn RecordSink,
     ) -> Result<(), AdapterError> {
-        let limit = if opcode == op::CHUNK { MAX_CHUNK_BYTES } else { MAX_RECORD_BYTES };
+        let limit = if opcode == op::CHUNK {
+            MAX_CHUNK_BYTES
+        } else {
+            MAX_RECORD_BYTES
+        };
         if opcode == op::MESSAGE {
             // Read the header first: most messages of a big log are on other topics.
             let Ok(head) = self.read_at(body_at, rlen.min(rec::MESSAGE_HEADER_LEN as u64)) else {
-                self.note(pos, DamageKind::Io { reason: "message header".into() });
+                self.note(
+                    pos,
+                    DamageKind::Io {
+                        reason: "message header".into(),
+                    },
+                );
                 return Ok(());
             };
             let Ok((channel_id, _)) = rec::message_header(&head) else {
-                self.note(pos, DamageKind::BadRecord { opcode, what: "message header" });
+                self.note(
+                    pos,
+                    DamageKind::BadRecord {
+                        opcode,
+                        what: "message header",
+                    },
+                );
                 sink.lost(None, 1, DropReason::BadRecord);
                 return Ok(());
             };
@@ -339,7 +417,14 @@ impl<R: Read + Seek> Walker<R> {
             }
         }
         if rlen > limit {
-            self.note(pos, DamageKind::TooLarge { opcode, len: rlen, limit });
+            self.note(
+                pos,
+                DamageKind::TooLarge {
+                    opcode,
+                    len: rlen,
+                    limit,
+                },
+            );
             if opcode == op::CHUNK {
                 *bad_chunk = Some(BadChunk { counted: false });
             } else if opcode == op::MESSAGE {
@@ -350,7 +435,12 @@ impl<R: Read + Seek> Walker<R> {
         let body = match self.read_at(body_at, rlen) {
             Ok(b) => b,
             Err(e) => {
-                self.note(pos, DamageKind::Io { reason: e.to_string() });
+                self.note(
+                    pos,
+                    DamageKind::Io {
+                        reason: e.to_string(),
+                    },
+                );
                 return Ok(());
             }
         };
@@ -375,7 +465,13 @@ impl<R: Read + Seek> Walker<R> {
             }
             _ => {
                 if let Err(e) = deliver(opcode, &body, sink)? {
-                    self.note(pos, DamageKind::BadRecord { opcode, what: e.what });
+                    self.note(
+                        pos,
+                        DamageKind::BadRecord {
+                            opcode,
+                            what: e.what,
+                        },
+                    );
                 }
             }
         }
@@ -404,7 +500,11 @@ fn frame(buf: &[u8], at: usize) -> Option<(u8, &[u8], usize)> {
 }
 
 /// Deliver one schema, channel or message record. `Ok(Err(_))`: the record is corrupt.
-fn deliver(opcode: u8, body: &[u8], sink: &mut dyn RecordSink) -> Result<Result<(), rec::RecordError>, AdapterError> {
+fn deliver(
+    opcode: u8,
+    body: &[u8],
+    sink: &mut dyn RecordSink,
+) -> Result<Result<(), rec::RecordError>, AdapterError> {
     match opcode {
         op::SCHEMA => match rec::schema(body) {
             Ok(s) => sink.schema(s),
@@ -432,37 +532,58 @@ fn deliver(opcode: u8, body: &[u8], sink: &mut dyn RecordSink) -> Result<Result<
 
 /// The records inside a chunk, decompressed and CRC-checked.
 fn chunk_records(body: &[u8]) -> Result<Cow<'_, [u8]>, DamageKind> {
-    let c = rec::chunk(body).map_err(|e| DamageKind::BadRecord { opcode: op::CHUNK, what: e.what })?;
+    let c = rec::chunk(body).map_err(|e| DamageKind::BadRecord {
+        opcode: op::CHUNK,
+        what: e.what,
+    })?;
     if c.uncompressed_size > MAX_CHUNK_BYTES {
-        return Err(DamageKind::TooLarge { opcode: op::CHUNK, len: c.uncompressed_size, limit: MAX_CHUNK_BYTES });
+        return Err(DamageKind::TooLarge {
+            opcode: op::CHUNK,
+            len: c.uncompressed_size,
+            limit: MAX_CHUNK_BYTES,
+        });
     }
     let declared = c.uncompressed_size;
     let decompressed: Cow<'_, [u8]> = match c.compression.as_str() {
         "" => Cow::Borrowed(c.records),
         "zstd" => {
-            let d = zstd::stream::read::Decoder::with_buffer(c.records).map_err(|e| undecodable("zstd", e))?;
+            let d = zstd::stream::read::Decoder::with_buffer(c.records)
+                .map_err(|e| undecodable("zstd", e))?;
             Cow::Owned(inflate(d, declared, "zstd")?)
         }
         "lz4" => {
             let d = lz4::Decoder::new(c.records).map_err(|e| undecodable("lz4", e))?;
             Cow::Owned(inflate(d, declared, "lz4")?)
         }
-        other => return Err(DamageKind::UnsupportedCompression { compression: other.to_string() }),
+        other => {
+            return Err(DamageKind::UnsupportedCompression {
+                compression: other.to_string(),
+            })
+        }
     };
     if decompressed.len() as u64 != declared {
-        return Err(DamageKind::ChunkSize { declared, got: decompressed.len() as u64 });
+        return Err(DamageKind::ChunkSize {
+            declared,
+            got: decompressed.len() as u64,
+        });
     }
     if c.uncompressed_crc != 0 {
         let calculated = crc32fast::hash(&decompressed);
         if calculated != c.uncompressed_crc {
-            return Err(DamageKind::BadChunkCrc { saved: c.uncompressed_crc, calculated });
+            return Err(DamageKind::BadChunkCrc {
+                saved: c.uncompressed_crc,
+                calculated,
+            });
         }
     }
     Ok(decompressed)
 }
 
 fn undecodable(compression: &str, e: std::io::Error) -> DamageKind {
-    DamageKind::ChunkDecompress { compression: compression.into(), reason: e.to_string() }
+    DamageKind::ChunkDecompress {
+        compression: compression.into(),
+        reason: e.to_string(),
+    }
 }
 
 /// Read a decompressor to its end, at most `declared + 1` bytes (one more detects overruns).
@@ -476,7 +597,10 @@ fn inflate(mut d: impl Read, declared: u64, compression: &str) -> Result<Vec<u8>
 }
 
 /// Deliver a chunk's records; `Some(what)` if a record inside is corrupt (the rest is skipped).
-fn deliver_chunk(records: &[u8], sink: &mut dyn RecordSink) -> Result<Option<&'static str>, AdapterError> {
+fn deliver_chunk(
+    records: &[u8],
+    sink: &mut dyn RecordSink,
+) -> Result<Option<&'static str>, AdapterError> {
     let mut at = 0;
     while at < records.len() {
         let Some((opcode, body, next)) = frame(records, at) else {

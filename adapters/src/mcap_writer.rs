@@ -34,7 +34,10 @@ pub struct WriterOptions {
 
 impl Default for WriterOptions {
     fn default() -> Self {
-        WriterOptions { chunk_size: 256 * 1024, zstd: true }
+        WriterOptions {
+            chunk_size: 256 * 1024,
+            zstd: true,
+        }
     }
 }
 
@@ -55,7 +58,10 @@ impl Ros2McapWriter<BufWriter<File>> {
 
     pub fn create_with(path: impl AsRef<Path>, opts: &WriterOptions) -> Result<Self, AdapterError> {
         let path = path.as_ref();
-        let file = File::create(path).map_err(|source| AdapterError::Io { path: path.to_path_buf(), source })?;
+        let file = File::create(path).map_err(|source| AdapterError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Self::new(BufWriter::new(file), path, opts)
     }
 }
@@ -75,12 +81,25 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
             .library("cotrate-adapters")
             .compression(opts.zstd.then_some(Compression::Zstd))
             .chunk_size(Some(opts.chunk_size));
-        let inner = options.create(w).map_err(|source| AdapterError::McapWrite { path: path.to_path_buf(), source })?;
-        Ok(Ros2McapWriter { inner, path: path.to_path_buf(), schemas: BTreeMap::new(), topics: BTreeMap::new() })
+        let inner = options
+            .create(w)
+            .map_err(|source| AdapterError::McapWrite {
+                path: path.to_path_buf(),
+                source,
+            })?;
+        Ok(Ros2McapWriter {
+            inner,
+            path: path.to_path_buf(),
+            schemas: BTreeMap::new(),
+            topics: BTreeMap::new(),
+        })
     }
 
     fn err(&self) -> impl Fn(mcap::McapError) -> AdapterError + '_ {
-        |source| AdapterError::McapWrite { path: self.path.clone(), source }
+        |source| AdapterError::McapWrite {
+            path: self.path.clone(),
+            source,
+        }
     }
 
     /// Register a topic of type `ty`; returns its id for the `write_*` calls.
@@ -89,14 +108,21 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
             Some(&id) => id,
             None => {
                 let text = ty.schema_text();
-                let id = self.inner.add_schema(ty.schema_name(), "ros2msg", text.as_bytes()).map_err(|source| {
-                    AdapterError::McapWrite { path: self.path.clone(), source }
-                })?;
+                let id = self
+                    .inner
+                    .add_schema(ty.schema_name(), "ros2msg", text.as_bytes())
+                    .map_err(|source| AdapterError::McapWrite {
+                        path: self.path.clone(),
+                        source,
+                    })?;
                 self.schemas.insert(ty, id);
                 id
             }
         };
-        let id = self.inner.add_channel(schema_id, topic, "cdr", &BTreeMap::new()).map_err(self.err())?;
+        let id = self
+            .inner
+            .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
+            .map_err(self.err())?;
         self.topics.insert(id, (ty, 0));
         Ok(id)
     }
@@ -104,16 +130,33 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
     /// Write an already-encoded payload (tests use this for damaged payloads).
     pub fn write_raw(&mut self, id: u16, t_ns: u64, payload: &[u8]) -> Result<(), AdapterError> {
         let Some((_, seq)) = self.topics.get_mut(&id) else {
-            return Err(AdapterError::WriterTopic { path: self.path.clone(), id, registered: None, wanted: "message" });
+            return Err(AdapterError::WriterTopic {
+                path: self.path.clone(),
+                id,
+                registered: None,
+                wanted: "message",
+            });
         };
         let sequence = *seq;
         *seq = seq.wrapping_add(1);
-        let header = MessageHeader { channel_id: id, sequence, log_time: t_ns, publish_time: t_ns };
-        self.inner.write_to_known_channel(&header, payload).map_err(self.err())
+        let header = MessageHeader {
+            channel_id: id,
+            sequence,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
+        self.inner
+            .write_to_known_channel(&header, payload)
+            .map_err(self.err())
     }
 
     /// Write any supported message; the topic must have been added with its type.
-    pub fn write_message<M: Ros2Message>(&mut self, id: u16, t_ns: u64, msg: &M) -> Result<(), AdapterError> {
+    pub fn write_message<M: Ros2Message>(
+        &mut self,
+        id: u16,
+        t_ns: u64,
+        msg: &M,
+    ) -> Result<(), AdapterError> {
         match self.topics.get(&id) {
             Some((ty, _)) if *ty == M::TYPE => {}
             other => {
@@ -133,11 +176,21 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         self.write_message(id, t_ns, msg)
     }
 
-    pub fn write_odometry(&mut self, id: u16, t_ns: u64, msg: &Odometry) -> Result<(), AdapterError> {
+    pub fn write_odometry(
+        &mut self,
+        id: u16,
+        t_ns: u64,
+        msg: &Odometry,
+    ) -> Result<(), AdapterError> {
         self.write_message(id, t_ns, msg)
     }
 
-    pub fn write_joint_state(&mut self, id: u16, t_ns: u64, msg: &JointState) -> Result<(), AdapterError> {
+    pub fn write_joint_state(
+        &mut self,
+        id: u16,
+        t_ns: u64,
+        msg: &JointState,
+    ) -> Result<(), AdapterError> {
         self.write_message(id, t_ns, msg)
     }
 
@@ -145,7 +198,12 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         self.write_message(id, t_ns, msg)
     }
 
-    pub fn write_twist_stamped(&mut self, id: u16, t_ns: u64, msg: &TwistStamped) -> Result<(), AdapterError> {
+    pub fn write_twist_stamped(
+        &mut self,
+        id: u16,
+        t_ns: u64,
+        msg: &TwistStamped,
+    ) -> Result<(), AdapterError> {
         self.write_message(id, t_ns, msg)
     }
 
@@ -154,7 +212,8 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         self.inner.finish().map_err(self.err())?;
         let path = self.path.clone();
         let mut w = self.inner.into_inner();
-        w.flush().map_err(|source| AdapterError::Io { path, source })?;
+        w.flush()
+            .map_err(|source| AdapterError::Io { path, source })?;
         Ok(w)
     }
 }

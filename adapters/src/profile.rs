@@ -17,7 +17,10 @@ use crate::AdapterError;
 
 /// Bundled profiles: (name, TOML text). The name is also the file stem in `profiles/`.
 const BUNDLED: &[(&str, &str)] = &[
-    ("husky-borealtc", include_str!("../../profiles/husky-borealtc.toml")),
+    (
+        "husky-borealtc",
+        include_str!("../../profiles/husky-borealtc.toml"),
+    ),
     ("jackal", include_str!("../../profiles/jackal.toml")),
     ("spot", include_str!("../../profiles/spot.toml")),
     ("husky", include_str!("../../profiles/husky.toml")),
@@ -51,8 +54,10 @@ pub fn load_profile(name_or_path: &str) -> Result<Profile, AdapterError> {
             known: NAMES.to_vec(),
         });
     }
-    let text = std::fs::read_to_string(path)
-        .map_err(|source| AdapterError::Io { path: path.to_path_buf(), source })?;
+    let text = std::fs::read_to_string(path).map_err(|source| AdapterError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     parse_profile_str(&text, name_or_path)
 }
 
@@ -68,14 +73,20 @@ pub fn parse_profile_str(text: &str, origin: &str) -> Result<Profile, AdapterErr
     })?;
     profile
         .validate()
-        .map_err(|source| AdapterError::ProfileInvalid { origin: origin.to_string(), source })?;
+        .map_err(|source| AdapterError::ProfileInvalid {
+            origin: origin.to_string(),
+            source,
+        })?;
     Ok(profile)
 }
 
 /// 1-based line number of a byte offset (clamped to the text).
 fn line_of(text: &str, offset: usize) -> usize {
     let end = offset.min(text.len());
-    1 + text.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count()
+    1 + text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
 }
 
 #[cfg(test)]

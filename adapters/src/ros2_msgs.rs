@@ -30,8 +30,13 @@ pub enum MsgType {
 
 impl MsgType {
     /// Every supported type, in the order field paths are matched against them.
-    pub const ALL: [MsgType; 5] =
-        [MsgType::Imu, MsgType::JointState, MsgType::Odometry, MsgType::Twist, MsgType::TwistStamped];
+    pub const ALL: [MsgType; 5] = [
+        MsgType::Imu,
+        MsgType::JointState,
+        MsgType::Odometry,
+        MsgType::Twist,
+        MsgType::TwistStamped,
+    ];
 
     /// The ROS 2 type name, as MCAP schema names spell it.
     pub fn schema_name(self) -> &'static str {
@@ -55,17 +60,30 @@ impl MsgType {
     /// The `ros2msg` schema text (the type followed by its dependencies).
     pub fn schema_text(self) -> String {
         let (main, deps): (&str, &[&str]) = match self {
-            MsgType::Imu => (IMU_MSG, &[HEADER_MSG, TIME_MSG, QUATERNION_MSG, VECTOR3_MSG]),
+            MsgType::Imu => (
+                IMU_MSG,
+                &[HEADER_MSG, TIME_MSG, QUATERNION_MSG, VECTOR3_MSG],
+            ),
             MsgType::JointState => (JOINT_STATE_MSG, &[HEADER_MSG, TIME_MSG]),
             MsgType::Odometry => (
                 ODOMETRY_MSG,
                 &[
-                    HEADER_MSG, TIME_MSG, POSE_COV_MSG, POSE_MSG, POINT_MSG, QUATERNION_MSG,
-                    TWIST_COV_MSG, TWIST_MSG, VECTOR3_MSG,
+                    HEADER_MSG,
+                    TIME_MSG,
+                    POSE_COV_MSG,
+                    POSE_MSG,
+                    POINT_MSG,
+                    QUATERNION_MSG,
+                    TWIST_COV_MSG,
+                    TWIST_MSG,
+                    VECTOR3_MSG,
                 ],
             ),
             MsgType::Twist => (TWIST_MSG_BODY, &[VECTOR3_MSG]),
-            MsgType::TwistStamped => (TWIST_STAMPED_MSG, &[HEADER_MSG, TIME_MSG, TWIST_MSG, VECTOR3_MSG]),
+            MsgType::TwistStamped => (
+                TWIST_STAMPED_MSG,
+                &[HEADER_MSG, TIME_MSG, TWIST_MSG, VECTOR3_MSG],
+            ),
         };
         let sep = "=".repeat(80);
         let mut text = main.to_string();
@@ -89,7 +107,10 @@ impl Time {
     /// From nanoseconds since the epoch (saturating at the `i32` seconds range).
     pub fn from_ns(ns: u64) -> Time {
         let sec = (ns / 1_000_000_000).min(i32::MAX as u64) as i32;
-        Time { sec, nanosec: (ns % 1_000_000_000) as u32 }
+        Time {
+            sec,
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
     }
 }
 
@@ -123,7 +144,12 @@ pub struct Quaternion {
 
 impl Default for Quaternion {
     fn default() -> Self {
-        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
     }
 }
 
@@ -185,13 +211,19 @@ pub struct TwistWithCovariance {
 
 impl Default for PoseWithCovariance {
     fn default() -> Self {
-        PoseWithCovariance { pose: Pose::default(), covariance: [0.0; 36] }
+        PoseWithCovariance {
+            pose: Pose::default(),
+            covariance: [0.0; 36],
+        }
     }
 }
 
 impl Default for TwistWithCovariance {
     fn default() -> Self {
-        TwistWithCovariance { twist: Twist::default(), covariance: [0.0; 36] }
+        TwistWithCovariance {
+            twist: Twist::default(),
+            covariance: [0.0; 36],
+        }
     }
 }
 
@@ -244,6 +276,9 @@ impl Ros2Message for TwistStamped {
 }
 
 /// Any supported message, decoded.
+// One decoded message lives at a time, on the stack; boxing the large Odometry would allocate
+// per message.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum Ros2Msg {
     Imu(Imu),

@@ -5,7 +5,9 @@ use cotrate_adapters::mcap_reader::McapLog;
 use cotrate_adapters::mcap_scan::DropReason;
 use cotrate_adapters::mcap_writer::{Ros2McapWriter, WriterOptions};
 use cotrate_adapters::profile::{load_profile, parse_profile_str};
-use cotrate_adapters::ros2_msgs::{Imu, JointState, MsgType, Odometry, Ros2Message, Twist, TwistStamped};
+use cotrate_adapters::ros2_msgs::{
+    Imu, JointState, MsgType, Odometry, Ros2Message, Twist, TwistStamped,
+};
 use cotrate_adapters::AdapterError;
 
 const IMU: &str = "/imu/data";
@@ -25,8 +27,16 @@ fn wrong_schema_is_a_clear_error() {
     let bytes = w.finish().unwrap().into_inner();
     let err = McapLog::from_bytes(&bytes, &load_profile("jackal").unwrap()).unwrap_err();
     match &err {
-        AdapterError::WrongSchema { topic, expected, got, .. } => {
-            assert_eq!((topic.as_str(), expected.as_str(), got.as_str()), (IMU, "sensor_msgs/msg/Imu", "nav_msgs/msg/Odometry"));
+        AdapterError::WrongSchema {
+            topic,
+            expected,
+            got,
+            ..
+        } => {
+            assert_eq!(
+                (topic.as_str(), expected.as_str(), got.as_str()),
+                (IMU, "sensor_msgs/msg/Imu", "nav_msgs/msg/Odometry")
+            );
         }
         e => panic!("{e}"),
     }
@@ -43,7 +53,10 @@ fn missing_topic_is_a_clear_error() {
     w.write_imu(imu, 1, &Imu::default()).unwrap();
     let bytes = w.finish().unwrap().into_inner();
     let err = McapLog::from_bytes(&bytes, &load_profile("jackal").unwrap()).unwrap_err();
-    assert!(matches!(&err, AdapterError::MissingTopic { topic, .. } if topic == ODOM), "{err}");
+    assert!(
+        matches!(&err, AdapterError::MissingTopic { topic, .. } if topic == ODOM),
+        "{err}"
+    );
 }
 
 #[test]
@@ -179,7 +192,12 @@ fn every_type_round_trips_through_the_writer_and_reader() {
     };
     w.write_joint_state(ids[1], 200, &js).unwrap();
     // Joint named "knee" absent: that message lacks a field and is dropped.
-    let js_short = JointState { name: vec!["hip".into()], velocity: vec![1.0], effort: vec![1.0], ..Default::default() };
+    let js_short = JointState {
+        name: vec!["hip".into()],
+        velocity: vec![1.0],
+        effort: vec![1.0],
+        ..Default::default()
+    };
     w.write_joint_state(ids[1], 210, &js_short).unwrap();
     let mut odom = Odometry::default();
     odom.twist.covariance[35] = 0.04;
@@ -190,7 +208,10 @@ fn every_type_round_trips_through_the_writer_and_reader() {
     let mut ts = TwistStamped::default();
     ts.twist.linear.x = 0.7;
     w.write_twist_stamped(ids[4], 500, &ts).unwrap();
-    assert!(matches!(w.write_imu(ids[1], 600, &imu), Err(AdapterError::WriterTopic { .. })));
+    assert!(matches!(
+        w.write_imu(ids[1], 600, &imu),
+        Err(AdapterError::WriterTopic { .. })
+    ));
     w.finish().unwrap();
 
     let log = McapLog::open(&path, &profile).unwrap();
@@ -206,7 +227,10 @@ fn every_type_round_trips_through_the_writer_and_reader() {
         ]
     );
     assert_eq!(log.stats().drops_by_reason[&DropReason::FieldMissing], 1);
-    assert_eq!(log.stats().per_topic[1].schema, "sensor_msgs/msg/JointState");
+    assert_eq!(
+        log.stats().per_topic[1].schema,
+        "sensor_msgs/msg/JointState"
+    );
 }
 
 #[test]
@@ -227,5 +251,8 @@ fn big_endian_and_hostile_cdr_payloads() {
     assert!(Odometry::decode(&[]).is_err());
     assert!(Twist::decode(&[0, 9, 0, 0]).is_err());
     let err = Twist::decode(&[0, 1, 0, 0, 1]).unwrap_err().to_string();
-    assert!(err.starts_with("CDR decode of geometry_msgs/msg/Twist failed (5 bytes)"), "{err}");
+    assert!(
+        err.starts_with("CDR decode of geometry_msgs/msg/Twist failed (5 bytes)"),
+        "{err}"
+    );
 }

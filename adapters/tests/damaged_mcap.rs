@@ -15,7 +15,9 @@ use cotrate_adapters::AdapterError;
 type Msg = (u64, Vec<(u16, u32)>);
 
 fn all_messages(log: &McapLog) -> Vec<Msg> {
-    log.messages().map(|(t, v)| (t, v.iter().map(|&(c, x)| (c, x.to_bits())).collect())).collect()
+    log.messages()
+        .map(|(t, v)| (t, v.iter().map(|&(c, x)| (c, x.to_bits())).collect()))
+        .collect()
 }
 
 /// Offsets of the top-level chunk records of an MCAP file.
@@ -43,9 +45,16 @@ fn truncated_jackal_log_keeps_every_message_before_the_cut() {
     let chunks = chunk_offsets(&bytes);
     assert_eq!(chunks.len(), 4, "the fixture has 4 zstd chunks");
 
-    let mut cuts = vec![0, 3, 8, 9, 20, 43, 44, 100, 5_000, 100_000, 200_000, 300_000, 450_000, 560_000];
+    let mut cuts = vec![
+        0, 3, 8, 9, 20, 43, 44, 100, 5_000, 100_000, 200_000, 300_000, 450_000, 560_000,
+    ];
     cuts.extend(chunks.iter().flat_map(|&c| [c, c + 5, c + 9, c + 60]));
-    cuts.extend([bytes.len() - 40, bytes.len() - 30, bytes.len() - 8, bytes.len() - 1]);
+    cuts.extend([
+        bytes.len() - 40,
+        bytes.len() - 30,
+        bytes.len() - 8,
+        bytes.len() - 1,
+    ]);
     cuts.sort_unstable();
     let mut last_read = 0;
     for cut in cuts {
@@ -55,11 +64,21 @@ fn truncated_jackal_log_keeps_every_message_before_the_cut() {
                 let st = log.stats();
                 let got = all_messages(&log);
                 assert_eq!(got.len() as u64, st.messages_read);
-                assert!(got.iter().all(|m| full_set.contains(m)), "cut {cut}: invented a message");
-                assert!(st.messages_read >= last_read, "cut {cut}: a longer prefix read less");
+                assert!(
+                    got.iter().all(|m| full_set.contains(m)),
+                    "cut {cut}: invented a message"
+                );
+                assert!(
+                    st.messages_read >= last_read,
+                    "cut {cut}: a longer prefix read less"
+                );
                 last_read = st.messages_read;
                 // Every chunk that ends before the cut is read whole.
-                let whole = chunks.iter().filter(|&&c| c < cut).count().saturating_sub(1);
+                let whole = chunks
+                    .iter()
+                    .filter(|&&c| c < cut)
+                    .count()
+                    .saturating_sub(1);
                 assert!(whole == 0 || st.messages_read > 0, "cut {cut}");
                 if cut < bytes.len() - 37 {
                     assert!(!st.damage.is_empty(), "cut {cut}: damage not reported");
@@ -69,7 +88,12 @@ fn truncated_jackal_log_keeps_every_message_before_the_cut() {
                 let line = e.to_string();
                 assert!(!line.contains('\n'), "{line}");
                 assert!(
-                    matches!(e, AdapterError::NotMcap { .. } | AdapterError::Unreadable { .. } | AdapterError::MissingTopic { .. }),
+                    matches!(
+                        e,
+                        AdapterError::NotMcap { .. }
+                            | AdapterError::Unreadable { .. }
+                            | AdapterError::MissingTopic { .. }
+                    ),
                     "cut {cut}: {e}"
                 );
             }
@@ -92,11 +116,17 @@ fn corrupt_chunk_in_the_real_log_costs_that_chunk_only() {
     // Records of the 2nd chunk start after framing (9) + times/sizes/crc (28) + "zstd" string
     // (4 + 4) + records length (8): smash the zstd frame magic there.
     let records_at = chunks[1] + 9 + 28 + 8 + 8;
-    assert_eq!(&bytes[records_at..records_at + 4], &[0x28, 0xb5, 0x2f, 0xfd]);
+    assert_eq!(
+        &bytes[records_at..records_at + 4],
+        &[0x28, 0xb5, 0x2f, 0xfd]
+    );
     bytes[records_at..records_at + 4].copy_from_slice(b"JUNK");
     let log = McapLog::from_bytes(&bytes, &profile).unwrap();
     let st = log.stats();
-    assert!(matches!(st.damage[0].kind, DamageKind::ChunkDecompress { .. }), "{st:?}");
+    assert!(
+        matches!(st.damage[0].kind, DamageKind::ChunkDecompress { .. }),
+        "{st:?}"
+    );
     let lost = st.drops_by_reason[&DropReason::DamagedChunk];
     // The chunk's messages are counted from its message indexes, exactly.
     assert_eq!(st.messages_read + st.messages_dropped, 6121, "{st:?}");
@@ -105,10 +135,15 @@ fn corrupt_chunk_in_the_real_log_costs_that_chunk_only() {
 }
 
 fn written_log(n: u64) -> Vec<u8> {
-    let opts = WriterOptions { chunk_size: 8 * 1024, zstd: true };
+    let opts = WriterOptions {
+        chunk_size: 8 * 1024,
+        zstd: true,
+    };
     let mut w = Ros2McapWriter::in_memory(&opts).unwrap();
     let imu = w.add_topic("/imu/data", MsgType::Imu).unwrap();
-    let odom = w.add_topic("/jackal_velocity_controller/odom", MsgType::Odometry).unwrap();
+    let odom = w
+        .add_topic("/jackal_velocity_controller/odom", MsgType::Odometry)
+        .unwrap();
     for i in 0..n {
         let t = 1_000_000_000 + i * 20_000_000;
         let mut m = Imu::default();
@@ -133,7 +168,10 @@ fn bad_chunk_crc_in_a_written_log_is_detected_and_counted() {
     bytes[crc_at] ^= 0xff;
     let log = McapLog::from_bytes(&bytes, &profile).unwrap();
     let st = log.stats();
-    assert!(matches!(st.damage[0].kind, DamageKind::BadChunkCrc { .. }), "{st:?}");
+    assert!(
+        matches!(st.damage[0].kind, DamageKind::BadChunkCrc { .. }),
+        "{st:?}"
+    );
     assert_eq!(st.messages_read + st.messages_dropped, 800, "{st:?}");
     assert!(st.messages_dropped > 0);
 }
@@ -147,8 +185,14 @@ fn a_smashed_record_length_skips_to_the_next_chunk_via_the_summary() {
     bytes[chunks[1] + 1..chunks[1] + 9].copy_from_slice(&u64::MAX.to_le_bytes());
     let log = McapLog::from_bytes(&bytes, &profile).unwrap();
     let st = log.stats();
-    assert!(matches!(st.damage[0].kind, DamageKind::Truncated { .. }), "{st:?}");
-    assert!(st.messages_read > 800 - 2 * 200, "later chunks still read: {st:?}");
+    assert!(
+        matches!(st.damage[0].kind, DamageKind::Truncated { .. }),
+        "{st:?}"
+    );
+    assert!(
+        st.messages_read > 800 - 2 * 200,
+        "later chunks still read: {st:?}"
+    );
 }
 
 #[test]
@@ -163,6 +207,12 @@ fn garbage_and_flipped_bytes_never_panic() {
             assert!(log.stats().messages_read <= 200);
         }
     }
-    assert!(matches!(McapLog::from_bytes(b"not an mcap file", &profile), Err(AdapterError::NotMcap { .. })));
-    assert!(matches!(McapLog::from_bytes(&[], &profile), Err(AdapterError::NotMcap { .. })));
+    assert!(matches!(
+        McapLog::from_bytes(b"not an mcap file", &profile),
+        Err(AdapterError::NotMcap { .. })
+    ));
+    assert!(matches!(
+        McapLog::from_bytes(&[], &profile),
+        Err(AdapterError::NotMcap { .. })
+    ));
 }

@@ -7,7 +7,9 @@ mod common;
 use std::path::PathBuf;
 
 use cotrate_adapters::mcap_writer::{Ros2McapWriter, WriterOptions};
-use cotrate_adapters::ros2_msgs::{Imu, JointState, MsgType, Odometry, Ros2Message, Twist, TwistStamped};
+use cotrate_adapters::ros2_msgs::{
+    Imu, JointState, MsgType, Odometry, Ros2Message, Twist, TwistStamped,
+};
 
 #[test]
 #[ignore = "writes fuzz seeds; run on purpose"]
@@ -19,22 +21,45 @@ fn write_fuzz_seeds() {
         d
     };
     // mcap_reader: a small written log (2 chunks, summary), and the real log's first 4 KiB.
-    let mut w = Ros2McapWriter::in_memory(&WriterOptions { chunk_size: 2048, zstd: true }).unwrap();
+    let mut w = Ros2McapWriter::in_memory(&WriterOptions {
+        chunk_size: 2048,
+        zstd: true,
+    })
+    .unwrap();
     let imu = w.add_topic("/imu/data", MsgType::Imu).unwrap();
-    let odom = w.add_topic("/jackal_velocity_controller/odom", MsgType::Odometry).unwrap();
+    let odom = w
+        .add_topic("/jackal_velocity_controller/odom", MsgType::Odometry)
+        .unwrap();
     for i in 0..20u64 {
         let mut m = Imu::default();
         m.linear_acceleration.z = 9.81;
         w.write_imu(imu, i * 20_000_000, &m).unwrap();
-        w.write_odometry(odom, i * 20_000_000 + 1, &Odometry::default()).unwrap();
+        w.write_odometry(odom, i * 20_000_000 + 1, &Odometry::default())
+            .unwrap();
     }
-    std::fs::write(dir("mcap_reader").join("written_small.mcap"), w.finish().unwrap().into_inner()).unwrap();
-    let mut w = Ros2McapWriter::in_memory(&WriterOptions { chunk_size: 1024, zstd: false }).unwrap();
+    std::fs::write(
+        dir("mcap_reader").join("written_small.mcap"),
+        w.finish().unwrap().into_inner(),
+    )
+    .unwrap();
+    let mut w = Ros2McapWriter::in_memory(&WriterOptions {
+        chunk_size: 1024,
+        zstd: false,
+    })
+    .unwrap();
     let imu = w.add_topic("/imu/data", MsgType::Imu).unwrap();
     w.write_imu(imu, 5, &Imu::default()).unwrap();
-    std::fs::write(dir("mcap_reader").join("written_uncompressed.mcap"), w.finish().unwrap().into_inner()).unwrap();
+    std::fs::write(
+        dir("mcap_reader").join("written_uncompressed.mcap"),
+        w.finish().unwrap().into_inner(),
+    )
+    .unwrap();
     let real = common::jackal_bytes();
-    std::fs::write(dir("mcap_reader").join("jackal_head_4k.mcap"), &real[..4096]).unwrap();
+    std::fs::write(
+        dir("mcap_reader").join("jackal_head_4k.mcap"),
+        &real[..4096],
+    )
+    .unwrap();
 
     // cdr_decode: the first real Imu and Odometry payloads, and written ones of the other types.
     let cdr = dir("cdr_decode");
@@ -55,10 +80,17 @@ fn write_fuzz_seeds() {
     };
     std::fs::write(cdr.join("joint_state.cdr"), js.encode().unwrap()).unwrap();
     std::fs::write(cdr.join("twist.cdr"), Twist::default().encode().unwrap()).unwrap();
-    std::fs::write(cdr.join("twist_stamped.cdr"), TwistStamped::default().encode().unwrap()).unwrap();
+    std::fs::write(
+        cdr.join("twist_stamped.cdr"),
+        TwistStamped::default().encode().unwrap(),
+    )
+    .unwrap();
 
     // csv_runs: the first lines of one real imu and pro file.
-    for (rel, name) in [("ASPHALT/imu_00.csv", "imu_head.csv"), ("ICE/pro_02.csv", "pro_head.csv")] {
+    for (rel, name) in [
+        ("ASPHALT/imu_00.csv", "imu_head.csv"),
+        ("ICE/pro_02.csv", "pro_head.csv"),
+    ] {
         let text = std::fs::read_to_string(common::borealtc().join(rel)).unwrap();
         let head: String = text.lines().take(40).flat_map(|l| [l, "\n"]).collect();
         std::fs::write(dir("csv_runs").join(name), head).unwrap();

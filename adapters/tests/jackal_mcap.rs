@@ -14,8 +14,14 @@ fn jackal_log_reads_every_message() {
     assert_eq!(st.messages_dropped, 0, "{st:?}");
     assert!(st.damage.is_empty(), "{st:?}");
     assert_eq!(st.per_topic[0].topic, "/imu/data");
-    assert_eq!((st.per_topic[0].read, st.per_topic[0].schema.as_str()), (3061, "sensor_msgs/msg/Imu"));
-    assert_eq!((st.per_topic[1].read, st.per_topic[1].schema.as_str()), (3060, "nav_msgs/msg/Odometry"));
+    assert_eq!(
+        (st.per_topic[0].read, st.per_topic[0].schema.as_str()),
+        (3061, "sensor_msgs/msg/Imu")
+    );
+    assert_eq!(
+        (st.per_topic[1].read, st.per_topic[1].schema.as_str()),
+        (3060, "nav_msgs/msg/Odometry")
+    );
     assert_eq!(log.len(), 6121);
 
     let (t0, t1) = log.time_range_ns().unwrap();
@@ -50,7 +56,10 @@ fn jackal_log_reads_every_message() {
     assert_eq!(per_msg, [3061, 3060]);
     let mean_az = az_sum / n_az as f64;
     assert!((9.0..10.6).contains(&mean_az), "IMU z accel mean {mean_az}");
-    assert!(max_vx > 0.05 && max_vx < 3.0, "odometry forward speed {max_vx}");
+    assert!(
+        max_vx > 0.05 && max_vx < 3.0,
+        "odometry forward speed {max_vx}"
+    );
 
     log.rewind();
     assert_eq!(log.next_message(&mut buf), Some(t0));
@@ -70,6 +79,9 @@ fn from_bytes_equals_open() {
 fn same_count_as_the_mcap_crate() {
     // Cross-check against the mcap crate's own reader on the intact file.
     let bytes = common::jackal_bytes();
-    let n = mcap::MessageStream::new(&bytes).unwrap().filter(|m| m.is_ok()).count();
+    let n = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .filter(|m| m.is_ok())
+        .count();
     assert_eq!(n, 6121);
 }

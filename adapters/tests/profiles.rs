@@ -1,13 +1,18 @@
 //! Profiles: bundled names and files load; unknown fields, bad values and unknown names are
 //! one-line typed errors.
 
-use cotrate_adapters::profile::{bundled_profile_names, bundled_profile_text, load_profile, parse_profile_str};
+use cotrate_adapters::profile::{
+    bundled_profile_names, bundled_profile_text, load_profile, parse_profile_str,
+};
 use cotrate_adapters::AdapterError;
 use cotrate_core::CoreError;
 
 #[test]
 fn bundled_names_and_files_load() {
-    assert_eq!(bundled_profile_names(), ["husky-borealtc", "jackal", "spot", "husky"]);
+    assert_eq!(
+        bundled_profile_names(),
+        ["husky-borealtc", "jackal", "spot", "husky"]
+    );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mine.toml");
     std::fs::write(&path, bundled_profile_text("jackal").unwrap()).unwrap();
@@ -19,10 +24,16 @@ fn bundled_names_and_files_load() {
 
 #[test]
 fn unknown_field_is_rejected_with_its_line() {
-    let text = bundled_profile_text("jackal").unwrap().replace("stride = 10", "stride = 10\nstrid = 3");
+    let text = bundled_profile_text("jackal")
+        .unwrap()
+        .replace("stride = 10", "stride = 10\nstrid = 3");
     let err = parse_profile_str(&text, "typo.toml").unwrap_err();
     match &err {
-        AdapterError::ProfileParse { origin, line, reason } => {
+        AdapterError::ProfileParse {
+            origin,
+            line,
+            reason,
+        } => {
             assert_eq!(origin, "typo.toml");
             assert!(reason.contains("strid"), "{reason}");
             let expected = text.lines().position(|l| l.starts_with("strid ")).unwrap() + 1;
@@ -31,8 +42,13 @@ fn unknown_field_is_rejected_with_its_line() {
         e => panic!("{e}"),
     }
     assert!(!err.to_string().contains('\n'));
-    let text = bundled_profile_text("husky-borealtc").unwrap().replace("kind = \"skid_yaw\"", "kind = \"skid_yaw\", extra = 1");
-    assert!(matches!(parse_profile_str(&text, "x"), Err(AdapterError::ProfileParse { .. })));
+    let text = bundled_profile_text("husky-borealtc")
+        .unwrap()
+        .replace("kind = \"skid_yaw\"", "kind = \"skid_yaw\", extra = 1");
+    assert!(matches!(
+        parse_profile_str(&text, "x"),
+        Err(AdapterError::ProfileParse { .. })
+    ));
 }
 
 #[test]
@@ -40,15 +56,30 @@ fn invalid_values_are_rejected() {
     let base = bundled_profile_text("jackal").unwrap();
     for (from, to, field) in [
         ("rows = 100", "rows = 5", "window.rows"),
-        ("base_rate_hz = 50.0", "base_rate_hz = -1.0", "window.base_rate_hz"),
+        (
+            "base_rate_hz = 50.0",
+            "base_rate_hz = -1.0",
+            "window.base_rate_hz",
+        ),
         ("stride = 10", "stride = 0", "window.stride"),
-        ("reference_end_s = 15.0", "reference_end_s = 0.0", "schedule.reference_end_s"),
-        ("replay_old_fraction = 0.2", "replay_old_fraction = 1.5", "vae.replay_old_fraction"),
+        (
+            "reference_end_s = 15.0",
+            "reference_end_s = 0.0",
+            "schedule.reference_end_s",
+        ),
+        (
+            "replay_old_fraction = 0.2",
+            "replay_old_fraction = 1.5",
+            "vae.replay_old_fraction",
+        ),
     ] {
         let text = base.replace(from, to);
         assert_ne!(text, base);
         match parse_profile_str(&text, "bad") {
-            Err(AdapterError::ProfileInvalid { source: CoreError::InvalidProfile { field: f, .. }, .. }) => {
+            Err(AdapterError::ProfileInvalid {
+                source: CoreError::InvalidProfile { field: f, .. },
+                ..
+            }) => {
                 assert_eq!(f, field)
             }
             other => panic!("{from} -> {to}: {other:?}"),
@@ -57,9 +88,15 @@ fn invalid_values_are_rejected() {
     let text = base.replace("vibration_channel = \"az\"", "vibration_channel = \"nope\"");
     assert!(matches!(
         parse_profile_str(&text, "bad"),
-        Err(AdapterError::ProfileInvalid { source: CoreError::UnknownChannel { .. }, .. })
+        Err(AdapterError::ProfileInvalid {
+            source: CoreError::UnknownChannel { .. },
+            ..
+        })
     ));
-    assert!(matches!(parse_profile_str("rows = [", "bad"), Err(AdapterError::ProfileParse { line: 1, .. })));
+    assert!(matches!(
+        parse_profile_str("rows = [", "bad"),
+        Err(AdapterError::ProfileParse { line: 1, .. })
+    ));
 }
 
 #[test]
@@ -69,16 +106,28 @@ fn unknown_profile_lists_the_bundled_ones() {
         err.to_string(),
         "unknown profile `anymal` (bundled: husky-borealtc, jackal, spot, husky; or give a path to a .toml file)"
     );
-    assert!(matches!(load_profile("/nonexistent/p.toml"), Err(AdapterError::Io { .. })));
+    assert!(matches!(
+        load_profile("/nonexistent/p.toml"),
+        Err(AdapterError::Io { .. })
+    ));
 }
 
 #[test]
 fn an_mcap_field_that_fits_no_message_is_rejected_at_open() {
-    let text = bundled_profile_text("jackal").unwrap().replace("angular_velocity.x", "angular_velocity.q");
+    let text = bundled_profile_text("jackal")
+        .unwrap()
+        .replace("angular_velocity.x", "angular_velocity.q");
     let profile = parse_profile_str(&text, "p").unwrap();
-    let bytes = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/ros2_jackal/jackal_imu_odom.mcap")).unwrap();
+    let bytes = std::fs::read(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/data/ros2_jackal/jackal_imu_odom.mcap"
+    ))
+    .unwrap();
     let err = cotrate_adapters::mcap_reader::McapLog::from_bytes(&bytes, &profile).unwrap_err();
-    assert!(matches!(&err, AdapterError::BadFieldPath { channel, .. } if channel == "gx"), "{err}");
+    assert!(
+        matches!(&err, AdapterError::BadFieldPath { channel, .. } if channel == "gx"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -89,7 +138,11 @@ fn every_shipped_profile_file_parses_and_validates() {
         let path = e.unwrap().path();
         if path.extension().is_some_and(|x| x == "toml") {
             let p = load_profile(path.to_str().unwrap()).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(Some(p.name.as_str()), path.file_stem().and_then(|s| s.to_str()), "name = file stem");
+            assert_eq!(
+                Some(p.name.as_str()),
+                path.file_stem().and_then(|s| s.to_str()),
+                "name = file stem"
+            );
             n += 1;
         }
     }

@@ -2,12 +2,11 @@
 //! "a counting allocator test proves it"): `VaeEncoder::encode` and `VaeTrainer::step` after
 //! one warm-up call, counted on every thread of the process (the step uses a helper thread).
 //!
-//! Its own test binary so the global allocator does not touch other tests; the two tests
-//! share a lock so one's setup never counts in the other's window.
+//! Its own test binary (`harness = false`) so the global allocator touches no other test and
+//! no libtest thread (which allocates when it blocks or reports) runs while we count.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use cotrate_core::vae::{paper_spec, Adam, TrainBatch, VaeEncoder, VaeParams, VaeShape, VaeTrainer};
 use rand::SeedableRng;
@@ -16,7 +15,6 @@ use rand_chacha::ChaCha8Rng;
 struct Counting;
 static COUNTING: AtomicBool = AtomicBool::new(false);
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-static SERIAL: Mutex<()> = Mutex::new(());
 
 // SAFETY: forwards to the system allocator; only counts.
 unsafe impl GlobalAlloc for Counting {
@@ -60,9 +58,18 @@ fn batch(shape: VaeShape, n: usize) -> TrainBatch {
     b
 }
 
-#[test]
-fn vae_encode_allocates_nothing() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+fn main() {
+    // `cargo test <filter>` passes the filter through; honour it like libtest would.
+    let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    if filter.as_deref().is_some_and(|f| !"vae_hot_paths_allocate_nothing".contains(f)) {
+        return;
+    }
+    encode_allocates_nothing();
+    step_allocates_nothing_after_warm_up();
+    println!("test vae_hot_paths_allocate_nothing ... ok (0 allocations in encode and step)");
+}
+
+fn encode_allocates_nothing() {
     // The counter works: a Vec is one allocation.
     let (v, n) = count(|| vec![1u8; 10]);
     assert_eq!((v.len(), n), (10, 1));
@@ -80,9 +87,7 @@ fn vae_encode_allocates_nothing() {
     assert!(mu.iter().all(|v| v.is_finite()));
 }
 
-#[test]
-fn vae_step_allocates_nothing_after_warm_up() {
-    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+fn step_allocates_nothing_after_warm_up() {
     let shape = VaeShape::new(120, 9, 16, 64, 64, 11, 7).unwrap();
     let spec = paper_spec();
     let b = batch(shape, 16);

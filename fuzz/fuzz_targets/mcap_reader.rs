@@ -18,7 +18,9 @@ fuzz_target!(|data: &[u8]| {
         for (t, values) in log.messages() {
             assert!(t >= last);
             last = t;
-            assert!(values.iter().all(|&(c, v)| usize::from(c) < profile.s() && v.is_finite()));
+            assert!(values
+                .iter()
+                .all(|&(c, v)| usize::from(c) < profile.s() && v.is_finite()));
         }
     }
 });

@@ -114,7 +114,11 @@ pub struct World {
     /// Seed of the texture / micro-roughness fields.
     pub tex_seed: u32,
     pub lighting: Lighting,
+    /// Ray-visible surface: solid + 0.8 canopy.
+    surf: Vec<f32>,
     tile_max: Vec<f32>,
+    /// Max surface slope (dz/dxy) per tile, dilated like `tile_max`.
+    tile_grad: Vec<f32>,
     ntx: usize,
     nty: usize,
     pub z_max: f64,
@@ -218,32 +222,42 @@ impl World {
             terrain[i] = OBSTACLE_ID;
             canopy[i] = 0.0;
         }
+        let surf: Vec<f32> = solid.iter().zip(&canopy).map(|(s, c)| s + 0.8 * c).collect();
         let ntx = nx.div_ceil(TILE);
         let nty = ny.div_ceil(TILE);
         let mut tile_max = vec![f32::MIN; ntx * nty];
+        let mut tile_grad = vec![0f32; ntx * nty];
         let mut z_max = f64::MIN;
         for iy in 0..ny {
             for ix in 0..nx {
                 let i = iy * nx + ix;
-                let s = solid[i] + canopy[i];
+                let s = surf[i];
+                let gx = if ix + 1 < nx { (surf[i + 1] - s).abs() } else { 0.0 };
+                let gy = if iy + 1 < ny { (surf[i + nx] - s).abs() } else { 0.0 };
                 let t = (iy / TILE) * ntx + ix / TILE;
                 tile_max[t] = tile_max[t].max(s);
+                tile_grad[t] = tile_grad[t].max((gx + gy) / res as f32);
                 z_max = z_max.max(s as f64);
             }
         }
         // Bilinear interpolation reaches into neighbouring tiles: dilate by one tile.
-        let mut dilated = tile_max.clone();
-        for ty in 0..nty {
-            for tx in 0..ntx {
-                let mut m = f32::MIN;
-                for j in ty.saturating_sub(1)..(ty + 2).min(nty) {
-                    for i in tx.saturating_sub(1)..(tx + 2).min(ntx) {
-                        m = m.max(tile_max[j * ntx + i]);
+        let dilate = |src: &[f32]| {
+            let mut out = src.to_vec();
+            for ty in 0..nty {
+                for tx in 0..ntx {
+                    let mut m = f32::MIN;
+                    for j in ty.saturating_sub(1)..(ty + 2).min(nty) {
+                        for i in tx.saturating_sub(1)..(tx + 2).min(ntx) {
+                            m = m.max(src[j * ntx + i]);
+                        }
                     }
+                    out[ty * ntx + tx] = m;
                 }
-                dilated[ty * ntx + tx] = m;
             }
-        }
+            out
+        };
+        let tile_max = dilate(&tile_max);
+        let tile_grad = dilate(&tile_grad);
         World {
             res,
             nx,
@@ -254,7 +268,9 @@ impl World {
             terrain,
             tex_seed,
             lighting,
-            tile_max: dilated,
+            surf,
+            tile_max,
+            tile_grad,
             ntx,
             nty,
             z_max,
@@ -319,24 +335,27 @@ impl World {
     /// Height seen by rays: solid + 80 % of the canopy.
     #[inline]
     pub fn surface_height(&self, x: f64, y: f64) -> f64 {
-        self.solid_height(x, y) + 0.8 * self.bilinear(&self.canopy, x, y)
+        self.bilinear(&self.surf, x, y)
     }
 
     /// Unit surface normal from central differences.
     pub fn normal(&self, x: f64, y: f64) -> [f64; 3] {
-        let e = self.res;
-        let dzdx = (self.surface_height(x + e, y) - self.surface_height(x - e, y)) / (2.0 * e);
-        let dzdy = (self.surface_height(x, y + e) - self.surface_height(x, y - e)) / (2.0 * e);
+        let i = self.cell(x, y);
+        let (ix, iy) = (i % self.nx, i / self.nx);
+        let at = |ix: usize, iy: usize| self.surf[iy.min(self.ny - 1) * self.nx + ix.min(self.nx - 1)] as f64;
+        let dzdx = (at(ix + 1, iy) - at(ix.saturating_sub(1), iy)) / (2.0 * self.res);
+        let dzdy = (at(ix, iy + 1) - at(ix, iy.saturating_sub(1))) / (2.0 * self.res);
         let n = (1.0 + dzdx * dzdx + dzdy * dzdy).sqrt();
         [-dzdx / n, -dzdy / n, 1.0 / n]
     }
 
     #[inline]
-    fn tile_of(&self, x: f64, y: f64) -> (usize, f32) {
+    fn tile_of(&self, x: f64, y: f64) -> (f32, f32) {
         let (fx, fy) = self.cell_f(x, y);
         let tx = (fx as usize / TILE).min(self.ntx - 1);
         let ty = (fy as usize / TILE).min(self.nty - 1);
-        (ty * self.ntx + tx, self.tile_max[ty * self.ntx + tx])
+        let t = ty * self.ntx + tx;
+        (self.tile_max[t], self.tile_grad[t])
     }
 
     /// First intersection of the ray `o + t d` (d unit) with the surface for t in
@@ -347,13 +366,14 @@ impl World {
         let mut t_prev = t_min;
         let at = |t: f64| [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
         let mut guard = 0u32;
+        let dh = (d[0] * d[0] + d[1] * d[1]).sqrt();
         while t <= t_max && guard < 20_000 {
             guard += 1;
             let p = at(t);
             if d[2] >= 0.0 && p[2] > self.z_max + 0.01 {
                 return None;
             }
-            let (_, tm) = self.tile_of(p[0], p[1]);
+            let (tm, grad) = self.tile_of(p[0], p[1]);
             let tm = tm as f64;
             if p[2] > tm + 0.02 {
                 // Empty space: jump to the tile's xy exit or to where the ray drops to tm.
@@ -394,8 +414,11 @@ impl World {
                 return Some((hi, at(hi)));
             }
             t_prev = t;
+            // Lipschitz-safe step: the gap shrinks at most at (slope * |d_xy| - d_z) per metre.
             let gap = p[2] - h;
-            t += (0.004 * t).max(0.03).max(0.5 * gap).min(self.res);
+            let close = grad as f64 * dh - d[2];
+            let safe = if close > 1e-9 { gap / close } else { tile_m };
+            t += safe.max((0.003 * t).max(0.02));
         }
         None
     }

@@ -3,8 +3,10 @@
 
 use std::path::PathBuf;
 
-pub const JACKAL_MCAP: &str =
-    concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/ros2_jackal/jackal_imu_odom.mcap");
+pub const JACKAL_MCAP: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../shared/data/ros2_jackal/jackal_imu_odom.mcap"
+);
 pub const BOREALTC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/borealtc");
 
 pub fn jackal_bytes() -> Vec<u8> {

@@ -45,7 +45,7 @@ pub fn gemm_nn(
     assert!(b.len() >= k * n, "gemm_nn rhs too short");
     assert!(c.len() >= (m - 1) * ldc + n, "gemm_nn dst too short");
     #[cfg(target_arch = "x86_64")]
-    if n % 16 == 0 && avx512::available() {
+    if n.is_multiple_of(16) && avx512::available() {
         // SAFETY: bounds asserted above; AVX-512F detected at run time.
         unsafe { avx512::nn(m, n, k, a.as_ptr(), lda, b.as_ptr(), c.as_mut_ptr(), ldc, accumulate) };
         return;
@@ -75,7 +75,7 @@ pub fn gemm_tn(
     assert!(d.len() >= (t - 1) * ldd + n, "gemm_tn rhs too short");
     assert!(c.len() >= (k - 1) * ldc + n, "gemm_tn dst too short");
     #[cfg(target_arch = "x86_64")]
-    if n % 16 == 0 && avx512::available() {
+    if n.is_multiple_of(16) && avx512::available() {
         // SAFETY: bounds asserted above; AVX-512F detected at run time.
         unsafe { avx512::tn(t, k, n, a.as_ptr(), lda, d.as_ptr(), ldd, c.as_mut_ptr(), ldc) };
         return;
@@ -160,6 +160,7 @@ mod avx512 {
     /// One `R x (16*NB)` tile of `C += A[R x kc] * B[kc x 16NB]`.
     #[target_feature(enable = "avx512f")]
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn nn_tile<const R: usize, const NB: usize>(
         kc: usize,
         a: *const f32,
@@ -204,6 +205,7 @@ mod avx512 {
     /// One `R x (16*NB)` tile of `C[R x 16NB] += sum_t A[t, 0..R]^T D[t, 0..16NB]`.
     #[target_feature(enable = "avx512f")]
     #[inline]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn tn_tile<const R: usize, const NB: usize>(
         tb: usize,
         a: *const f32,

@@ -174,9 +174,9 @@ impl Vicreg {
             let row = &xc[i * l..(i + 1) * l];
             for p in 0..l {
                 let mut s = 0.0f32;
-                for q in 0..l {
+                for (q, xq) in row.iter().enumerate() {
                     if q != p {
-                        s += row[q] * self.cov[q * l + p];
+                        s += xq * self.cov[q * l + p];
                     }
                 }
                 dx[i * l + p] += g * s;

@@ -8,9 +8,9 @@
 //! `Linear(c2->L)` heads giving the mean `P_t` (`mu`) and the log-variance.
 //!
 //! **Decoder**: "two CNN layers with ReLU reconstructing `y_t in R^{1 x S}`". The latent is a
-//! single vector, so we read it as a length-1 sequence with `L` channels: `Conv1d(L->c2, k=1)`
-//! + ReLU, then `Conv1d(c2->S, k=1)`. A kernel-1 convolution over a length-1 sequence is
-//! exactly a linear layer, which is how [`linear`] implements it. The output is compared with
+//! single vector, so we read it as a length-1 sequence with `L` channels:
+//! `Conv1d(L->c2, k=1) + ReLU`, then `Conv1d(c2->S, k=1)`. A kernel-1 convolution over a
+//! length-1 sequence is exactly a linear layer, which is how [`linear`] implements it. The output is compared with
 //! the window's last row `x_{t,W}` (REC).
 //!
 //! **Losses** ([`losses`]): `L = a*KL + b*REC + g*VIC + (a+b+g)/3 * INC` (paper, eq. 1) with

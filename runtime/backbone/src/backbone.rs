@@ -15,11 +15,12 @@
 //!
 //! One inference after warm-up still allocates: tract allocates the input tensor and every
 //! intermediate node output per run (a `SimpleState` reuses its op states, not its
-//! tensors). The count is fixed for a given model and input size: 1 + ~2 per graph node.
+//! tensors). The count is fixed for a given model and input size, about one per plan node:
 //! `tests/allocations.rs` measures it with a counting allocator and checks it is the same on
-//! every call: on the committed tiny model (2 layers) at 224x224 it is the number printed by
-//! that test and recorded in BENCHMARKS.md. This is why the backbone runs in the vision rate
-//! group, off the zero-allocation realtime cycle.
+//! every call and at most `4 * nodes + 8`. Measured: the committed tiny model (2 layers, 119
+//! plan nodes) at 224x224 makes 143 allocations, 3.16 MB, per inference (numbers in
+//! BENCHMARKS.md). This is why the backbone runs in the vision rate group, off the
+//! zero-allocation realtime cycle.
 //!
 //! ```
 //! use cotrate_backbone::{Backbone, BackboneOptions};
