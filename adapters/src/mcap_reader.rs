@@ -4,7 +4,10 @@
 //! fits the profile's field paths, see [`crate::field_path`]), decodes every message on those
 //! topics, and keeps per message its log time (ns) and the `(channel index, value)` pairs of the
 //! profile channels it carries, sorted by log time (stable, so equal times keep file order).
-//! Sample time is the message's MCAP `log_time`.
+//! Messages are ordered by their MCAP `log_time`. Sample time is the message's header stamp
+//! (the sensor's own time) when it has a non-zero one, else its `log_time`: converted logs often
+//! carry duplicate log times (the Jackal log has 359 odometry messages sharing a log time with
+//! their predecessor) while the stamps are strictly increasing.
 //!
 //! Bad input never panics and loses no good data: a message that fails to decode, lacks a
 //! field or holds NaN/inf is dropped and counted by reason; damaged files (cut, corrupt chunk,
@@ -76,6 +79,7 @@ pub struct McapLog {
 #[derive(Debug, Clone, Copy)]
 struct Entry {
     t_ns: u64,
+    stamp_ns: u64,
     start: u32,
     len: u32,
 }
@@ -145,6 +149,16 @@ impl McapLog {
         out.clear();
         out.extend_from_slice(self.slice(e));
         Some(e.t_ns)
+    }
+
+    /// Like [`Self::next_message`], returning `(log_time_ns, sample_time_ns)`: the sample time
+    /// is the header stamp where the message has one (see the module docs).
+    pub fn next_stamped(&mut self, out: &mut Vec<(u16, f32)>) -> Option<(u64, u64)> {
+        let e = *self.entries.get(self.cursor)?;
+        self.cursor += 1;
+        out.clear();
+        out.extend_from_slice(self.slice(e));
+        Some((e.t_ns, e.stamp_ns))
     }
 
     /// Start [`Self::next_message`] from the first message again.
@@ -434,8 +448,10 @@ impl RecordSink for Sink {
             return Ok(());
         };
         self.values.extend_from_slice(&self.scratch);
+        let stamp_ns = msg.header_stamp_ns().filter(|&s| s > 0).unwrap_or(log_time);
         self.entries.push(Entry {
             t_ns: log_time,
+            stamp_ns,
             start,
             len,
         });

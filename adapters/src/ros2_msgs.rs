@@ -289,6 +289,18 @@ pub enum Ros2Msg {
 }
 
 impl Ros2Msg {
+    /// The header stamp in ns, for message types that carry a header.
+    pub fn header_stamp_ns(&self) -> Option<u64> {
+        let t = match self {
+            Ros2Msg::Imu(m) => m.header.stamp,
+            Ros2Msg::JointState(m) => m.header.stamp,
+            Ros2Msg::Odometry(m) => m.header.stamp,
+            Ros2Msg::TwistStamped(m) => m.header.stamp,
+            Ros2Msg::Twist(_) => return None,
+        };
+        u64::try_from(t.sec).ok().map(|s| s * 1_000_000_000 + t.nanosec as u64)
+    }
+
     /// Decode a payload of type `ty`.
     pub fn decode(ty: MsgType, payload: &[u8]) -> Result<Ros2Msg, AdapterError> {
         Ok(match ty {

@@ -118,8 +118,6 @@ pub struct ExecState {
     digest: Digest,
     cycle: u64,
     t0: Option<f64>,
-    /// Largest sample time handed to `push_sample` (resume skips input up to it).
-    input_horizon: f64,
     /// Time of cycle 0 (`None` until the first input); cycle k runs at `t_start + k / rate`.
     t_start: Option<f64>,
     segment: u32,
@@ -148,6 +146,9 @@ pub struct Snapshot {
     pub ready: Option<ReadyResult>,
     /// Samples queued for the next cycle.
     pub input: Vec<Sample>,
+    /// Messages of the log consumed before the snapshot (set by the driver; resume skips
+    /// exactly these, whatever their stamps).
+    pub input_position: u64,
     pub learner: LearnerState,
 }
 
@@ -199,7 +200,6 @@ impl Executive {
             digest: Digest::default(),
             cycle: 0,
             t0: None,
-            input_horizon: f64::NEG_INFINITY,
             t_start: None,
             segment: 0,
             rows_since_window: 0,
@@ -251,11 +251,6 @@ impl Executive {
         1.0 / self.profile.window.base_rate_hz
     }
 
-    /// Largest input time seen (checkpoint resume skips input up to it).
-    pub fn input_horizon(&self) -> f64 {
-        self.st.input_horizon
-    }
-
     /// Run every cycle whose time is before `t` (input time drives the executive: call this
     /// before pushing samples stamped `t`). The first call starts the clock at `t`.
     pub fn advance_to(&mut self, t: f64) -> Result<(), RuntimeError> {
@@ -289,9 +284,6 @@ impl Executive {
     /// Queue one input sample; a full queue drops it (counted).
     pub fn push_sample(&mut self, s: Sample) -> bool {
         self.st.counters.samples_in += 1;
-        if s.t > self.st.input_horizon {
-            self.st.input_horizon = s.t;
-        }
         if self.input.len() == self.input.capacity() {
             self.st.counters.input_queue_dropped += 1;
             return false;
@@ -505,6 +497,7 @@ impl Executive {
             exec: self.st.clone(),
             ready,
             input: self.input.iter().copied().collect(),
+            input_position: 0,
             learner: *self.trainer.snapshot()?,
         })
     }

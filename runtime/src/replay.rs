@@ -1,5 +1,5 @@
 //! Deterministic log replay through the executive (`cotrate run`): messages in log-time
-//! order become samples, log time drives the cycles, outputs are collected with the
+//! order become samples stamped with their sensor time, which drives the cycles; outputs are collected with the
 //! executive's counters and output digest. Optional checkpoint resume / save.
 
 use std::path::{Path, PathBuf};
@@ -56,30 +56,33 @@ pub fn run_log(
 ) -> Result<RunReport, RuntimeError> {
     let mut reader = McapLog::open(log, profile)?;
     let mut exec = Executive::new(profile, opts.exec.clone())?;
-    let mut skip_until = f64::NEG_INFINITY;
+    let mut skip = 0u64;
     if let Some(ck) = &opts.checkpoint_in {
         let snap = checkpoint::load(ck, &profile.name)?;
+        skip = snap.input_position;
         exec.restore(snap)?;
-        skip_until = exec.input_horizon();
     }
     let mut scores: Vec<[f64; 2]> = Vec::new();
     let mut values: Vec<(u16, f32)> = Vec::with_capacity(profile.s());
     let total = reader.len().max(1) as f64;
     let mut seen = 0u64;
+    let mut consumed = 0u64;
     let mut stopped_early = false;
-    while let Some(t_ns) = reader.next_message(&mut values) {
+    while let Some((_, t_ns)) = reader.next_stamped(&mut values) {
         seen += 1;
         if seen % 1024 == 0 {
             progress(seen as f64 / total);
         }
-        let t = t_ns as f64 * 1e-9;
-        if t <= skip_until {
+        if seen <= skip {
+            consumed = seen;
             continue;
         }
+        let t = t_ns as f64 * 1e-9;
         if opts.until_s.is_some_and(|u| t > u) {
             stopped_early = true;
             break;
         }
+        consumed = seen;
         exec.advance_to(t)?;
         for &(channel, value) in &values {
             exec.push_sample(Sample { channel, t, value });
@@ -91,7 +94,8 @@ pub fn run_log(
     }
     exec.drain_outputs(|t, s| scores.push([t, s as f64]));
     if let Some(path) = &opts.save {
-        let snap = exec.snapshot()?;
+        let mut snap = exec.snapshot()?;
+        snap.input_position = consumed;
         checkpoint::save(path, &snap)?;
     }
     progress(1.0);

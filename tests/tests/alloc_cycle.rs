@@ -61,7 +61,7 @@ fn executive_cycle_allocates_nothing_after_warmup() {
     let warmup_s = profile.schedule.base_train_s + profile.schedule.online_period_s + 2.0;
     let mut measured_cycles = 0u64;
     let mut adoptions_at_arm = None;
-    while let Some(t_ns) = log.next_message(&mut values) {
+    while let Some((_, t_ns)) = log.next_stamped(&mut values) {
         let t = t_ns as f64 * 1e-9;
         let t0 = *t_start.get_or_insert(t);
         let measure = t - t0 > warmup_s;

@@ -139,6 +139,8 @@ pub fn surface_albedo(world: &World, id: u8, x: f64, y: f64, footprint: f64) -> 
 }
 
 /// Render one frame into `rgb` (w*h*3) and `label` (w*h); both are resized as needed.
+/// The two halves of the columns are rendered on two scoped threads (pure function of the
+/// inputs, so the result does not depend on scheduling).
 pub fn render(
     world: &World,
     cam: &CameraModel,
@@ -151,8 +153,43 @@ pub fn render(
     let (w, h) = (cam.width as usize, cam.height as usize);
     rgb.resize(w * h * 3, 0);
     label.resize(w * h, 0);
+    let half = w / 2;
+    let (left, right) = std::thread::scope(|s| {
+        let a = s.spawn(|| render_columns(world, cam, pos, r_wo, gamma, 0, half));
+        let b = render_columns(world, cam, pos, r_wo, gamma, half, w);
+        (a.join(), b)
+    });
+    // A panic in the helper thread cannot happen for finite inputs; fall back to rendering
+    // the left half here rather than propagating it.
+    let left = left.unwrap_or_else(|_| render_columns(world, cam, pos, r_wo, gamma, 0, half));
+    for (u0, cols) in [(0, &left), (half, &right)] {
+        for (j, (crgb, clab)) in cols.iter().enumerate() {
+            let u = u0 + j;
+            for v in 0..h {
+                let i = v * w + u;
+                rgb[3 * i..3 * i + 3].copy_from_slice(&crgb[3 * v..3 * v + 3]);
+                label[i] = clab[v];
+            }
+        }
+    }
+}
+
+/// Render columns `u0..u1`, each as (rgb of h pixels, label of h pixels), top row first.
+fn render_columns(
+    world: &World,
+    cam: &CameraModel,
+    pos: [f64; 3],
+    r_wo: &[[f64; 3]; 3],
+    gamma: &Gamma,
+    u0: usize,
+    u1: usize,
+) -> Vec<(Vec<u8>, Vec<u8>)> {
+    let h = cam.height as usize;
     let l = world.lighting;
-    for u in 0..w {
+    let mut out = Vec::with_capacity(u1 - u0);
+    for u in u0..u1 {
+        let mut crgb = vec![0u8; 3 * h];
+        let mut clab = vec![0u8; h];
         let mut prev_dh: Option<f64> = None;
         let mut sky_above = false;
         for v in (0..h).rev() {
@@ -166,7 +203,6 @@ pub fn render(
             for c in d.iter_mut() {
                 *c /= n;
             }
-            let i = v * w + u;
             let hit = if sky_above {
                 None
             } else {
@@ -178,7 +214,7 @@ pub fn render(
                 Some((t, p)) => {
                     prev_dh = Some(((p[0] - pos[0]).powi(2) + (p[1] - pos[1]).powi(2)).sqrt());
                     let id = world.terrain_at(p[0], p[1]);
-                    label[i] = id;
+                    clab[v] = id;
                     let a = surface_albedo(world, id, p[0], p[1], t / cam.fx);
                     let nn = world.normal(p[0], p[1]);
                     let lam = (nn[0] * l.sun_dir[0] + nn[1] * l.sun_dir[1] + nn[2] * l.sun_dir[2]).max(0.0);
@@ -192,16 +228,18 @@ pub fn render(
                 }
                 None => {
                     sky_above = true;
-                    label[i] = SKY_ID;
+                    clab[v] = SKY_ID;
                     let e = d[2].max(0.0);
                     [l.sky[0] * (1.0 - 0.4 * e), l.sky[1] * (1.0 - 0.25 * e), l.sky[2]]
                 }
             };
             for k in 0..3 {
-                rgb[3 * i + k] = gamma.enc(color[k]);
+                crgb[3 * v + k] = gamma.enc(color[k]);
             }
         }
+        out.push((crgb, clab));
     }
+    out
 }
 
 #[cfg(test)]

@@ -229,7 +229,7 @@ impl Spot {
         // Body height: stance height controller plus gait bounce and the vibration mode.
         let z_target = stance_z / n_stance.max(1) as f64 + STAND;
         let wn = std::f64::consts::TAU * 2.5;
-        let bounce = (0.6 + 0.8 * terr.hardness) * (2.0 * tau_g).cos();
+        let bounce = 0.9 * (2.0 * tau_g).cos();
         let acc = wn * wn * (z_target - self.zb) - 1.2 * wn * self.vzb + bounce;
         self.vzb += acc * dt;
         self.zb += self.vzb * dt;
@@ -247,7 +247,8 @@ impl Spot {
         let resist = MASS * GRAVITY * (0.9 * terr.rolling_resistance + 1.5 * terr.sinkage_m)
             + MASS * nb.ax
             + MASS * GRAVITY * slope.sin();
-        let f_tot = MASS * (GRAVITY + nb.az);
+        // The vibration mode is a local structural mode (IMU mount), not a load on the legs.
+        let f_tot = MASS * (GRAVITY + acc);
         let mut power = 40.0;
         let hip_z = |h: [f64; 2]| nb.z - h[0] * nb.pitch.sin() + h[1] * nb.roll.sin() * nb.pitch.cos();
         for i in 0..4 {

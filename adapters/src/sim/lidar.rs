@@ -2,7 +2,8 @@
 //! vegetation canopy; hits become `x, y, z, intensity` float32 points in the `lidar` frame
 //! (a `sensor_msgs/PointCloud2`, dense, misses dropped). Range noise 1 cm; the terrain's
 //! micro-roughness shows in the points; intensity follows the terrain reflectivity and the
-//! incidence angle.
+//! incidence angle. Beams of one column are cast bottom-up, each starting at the previous
+//! beam's hit distance (as the camera does).
 
 use rand_chacha::ChaCha8Rng;
 
@@ -24,10 +25,11 @@ impl LidarModel {
     pub fn new(cfg: LidarConfig, mount: [f64; 3]) -> Self {
         let mut dirs = Vec::with_capacity(cfg.rings * cfg.columns);
         let (lo, hi) = cfg.elevation_deg;
-        for r in 0..cfg.rings {
-            let el = if cfg.rings == 1 { lo } else { lo + (hi - lo) * r as f64 / (cfg.rings - 1) as f64 }.to_radians();
-            for c in 0..cfg.columns {
-                let az = std::f64::consts::TAU * c as f64 / cfg.columns as f64;
+        // Column-major, rings bottom-up: each column is cast upward from the previous hit.
+        for c in 0..cfg.columns {
+            let az = std::f64::consts::TAU * c as f64 / cfg.columns as f64;
+            for r in 0..cfg.rings {
+                let el = if cfg.rings == 1 { lo } else { lo + (hi - lo) * r as f64 / (cfg.rings - 1) as f64 }.to_radians();
                 dirs.push([el.cos() * az.cos(), el.cos() * az.sin(), el.sin()]);
             }
         }
@@ -46,15 +48,30 @@ impl LidarModel {
             base[2] + r[2][0] * m[0] + r[2][1] * m[1] + r[2][2] * m[2],
         ];
         let mut n = 0u32;
-        for dl in &self.dirs {
+        let rings = self.cfg.rings;
+        let mut prev_dh: Option<f64> = None;
+        let mut column_done = false;
+        for (k, dl) in self.dirs.iter().enumerate() {
+            if k % rings == 0 {
+                prev_dh = None;
+                column_done = false;
+            }
+            if column_done {
+                continue;
+            }
             let d = [
                 r[0][0] * dl[0] + r[0][1] * dl[1] + r[0][2] * dl[2],
                 r[1][0] * dl[0] + r[1][1] * dl[1] + r[1][2] * dl[2],
                 r[2][0] * dl[0] + r[2][1] * dl[1] + r[2][2] * dl[2],
             ];
-            let Some((t, p)) = world.raycast(o, d, 0.3, self.cfg.max_range_m) else {
+            // A heightfield has no overhangs: a higher beam of the same column cannot hit nearer.
+            let dh = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
+            let t0 = prev_dh.map_or(0.3, |p| (0.97 * p / dh).max(0.3));
+            let Some((t, p)) = world.raycast(o, d, t0, self.cfg.max_range_m) else {
+                column_done = true;
                 continue;
             };
+            prev_dh = Some(((p[0] - o[0]).powi(2) + (p[1] - o[1]).powi(2)).sqrt());
             let id = world.terrain_at(p[0], p[1]);
             let (refl, micro) = if id == OBSTACLE_ID {
                 (0.3, 0.0)

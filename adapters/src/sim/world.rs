@@ -279,8 +279,9 @@ impl World {
 
     #[inline]
     fn cell_f(&self, x: f64, y: f64) -> (f64, f64) {
-        let fx = ((x - self.origin[0]) / self.res - 0.5).clamp(0.0, (self.nx - 1) as f64);
-        let fy = ((y - self.origin[1]) / self.res - 0.5).clamp(0.0, (self.ny - 1) as f64);
+        let inv = 1.0 / self.res;
+        let fx = ((x - self.origin[0]) * inv - 0.5).clamp(0.0, (self.nx - 1) as f64 - 1e-6);
+        let fy = ((y - self.origin[1]) * inv - 0.5).clamp(0.0, (self.ny - 1) as f64 - 1e-6);
         (fx, fy)
     }
 
@@ -349,76 +350,91 @@ impl World {
         [-dzdx / n, -dzdy / n, 1.0 / n]
     }
 
-    #[inline]
-    fn tile_of(&self, x: f64, y: f64) -> (f32, f32) {
-        let (fx, fy) = self.cell_f(x, y);
-        let tx = (fx as usize / TILE).min(self.ntx - 1);
-        let ty = (fy as usize / TILE).min(self.nty - 1);
-        let t = ty * self.ntx + tx;
-        (self.tile_max[t], self.tile_grad[t])
-    }
-
     /// First intersection of the ray `o + t d` (d unit) with the surface for t in
     /// [t_min, t_max]: returns (t, hit point).
+    ///
+    /// Walks the max-height tiles along the ray (2-D DDA): a tile whose top the ray stays
+    /// above is skipped whole; inside the others the ray advances by Lipschitz-safe steps
+    /// (the gap to the surface can shrink at most at `slope * |d_xy| - d_z` per metre), then a
+    /// bisection refines the hit.
     pub fn raycast(&self, o: [f64; 3], d: [f64; 3], t_min: f64, t_max: f64) -> Option<(f64, [f64; 3])> {
         let tile_m = TILE as f64 * self.res;
-        let mut t = t_min;
-        let mut t_prev = t_min;
         let at = |t: f64| [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
-        let mut guard = 0u32;
         let dh = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        while t <= t_max && guard < 20_000 {
-            guard += 1;
-            let p = at(t);
-            if d[2] >= 0.0 && p[2] > self.z_max + 0.01 {
+        // Tile coordinates (unclamped; outside the grid the edge tiles repeat).
+        let p0 = at(t_min);
+        let gx = (p0[0] - self.origin[0]) / tile_m;
+        let gy = (p0[1] - self.origin[1]) / tile_m;
+        let (mut tx, mut ty) = (gx.floor() as i64, gy.floor() as i64);
+        let step_x: i64 = if d[0] >= 0.0 { 1 } else { -1 };
+        let step_y: i64 = if d[1] >= 0.0 { 1 } else { -1 };
+        let inv = |v: f64| if v.abs() > 1e-12 { tile_m / v.abs() } else { f64::INFINITY };
+        let (dtx, dty) = (inv(d[0]), inv(d[1]));
+        let frac = |g: f64, s: i64| if s > 0 { 1.0 - (g - g.floor()) } else { g - g.floor() };
+        let mut next_x = t_min + frac(gx, step_x) * dtx;
+        let mut next_y = t_min + frac(gy, step_y) * dty;
+        let mut t = t_min;
+        let mut tiles = 0u32;
+        while t <= t_max && tiles < 4096 {
+            tiles += 1;
+            let t_exit = next_x.min(next_y).min(t_max);
+            let cx = tx.clamp(0, self.ntx as i64 - 1) as usize;
+            let cy = ty.clamp(0, self.nty as i64 - 1) as usize;
+            let ti = cy * self.ntx + cx;
+            let tm = self.tile_max[ti] as f64 + 0.02;
+            let z_in = o[2] + d[2] * t;
+            let z_out = o[2] + d[2] * t_exit;
+            if z_in.min(z_out) <= tm {
+                // The ray dips below this tile's top: march it.
+                let mut tt = if z_in > tm { t + (z_in - tm) / -d[2] } else { t };
+                let grad = self.tile_grad[ti] as f64;
+                let close = grad * dh - d[2];
+                let mut t_prev = tt;
+                let mut guard = 0u32;
+                while tt <= t_exit && guard < 4096 {
+                    guard += 1;
+                    let p = at(tt);
+                    let h = self.surface_height(p[0], p[1]);
+                    let gap = p[2] - h;
+                    if gap <= 0.0 {
+                        let (mut lo, mut hi) = (t_prev, tt);
+                        for _ in 0..4 {
+                            let m = 0.5 * (lo + hi);
+                            let q = at(m);
+                            if q[2] <= self.surface_height(q[0], q[1]) {
+                                hi = m;
+                            } else {
+                                lo = m;
+                            }
+                        }
+                        return Some((hi, at(hi)));
+                    }
+                    t_prev = tt;
+                    let safe = if close > 1e-9 { gap / close } else { f64::INFINITY };
+                    let min_step = (0.003 * tt).max(0.025);
+                    let next = tt + safe.max(min_step);
+                    if next > t_exit && tt < t_exit {
+                        // Check the exit point too, so thin features at tile edges are seen.
+                        tt = t_exit;
+                    } else {
+                        tt = next;
+                    }
+                }
+            }
+            if d[2] >= 0.0 && z_out > self.z_max + 0.02 {
                 return None;
             }
-            let (tm, grad) = self.tile_of(p[0], p[1]);
-            let tm = tm as f64;
-            if p[2] > tm + 0.02 {
-                // Empty space: jump to the tile's xy exit or to where the ray drops to tm.
-                let tx0 = ((p[0] - self.origin[0]) / tile_m).floor();
-                let ty0 = ((p[1] - self.origin[1]) / tile_m).floor();
-                let exit = |pos: f64, dir: f64, lo: f64| {
-                    if dir > 1e-12 {
-                        (lo + tile_m - pos) / dir
-                    } else if dir < -1e-12 {
-                        (lo - pos) / dir
-                    } else {
-                        f64::INFINITY
-                    }
-                };
-                let ex = exit(p[0], d[0], self.origin[0] + tx0 * tile_m);
-                let ey = exit(p[1], d[1], self.origin[1] + ty0 * tile_m);
-                let mut dt = ex.min(ey) + 1e-3;
-                if d[2] < 0.0 {
-                    dt = dt.min((p[2] - tm) / -d[2]);
-                }
-                t_prev = t;
-                t += dt.max(1e-3);
-                continue;
+            t = t_exit;
+            if t >= t_max {
+                break;
             }
-            let h = self.surface_height(p[0], p[1]);
-            if p[2] <= h {
-                // Bisection between the last point above and this one.
-                let (mut lo, mut hi) = (t_prev, t);
-                for _ in 0..6 {
-                    let m = 0.5 * (lo + hi);
-                    let q = at(m);
-                    if q[2] <= self.surface_height(q[0], q[1]) {
-                        hi = m;
-                    } else {
-                        lo = m;
-                    }
-                }
-                return Some((hi, at(hi)));
+            if next_x < next_y {
+                tx += step_x;
+                next_x += dtx;
+            } else {
+                ty += step_y;
+                next_y += dty;
             }
-            t_prev = t;
-            // Lipschitz-safe step: the gap shrinks at most at (slope * |d_xy| - d_z) per metre.
-            let gap = p[2] - h;
-            let close = grad as f64 * dh - d[2];
-            let safe = if close > 1e-9 { gap / close } else { tile_m };
-            t += safe.max((0.003 * t).max(0.02));
         }
         None
     }

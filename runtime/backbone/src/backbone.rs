@@ -232,6 +232,24 @@ impl Backbone {
     }
 }
 
+/// Edits the instruction set tract's kernels may use, process-wide (tract's `TRACT_CPU_ISA`
+/// knob, e.g. `"-avx512f"` to run the AVX2/FMA kernels on an AVX-512 machine). tract probes
+/// the CPU once, at its first kernel selection, so call this before loading any model; the
+/// environment variable `TRACT_CPU_ISA` does the same without code.
+///
+/// On this project's machine kind (AMD EPYC with AVX-512) `-avx512f` made ViT-S/16 at 224x224
+/// about 1.4x faster (BENCHMARKS.md, "Visual backbone").
+pub fn set_tract_isa(spec: &str) -> Result<(), BackboneError> {
+    if tract_onnx::prelude::tract_data::knobs::set_str("TRACT_CPU_ISA", spec) {
+        Ok(())
+    } else {
+        Err(BackboneError::Tract {
+            stage: "setting the instruction set",
+            reason: "this tract has no TRACT_CPU_ISA knob".into(),
+        })
+    }
+}
+
 fn parse_onnx(path: &Path) -> Result<InferenceModel, BackboneError> {
     let onnx = tract_onnx::onnx();
     let not_onnx = |reason: String| BackboneError::NotOnnx { path: path.to_path_buf(), reason };

@@ -48,6 +48,9 @@ pub struct FeaturesArgs {
     /// Run in float16 (tract f32_to_f16), to measure its accuracy cost.
     #[arg(long)]
     pub f16: bool,
+    /// Edit the instruction set tract's kernels use, e.g. `-avx512f` (tract's TRACT_CPU_ISA).
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    pub tract_isa: Option<String>,
 }
 
 /// Arguments of `cotrate bench backbone`.
@@ -83,10 +86,16 @@ pub struct BenchBackboneArgs {
     /// Also print the time per tract operator kind (node-by-node profile over `--runs`).
     #[arg(long)]
     pub profile: bool,
+    /// Edit the instruction set tract's kernels use, e.g. `-avx512f` (tract's TRACT_CPU_ISA).
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
+    pub tract_isa: Option<String>,
 }
 
 /// Runs `cotrate features`.
 pub fn run_features(args: &FeaturesArgs) -> anyhow::Result<()> {
+    if let Some(spec) = &args.tract_isa {
+        crate::set_tract_isa(spec)?;
+    }
     let options = BackboneOptions {
         threads: args.threads,
         transformers: args.transformers,
@@ -162,6 +171,9 @@ pub struct BenchResult {
 /// Times `args.runs` inferences after `args.warmup` and returns the statistics.
 pub fn bench_backbone(args: &BenchBackboneArgs) -> anyhow::Result<BenchResult> {
     anyhow::ensure!(args.runs > 0, "--runs must be at least 1");
+    if let Some(spec) = &args.tract_isa {
+        crate::set_tract_isa(spec)?;
+    }
     let options = BackboneOptions {
         input_size: Some((args.height, args.width)),
         threads: args.threads,
@@ -227,6 +239,7 @@ pub fn run_bench_backbone(args: &BenchBackboneArgs) -> anyhow::Result<()> {
         "runs": result.runs,
         "threads": result.threads,
         "engine": variant,
+        "tract_isa": args.tract_isa,
         "height": args.height,
         "width": args.width,
         "model": args.model.display().to_string(),

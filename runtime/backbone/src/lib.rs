@@ -28,7 +28,7 @@ pub mod npy;
 pub mod preprocess;
 pub mod profile;
 
-pub use backbone::{Backbone, BackboneOptions, DEFAULT_REGISTER_TOKENS, PATCH_SIZE};
+pub use backbone::{set_tract_isa, Backbone, BackboneOptions, DEFAULT_REGISTER_TOKENS, PATCH_SIZE};
 pub use cli::{bench_backbone, run_bench_backbone, run_features, BenchBackboneArgs, BenchResult, FeaturesArgs};
 pub use error::BackboneError;
 pub use profile::OpProfile;

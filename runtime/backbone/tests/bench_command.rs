@@ -21,6 +21,7 @@ fn bench_writes_the_contract_json() {
         f16: false,
         json: Some(json.clone()),
         profile: true,
+        tract_isa: None,
     };
     run_bench_backbone(&args).unwrap();
     let value: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();

@@ -28,6 +28,7 @@ fn three_real_frames_give_contract_shaped_patch_grids() {
             threads: 1,
             transformers: false,
             f16: false,
+            tract_isa: None,
         };
         run_features(&args).unwrap();
         let grid = read_npy(&out).unwrap();
@@ -75,6 +76,7 @@ fn non_square_size_keeps_row_major_grid() {
         threads: 1,
         transformers: false,
         f16: false,
+        tract_isa: None,
     };
     run_features(&args).unwrap();
     assert_eq!(read_npy(&out).unwrap().shape, vec![14, 19, 64]);
@@ -96,6 +98,7 @@ fn input_npy_command_reproduces_reference() {
         threads: 1,
         transformers: false,
         f16: false,
+        tract_isa: None,
     };
     run_features(&args).unwrap();
     let got = read_npy(&out).unwrap();

@@ -1,0 +1,51 @@
+//! The simulated log goes through the project's own MCAP reader with the `spot-sim` and
+//! `husky-sim` profiles (every profile channel present), and terrain reaches the
+//! proprioceptive channels through physics: effort and vibration differ between terrains.
+
+use cotrate_adapters::mcap_reader::McapLog;
+use cotrate_adapters::profile::load_profile;
+use cotrate_adapters::sim::effort::effort_table;
+use cotrate_adapters::sim::terrain::id_of;
+use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig};
+
+fn profile_path(name: &str) -> String {
+    format!("{}/../profiles/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn sim_logs_read_back_with_every_profile_channel() {
+    let dir = tempfile::tempdir().unwrap();
+    for (robot, profile) in [(Robot::Spot, "spot-sim"), (Robot::Husky, "husky-sim")] {
+        let cfg = SimConfig { robot, scenario: Scenario::E3, seconds: 3.0, seed: 3, camera_size: (48, 32), ..SimConfig::default() };
+        let path = dir.path().join(format!("{profile}.mcap"));
+        simulate(&cfg, &path, &mut |_| {}).unwrap();
+        let p = load_profile(&profile_path(profile)).unwrap();
+        let log = McapLog::open(&path, &p).unwrap();
+        let mut seen = vec![0usize; p.s()];
+        for (_, values) in log.messages() {
+            for (ch, v) in values {
+                assert!(v.is_finite());
+                seen[*ch as usize] += 1;
+            }
+        }
+        for (i, n) in seen.iter().enumerate() {
+            // 1 Hz status channels appear at least twice in 3 s, the rest far more often.
+            assert!(*n >= 2, "{profile}: channel {} never read", p.channels[i].name);
+        }
+    }
+}
+
+#[test]
+fn effort_follows_resistance_for_both_robots() {
+    let sand = id_of("sand").unwrap() as usize;
+    let asphalt = id_of("asphalt").unwrap() as usize;
+    let tall = id_of("tall_grass").unwrap() as usize;
+    let cobble = id_of("cobblestone").unwrap() as usize;
+    for robot in [Robot::Spot, Robot::Husky] {
+        let (power, effort) = effort_table(robot);
+        assert!(power[asphalt] < power[cobble], "{robot:?} {power:?}");
+        assert!(power[cobble] < power[tall], "{robot:?} {power:?}");
+        assert!(power[tall] <= power[sand] * 1.2, "{robot:?} {power:?}");
+        assert!((effort.iter().cloned().fold(0.0, f64::max) - 1.0).abs() < 1e-12);
+    }
+}
