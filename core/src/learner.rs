@@ -82,8 +82,20 @@ pub struct VaeLearner {
 }
 
 impl VaeLearner {
-    /// Allocate everything for the profile's shapes; `max_job_windows` bounds a job.
+    /// Allocate everything for the profile's shapes; `max_job_windows` bounds a job. The
+    /// training step runs on the calling thread.
     pub fn new(profile: &Profile, max_job_windows: usize, seed: u64) -> Result<Self, CoreError> {
+        Self::with_threads(profile, max_job_windows, seed, 1)
+    }
+
+    /// As [`VaeLearner::new`], with the training step split over `threads` (1 or 2; results
+    /// are bit-identical either way).
+    pub fn with_threads(
+        profile: &Profile,
+        max_job_windows: usize,
+        seed: u64,
+        threads: usize,
+    ) -> Result<Self, CoreError> {
         let shape = VaeShape::from_profile(profile)?;
         let spec = profile.vae.clone();
         let window_len = shape.w * shape.s;
@@ -97,7 +109,7 @@ impl VaeLearner {
             steps: 0,
         };
         Ok(VaeLearner {
-            trainer: VaeTrainer::new(shape, spec.batch)?,
+            trainer: VaeTrainer::with_threads(shape, spec.batch, threads)?,
             encoder: VaeEncoder::new(shape),
             batch: TrainBatch::new(shape, spec.batch),
             order: Vec::with_capacity(max_job_windows),

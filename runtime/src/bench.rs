@@ -18,10 +18,17 @@ pub struct BenchReport {
     pub median_ms: f64,
     pub min_ms: f64,
     pub runs: usize,
+    pub threads: usize,
 }
 
 /// Time `runs` training steps after `warmup` untimed ones.
-pub fn vae_step(profile: &Profile, warmup: usize, runs: usize, seed: u64) -> Result<BenchReport, CoreError> {
+pub fn vae_step(
+    profile: &Profile,
+    warmup: usize,
+    runs: usize,
+    threads: usize,
+    seed: u64,
+) -> Result<BenchReport, CoreError> {
     let shape = VaeShape::from_profile(profile)?;
     let spec = &profile.vae;
     let n = spec.batch;
@@ -41,7 +48,7 @@ pub fn vae_step(profile: &Profile, warmup: usize, runs: usize, seed: u64) -> Res
     batch.len = n;
     let mut params = VaeParams::init(shape, seed);
     let mut adam = Adam::new(&params);
-    let mut trainer = VaeTrainer::new(shape, n)?;
+    let mut trainer = VaeTrainer::with_threads(shape, n, threads)?;
     for _ in 0..warmup {
         trainer.step(&mut params, &mut adam, &batch, spec.online_lr, spec, &mut rng)?;
     }
@@ -52,5 +59,5 @@ pub fn vae_step(profile: &Profile, warmup: usize, runs: usize, seed: u64) -> Res
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     ms.sort_by(f64::total_cmp);
-    Ok(BenchReport { median_ms: ms[ms.len() / 2], min_ms: ms[0], runs: ms.len() })
+    Ok(BenchReport { median_ms: ms[ms.len() / 2], min_ms: ms[0], runs: ms.len(), threads })
 }

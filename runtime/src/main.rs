@@ -111,6 +111,9 @@ enum BenchCmd {
         runs: usize,
         #[arg(long, default_value_t = 2)]
         warmup: usize,
+        /// Threads for the step (PyTorch reference: 2).
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
     },
 }
 
@@ -120,8 +123,8 @@ fn main() {
         Cmd::ScoreEval(a) => score_eval_cmd(&a).map(|_| ()),
         Cmd::Run(a) => run_cmd(&a),
         Cmd::Demo(a) => demo_cmd(&a),
-        Cmd::Bench(BenchCmd::VaeStep { profile, json, runs, warmup }) => {
-            bench_vae_cmd(&profile, &json, runs, warmup)
+        Cmd::Bench(BenchCmd::VaeStep { profile, json, runs, warmup, threads }) => {
+            bench_vae_cmd(&profile, &json, runs, warmup, threads)
         }
     };
     if let Err(e) = result {
@@ -247,9 +250,9 @@ fn default_data_dir() -> PathBuf {
     here.join("../../shared/data")
 }
 
-fn bench_vae_cmd(profile: &str, json: &Path, runs: usize, warmup: usize) -> Result<()> {
+fn bench_vae_cmd(profile: &str, json: &Path, runs: usize, warmup: usize, threads: usize) -> Result<()> {
     let profile = load_profile(profile)?;
-    let r = bench::vae_step(&profile, warmup, runs, 0)?;
+    let r = bench::vae_step(&profile, warmup, runs, threads, 0)?;
     println!(
         "vae-step {} (W={}, S={}, batch {}): median {:.2} ms, min {:.2} ms over {} runs",
         profile.name,

@@ -221,7 +221,8 @@ fn vae_protocol(
     let base_terrains = &cfg.order[..cfg.base];
     let base_set = terrain_set(base_terrains);
     let max_job = in_order.iter().map(|&i| runs[i].windows.len()).sum::<usize>().max(1);
-    let mut learner = VaeLearner::new(profile, max_job, cfg.seed)?;
+    // Offline: use both cores for the training step (bit-identical to one thread).
+    let mut learner = VaeLearner::with_threads(profile, max_job, cfg.seed, 2)?;
     // Channel statistics from the base terrains' rows, frozen after base training.
     let mut norm = RunningNorm::new(s);
     for &i in in_order {

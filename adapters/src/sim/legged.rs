@@ -244,7 +244,7 @@ impl Spot {
 
         // Forces and torques.
         let slope = -nb.pitch * 2.0; // terrain slope along heading (attitude follows it halfway)
-        let resist = MASS * GRAVITY * (0.9 * terr.rolling_resistance + 1.5 * terr.sinkage_m)
+        let resist = MASS * GRAVITY * (2.5 * terr.rolling_resistance + 3.0 * terr.sinkage_m)
             + MASS * nb.ax
             + MASS * GRAVITY * slope.sin();
         // The vibration mode is a local structural mode (IMU mount), not a load on the legs.

@@ -1,7 +1,7 @@
 //! Prints the optimised plan's nodes of one operator kind with their input facts, to see why
-//! tract picked a slow path (throwaway diagnostics for BENCHMARKS.md).
+//! tract picked a slow path: `inspect_plan MODEL.onnx Mul 224 [t]` (`t`: with the
+//! transformers rewrite). This is how the broadcasting RoPE `Mul` of BENCHMARKS.md was found.
 use cotrate_backbone::{Backbone, BackboneOptions};
-use tract_onnx::prelude::*;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
