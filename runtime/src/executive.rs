@@ -14,8 +14,7 @@
 //! not depend on thread timing. In [`Mode::Live`] the cycle never waits: results are adopted
 //! at the first cycle boundary after they arrive.
 
-use std::collections::VecDeque;
-
+use heapless::Deque;
 use serde::{Deserialize, Serialize};
 
 use cotrate_core::learner::{normalize_window, LearnerState, Phase};
@@ -45,8 +44,6 @@ pub enum Mode {
 pub struct ExecutiveConfig {
     pub mode: Mode,
     pub seed: u64,
-    pub input_capacity: usize,
-    pub output_capacity: usize,
     pub trainer: TrainerOptions,
 }
 
@@ -55,12 +52,16 @@ impl Default for ExecutiveConfig {
         ExecutiveConfig {
             mode: Mode::Deterministic,
             seed: 0,
-            input_capacity: 4096,
-            output_capacity: 4096,
             trainer: TrainerOptions::default(),
         }
     }
 }
+
+/// Samples the input queue holds between two cycles (a base period of every channel with
+/// a wide margin); more are dropped and counted.
+pub const INPUT_CAPACITY: usize = 4096;
+/// Published scores kept until the driver drains them; the oldest is overwritten (counted).
+pub const OUTPUT_CAPACITY: usize = 1024;
 
 /// One scalar sample for channel `channel` (profile order) at time `t` (s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -164,8 +165,8 @@ pub struct Executive {
     restored_ready: Option<ReadyResult>,
     spare_sets: Vec<Box<WindowSet>>,
     spare_weights: Option<Box<VaeParams>>,
-    input: VecDeque<Sample>,
-    outputs: VecDeque<(f64, f32)>,
+    input: Box<Deque<Sample, INPUT_CAPACITY>>,
+    outputs: Box<Deque<(f64, f32), OUTPUT_CAPACITY>>,
     encoder: VaeEncoder,
     row: Vec<f32>,
     window: Vec<f32>,
@@ -218,8 +219,8 @@ impl Executive {
             trainer,
             ready: None,
             restored_ready: None,
-            input: VecDeque::with_capacity(cfg.input_capacity),
-            outputs: VecDeque::with_capacity(cfg.output_capacity),
+            input: Box::new(Deque::new()),
+            outputs: Box::new(Deque::new()),
             encoder: VaeEncoder::new(shape),
             row: vec![0.0; s],
             window: vec![0.0; wl],
@@ -284,11 +285,10 @@ impl Executive {
     /// Queue one input sample; a full queue drops it (counted).
     pub fn push_sample(&mut self, s: Sample) -> bool {
         self.st.counters.samples_in += 1;
-        if self.input.len() == self.input.capacity() {
+        if self.input.push_back(s).is_err() {
             self.st.counters.input_queue_dropped += 1;
             return false;
         }
-        self.input.push_back(s);
         true
     }
 
@@ -364,11 +364,11 @@ impl Executive {
             st.counters.windows_scored += 1;
             st.digest.f64(t);
             st.digest.f32(score);
-            if self.outputs.len() == self.outputs.capacity() {
+            if self.outputs.is_full() {
                 self.outputs.pop_front();
                 st.counters.outputs_overrun += 1;
             }
-            self.outputs.push_back((t, score));
+            let _ = self.outputs.push_back((t, score));
         }
     }
 
@@ -508,7 +508,11 @@ impl Executive {
         self.ready = None;
         self.restored_ready = snap.ready;
         self.input.clear();
-        self.input.extend(snap.input);
+        for s in snap.input {
+            if self.input.push_back(s).is_err() {
+                self.st.counters.input_queue_dropped += 1;
+            }
+        }
         self.trainer.restore(Box::new(snap.learner))?;
         Ok(())
     }

@@ -237,8 +237,8 @@ impl Backbone {
 /// the CPU once, at its first kernel selection, so call this before loading any model; the
 /// environment variable `TRACT_CPU_ISA` does the same without code.
 ///
-/// On this project's machine kind (AMD EPYC with AVX-512) `-avx512f` made ViT-S/16 at 224x224
-/// about 1.4x faster (BENCHMARKS.md, "Visual backbone").
+/// On this project's machine kind (AMD EPYC Zen 4 with AVX-512) `-avx512f` made ViT-S/16
+/// 1.1-1.3x faster at 224x224 and 448x448 (BENCHMARKS.md, "Visual backbone").
 pub fn set_tract_isa(spec: &str) -> Result<(), BackboneError> {
     if tract_onnx::prelude::tract_data::knobs::set_str("TRACT_CPU_ISA", spec) {
         Ok(())
