@@ -120,12 +120,30 @@ pub struct Profile {
     pub sources: SourcesSpec,
     pub schedule: ScheduleSpec,
     pub channels: Vec<ChannelSpec>,
+    /// The channels the score VAE sees, by name, in this order (default: all). Baseline
+    /// sources always see every channel. A profile narrows this when a channel is confounded
+    /// in its logs (e.g. a recording driven at different speeds per terrain).
+    #[serde(default)]
+    pub vae_channels: Option<Vec<String>>,
 }
 
 impl Profile {
     /// S: channels per row.
     pub fn s(&self) -> usize {
         self.channels.len()
+    }
+
+    /// Row indices (into the synchronised row) of the channels the VAE sees.
+    pub fn vae_channel_indices(&self) -> Result<Vec<usize>, CoreError> {
+        match &self.vae_channels {
+            None => Ok((0..self.s()).collect()),
+            Some(names) => names.iter().map(|n| self.channel_index(n)).collect(),
+        }
+    }
+
+    /// S as the VAE sees it: the number of VAE channels.
+    pub fn vae_s(&self) -> usize {
+        self.vae_channels.as_ref().map_or(self.s(), |v| v.len())
     }
 
     /// W: rows per window.
@@ -201,6 +219,17 @@ impl Profile {
         }
         if !(s.base_train_s > 0.0 && s.online_period_s > 0.0) {
             return Err(bad("schedule", "base_train_s and online_period_s must be > 0"));
+        }
+        if let Some(names) = &self.vae_channels {
+            if names.is_empty() {
+                return Err(bad("vae_channels", "at least one channel"));
+            }
+            for (i, n) in names.iter().enumerate() {
+                self.channel_index(n)?;
+                if names[..i].contains(n) {
+                    return Err(bad("vae_channels", format!("duplicate `{n}`")));
+                }
+            }
         }
         self.channel_index(&self.sources.vibration_channel)?;
         for c in &self.sources.torque_channels {

@@ -169,6 +169,9 @@ pub struct Executive {
     outputs: Box<Deque<(f64, f32), OUTPUT_CAPACITY>>,
     encoder: VaeEncoder,
     row: Vec<f32>,
+    /// The row restricted to the VAE's channels (`Profile::vae_channels`).
+    vae_row: Vec<f32>,
+    vae_idx: Vec<usize>,
     window: Vec<f32>,
     normed: Vec<f32>,
     mu: Vec<f32>,
@@ -178,7 +181,9 @@ impl Executive {
     pub fn new(profile: &Profile, cfg: ExecutiveConfig) -> Result<Self, RuntimeError> {
         profile.validate()?;
         let shape = VaeShape::from_profile(profile)?;
+        // `s`: channels the VAE sees; the sync produces all `profile.s()` channels.
         let (s, w) = (shape.s, shape.w);
+        let vae_idx = profile.vae_channel_indices()?;
         let wl = s * w;
         let rate = profile.window.base_rate_hz;
         let stride = profile.window.stride as f64;
@@ -222,7 +227,9 @@ impl Executive {
             input: Box::new(Deque::new()),
             outputs: Box::new(Deque::new()),
             encoder: VaeEncoder::new(shape),
-            row: vec![0.0; s],
+            row: vec![0.0; profile.s()],
+            vae_row: vec![0.0; s],
+            vae_idx,
             window: vec![0.0; wl],
             normed: vec![0.0; wl],
             mu: vec![0.0; shape.latent],
@@ -320,13 +327,16 @@ impl Executive {
     }
 
     fn proprio_row(&mut self, t: f64, valid: bool) {
+        for (dst, &i) in self.vae_row.iter_mut().zip(&self.vae_idx) {
+            *dst = self.row[i];
+        }
         let st = &mut self.st;
         st.counters.rows += 1;
         let t0 = *st.t0.get_or_insert(t);
         if valid && st.stage == Stage::Collecting {
-            st.norm.update(&self.row);
+            st.norm.update(&self.vae_row);
         }
-        st.ring.push_row(&self.row, t, valid);
+        st.ring.push_row(&self.vae_row, t, valid);
         if !valid {
             // A gap: windows before and after it are different segments for VICReg.
             st.segment = st.segment.wrapping_add(1);
@@ -353,7 +363,7 @@ impl Executive {
             st.counters.job_windows_dropped += 1;
         }
         if st.scoring {
-            normalize_window(&st.norm, self.row.len(), &self.window, &mut self.normed);
+            normalize_window(&st.norm, self.vae_row.len(), &self.window, &mut self.normed);
             if self.encoder.encode(&st.weights, &self.normed, &mut self.mu).is_err() {
                 // Shapes are fixed at `new`; an error here means corrupted state: count it.
                 st.counters.windows_invalid += 1;

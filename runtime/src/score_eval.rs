@@ -82,7 +82,10 @@ pub struct EvalReport {
 pub struct PreparedRun {
     pub terrain: String,
     pub run: String,
+    /// Synchronised rows of all channels (baseline sources).
     pub rows: Vec<f32>,
+    /// The same rows restricted to the VAE's channels.
+    pub vae_rows: Vec<f32>,
     pub times: Vec<f64>,
     pub valid: Vec<bool>,
     pub windows: WindowSet,
@@ -95,7 +98,10 @@ pub struct PreparedRun {
 pub fn prepare_run(profile: &Profile, run: &LabelledRun, segment: u32) -> Result<PreparedRun, RuntimeError> {
     let synced = sync_streams(profile, &run.streams)?;
     let (rows, times, valid) = (synced.rows, synced.times, synced.valid);
-    let s = profile.s();
+    let idx = profile.vae_channel_indices()?;
+    let vae_rows: Vec<f32> =
+        rows.chunks_exact(profile.s()).flat_map(|r| idx.iter().map(|&i| r[i])).collect();
+    let s = idx.len();
     let w = profile.w();
     let stride = profile.window.stride;
     let n_rows = times.len();
@@ -105,7 +111,7 @@ pub fn prepare_run(profile: &Profile, run: &LabelledRun, segment: u32) -> Result
     let mut buf = vec![0.0f32; w * s];
     let mut since = 0usize;
     for i in 0..n_rows {
-        ring.push_row(&rows[i * s..(i + 1) * s], times[i], valid[i]);
+        ring.push_row(&vae_rows[i * s..(i + 1) * s], times[i], valid[i]);
         since += 1;
         if ring.is_full() && since >= stride {
             since = 0;
@@ -147,6 +153,7 @@ pub fn prepare_run(profile: &Profile, run: &LabelledRun, segment: u32) -> Result
         terrain: run.terrain.clone(),
         run: run.run.clone(),
         rows,
+        vae_rows,
         times,
         valid,
         windows,
@@ -204,7 +211,7 @@ fn vae_protocol(
     progress: &mut dyn FnMut(u64, u64),
     steps_scores: &mut Vec<RunScores>,
 ) -> Result<(), RuntimeError> {
-    let s = profile.s();
+    let s = profile.vae_s();
     let wl = profile.w() * s;
     let terrain_set = |terrains: &[String]| -> WindowSet {
         let sel: Vec<&PreparedRun> =
@@ -228,7 +235,7 @@ fn vae_protocol(
     for &i in in_order {
         let r = &runs[i];
         if base_terrains.contains(&r.terrain) {
-            for (k, row) in r.rows.chunks_exact(s).enumerate() {
+            for (k, row) in r.vae_rows.chunks_exact(s).enumerate() {
                 if r.valid[k] {
                     norm.update(row);
                 }
@@ -238,12 +245,15 @@ fn vae_protocol(
     norm.freeze();
     learner.set_norm(&norm);
 
-    let batch = profile.vae.batch as u64;
-    let steps_of = |n: usize, epochs: usize| epochs as u64 * (n as u64).div_ceil(batch);
-    let mut total = steps_of(base_set.len(), profile.vae.base_epochs);
+    // Steps per job, as the learner batches: online batches carry 20 % replayed windows.
+    let batch = profile.vae.batch;
+    let n_old = ((batch as f32 * profile.vae.replay_old_fraction).round() as usize).min(batch - 2);
+    let steps_of = |n: usize, per: usize, epochs: usize| epochs as u64 * n.div_ceil(per) as u64;
+    let mut total = steps_of(base_set.len(), batch, profile.vae.base_epochs);
     for t in &cfg.order[cfg.base..] {
-        let n: usize = in_order.iter().filter(|&&i| &runs[i].terrain == t).map(|&i| runs[i].windows.len()).sum();
-        total += steps_of(n, profile.vae.online_epochs);
+        let n: usize =
+            in_order.iter().filter(|&&i| &runs[i].terrain == t).map(|&i| runs[i].windows.len()).sum();
+        total += steps_of(n, batch - n_old, profile.vae.online_epochs);
     }
     let mut done = 0u64;
     let report = learner.learn(&base_set, Phase::Base)?;

@@ -1,6 +1,6 @@
 //! Ground-truth terrain effort (paper, Sec. "Evaluation": `u_i`, mean motor power per
-//! terrain, normalised): for each terrain the robot model drives straight at its nominal
-//! speed for 12 s over a flat field of that terrain (same physics as the log, fixed seed),
+//! terrain, normalised): for each terrain the robot model drives at its nominal speed for
+//! 12 s over a flat field of that terrain, turning for 3 s of every 11 like the mission loops (same physics as the log, fixed seed),
 //! and the mean motor power after a 2 s settle is the terrain's power; effort = power / max.
 //! Independent of the run seed, so every log of a robot carries the same table.
 
@@ -22,13 +22,20 @@ pub fn nominal_speed(robot: Robot) -> f64 {
     }
 }
 
+/// The effort drive: straight, with a 0.3 rad/s turn for 3 s of every 11 s.
+fn drive(robot: Robot, k: usize) -> Command {
+    let t = k as f64 * PHYSICS_DT;
+    let w = if t % 11.0 >= 8.0 { 0.3 } else { 0.0 };
+    Command { v: nominal_speed(robot), vy: 0.0, w }
+}
+
 /// Mean motor power (W) per terrain id and the normalised effort in (0, 1].
 pub fn effort_table(robot: Robot) -> (Vec<f64>, Vec<f64>) {
     let mut power = Vec::with_capacity(TERRAINS.len());
     for id in 0..TERRAINS.len() {
         let layout = Layout {
-            origin: [-2.0, -4.0],
-            size: [20.0, 8.0],
+            origin: [-4.0, -12.0],
+            size: [24.0, 24.0],
             background: id as u8,
             patches: Vec::new(),
             obstacles: Vec::new(),
@@ -36,7 +43,6 @@ pub fn effort_table(robot: Robot) -> (Vec<f64>, Vec<f64>) {
         };
         let mut rng = ChaCha8Rng::seed_from_u64(0xE_FF0_u64 + id as u64);
         let world = World::build(&layout, 0.1, &mut rng);
-        let cmd = Command { v: nominal_speed(robot), vy: 0.0, w: 0.0 };
         let steps = (12.0 / PHYSICS_DT) as usize;
         let settle = (2.0 / PHYSICS_DT) as usize;
         let mut sum = 0.0;
@@ -44,7 +50,7 @@ pub fn effort_table(robot: Robot) -> (Vec<f64>, Vec<f64>) {
             Robot::Spot => {
                 let mut r = Spot::new(0.0, 0.0, 0.0, &world);
                 for k in 0..steps {
-                    r.step(cmd, &world, &mut rng);
+                    r.step(drive(robot, k), &world, &mut rng);
                     if k >= settle {
                         sum += r.power_w;
                     }
@@ -53,7 +59,7 @@ pub fn effort_table(robot: Robot) -> (Vec<f64>, Vec<f64>) {
             Robot::Husky => {
                 let mut r = Husky::new(0.0, 0.0, 0.0, &world);
                 for k in 0..steps {
-                    r.step(cmd, &world, &mut rng);
+                    r.step(drive(robot, k), &world, &mut rng);
                     if k >= settle {
                         sum += r.power_w;
                     }

@@ -190,7 +190,9 @@ impl Spot {
                 // Touch-down: impact excites the body vibration mode.
                 let dh = (g - self.last_land[i]).abs();
                 if !self.first {
-                    let kick = ft.hardness * (0.05 * stroke.abs() + 6.0 * dh.min(0.05)) * (0.8 + 0.2 * gauss(rng).abs());
+                    // Impact speed: a small gait part plus the landing height error (roughness).
+                    let kick = (0.005 * ft.hardness * stroke.abs() + 2.0 * dh.min(0.05) * (0.3 + 0.7 * ft.hardness))
+                        * (0.8 + 0.2 * gauss(rng).abs());
                     self.vyv -= kick;
                 }
                 self.last_land[i] = g;

@@ -158,7 +158,7 @@ fn diag36(v: f64) -> m::Cov36 {
 pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> Result<SimSummary, SimError> {
     cfg.validate()?;
     let (sw, world) = build_world(cfg);
-    let mut phys_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x0B0D_1E5);
+    let mut phys_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x00B0_D1E5);
     let mut sens_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5E_5050);
     let file = File::create(out).map_err(|e| SimError::io(out, e))?;
     let opts = mcap::WriteOptions::new()

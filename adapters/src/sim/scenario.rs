@@ -28,6 +28,9 @@ pub struct Leg {
     pub until_s: f64,
 }
 
+/// A navigation start/goal pair.
+pub type GoalPair = ([f64; 2], [f64; 2]);
+
 /// The robot's route through the world.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mission {
@@ -35,7 +38,7 @@ pub struct Mission {
     pub start_yaw: f64,
     pub legs: Vec<Leg>,
     /// Navigation start/goal pairs (E1-E3), for planners and the top-down picture.
-    pub goals: Vec<([f64; 2], [f64; 2])>,
+    pub goals: Vec<GoalPair>,
 }
 
 /// A scenario's world layout and mission.
@@ -88,7 +91,7 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
     let border = 16.0;
     let cell = |k: usize| -> (f64, f64) {
         let row = k / 4;
-        let col = if row % 2 == 0 { k % 4 } else { 3 - k % 4 };
+        let col = if row.is_multiple_of(2) { k % 4 } else { 3 - k % 4 };
         (col as f64 * f, row as f64 * f)
     };
     let blocks = continual_blocks(seconds);
@@ -97,7 +100,7 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
     let mut routes: Vec<Vec<[f64; 2]>> = Vec::new();
     let mut until = 0.0;
     let mut start = [0.0, 0.0];
-    for k in 0..11 {
+    for (k, block) in blocks.iter().enumerate() {
         let (x0, y0) = cell(k);
         patches.push(Patch { shape: Shape::Rect { x0, y0, x1: x0 + f, y1: y0 + f }, terrain: k as u8, curb_m: 0.0 });
         // Decoration in one corner (another terrain, never driven on): mixed images.
@@ -113,7 +116,7 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
         if k == 0 {
             start = lp[0];
         }
-        until += blocks[k];
+        until += block;
         routes.push(lp.iter().copied().chain(std::iter::once(lp[0])).collect());
         legs.push(Leg { waypoints: lp, looped: true, until_s: until });
         if k < 10 {
@@ -172,7 +175,7 @@ fn environment(scenario: Scenario, seconds: f64, rng: &mut ChaCha8Rng) -> Scenar
     let mut j = |a: f64| jit(rng, a);
     let (o1, o2, o3, o4) = (j(1.5), j(1.5), j(1.5), j(1.5));
     let path = |pts: &[[f64; 2]], hw: f64| Shape::Path { pts: pts.to_vec(), half_width: hw };
-    let (patches, goals): (Vec<Patch>, Vec<([f64; 2], [f64; 2])>) = match scenario {
+    let (patches, goals): (Vec<Patch>, Vec<GoalPair>) = match scenario {
         Scenario::E1 => (
             vec![
                 Patch { shape: Shape::Rect { x0: 15.0 + o1, y0: 15.0 + o2, x1: 35.0 + o1, y1: 35.0 + o2 }, terrain: tid("coarse_gravel"), curb_m: 0.0 },

@@ -50,13 +50,12 @@ impl Imu {
         let a_lat = b.v * b.yaw_rate;
         let aw = [b.ax * cy - a_lat * sy, b.ax * sy + a_lat * cy, b.az + GRAVITY];
         let r = b.rotation();
-        for k in 0..3 {
+        for (k, acc) in self.acc.iter_mut().enumerate() {
             // f_body = R^T a_world
-            self.acc[k] += r[0][k] * aw[0] + r[1][k] * aw[1] + r[2][k] * aw[2];
+            *acc += r[0][k] * aw[0] + r[1][k] * aw[1] + r[2][k] * aw[2];
         }
-        let w = b.omega_body();
-        for k in 0..3 {
-            self.gyr[k] += w[k];
+        for (g, w) in self.gyr.iter_mut().zip(b.omega_body()) {
+            *g += w;
         }
         self.n += 1;
         self.yaw_err += 0.0005 * dt;

@@ -118,7 +118,9 @@ impl Husky {
         let slope_roll = ((hc[0] + hc[2]) - (hc[1] + hc[3])).atan2(2.0 * TRACK);
         let resist = MASS * GRAVITY * (terr.rolling_resistance + 1.5 * terr.sinkage_m) + MASS * b.ax
             - MASS * GRAVITY * slope_pitch.sin();
-        let m_turn = terr.lateral_friction * MASS * GRAVITY * WHEELBASE / 4.0 * (b.yaw_rate / 0.05).tanh();
+        // Skid-steer turning resistance; the tyres' lateral scrub is partly relieved by the
+        // suspension and tyre compliance (factor 0.3).
+        let m_turn = 0.3 * terr.lateral_friction * MASS * GRAVITY * WHEELBASE / 4.0 * (b.yaw_rate / 0.1).tanh();
         let side_force = [0.5 * resist - m_turn / TRACK, 0.5 * resist + m_turn / TRACK];
         let mut power = 0.0;
         for side in 0..2 {

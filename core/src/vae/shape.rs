@@ -44,7 +44,7 @@ impl VaeShape {
         let v = &profile.vae;
         Self::new(
             profile.w(),
-            profile.s(),
+            profile.vae_s(),
             v.latent,
             v.channels[0],
             v.channels[1],
