@@ -33,6 +33,8 @@ enum Cmd {
     /// Timings printed and written as JSON.
     #[command(subcommand)]
     Bench(BenchCmd),
+    /// Backbone patch features of an image or a raw NCHW tensor.
+    Features(cotrate_backbone::FeaturesArgs),
 }
 
 #[derive(Args)]
@@ -115,6 +117,8 @@ enum BenchCmd {
         #[arg(long, default_value_t = 2)]
         threads: usize,
     },
+    /// One backbone inference through tract.
+    Backbone(cotrate_backbone::BenchBackboneArgs),
 }
 
 fn main() {
@@ -126,6 +130,8 @@ fn main() {
         Cmd::Bench(BenchCmd::VaeStep { profile, json, runs, warmup, threads }) => {
             bench_vae_cmd(&profile, &json, runs, warmup, threads)
         }
+        Cmd::Bench(BenchCmd::Backbone(a)) => cotrate_backbone::run_bench_backbone(&a),
+        Cmd::Features(a) => cotrate_backbone::run_features(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -166,6 +172,7 @@ fn score_eval_cmd(a: &ScoreEvalArgs) -> Result<EvalReport> {
         reference: a.reference.clone(),
         source: a.source,
         seed: a.seed,
+        effort: None,
     };
     let pb = bar(1, &format!("{} train", a.source.name()));
     let report = evaluate(&profile, &prepared, &cfg, &mut |done, total| {

@@ -52,6 +52,9 @@ pub struct EvalConfig {
     pub reference: String,
     pub source: SourceKind,
     pub seed: u64,
+    /// Ground-truth effort per terrain (simulated logs); `None`: mean |torque channel| of
+    /// the terrain's runs (BorealTC: (|curL| + |curR|) / 2).
+    pub effort: Option<BTreeMap<String, f64>>,
 }
 
 /// Per-terrain summary in the JSON.
@@ -388,7 +391,8 @@ fn summarise(runs: &[PreparedRun], in_order: &[usize], cfg: &EvalConfig, steps: 
             .iter()
             .filter(|&&i| &runs[i].terrain == t)
             .fold((0.0, 0), |(s, n), &i| (s + runs[i].effort_sum, n + runs[i].effort_n));
-        let effort = if n > 0 { sum / n as f64 } else { f64::NAN };
+        let measured = if n > 0 { sum / n as f64 } else { f64::NAN };
+        let effort = cfg.effort.as_ref().map_or(measured, |e| e.get(t).copied().unwrap_or(f64::NAN));
         terrains.insert(t.clone(), TerrainSummary { mean, std, n: sc.len(), effort });
         means.push(mean as f32);
         efforts.push(-effort as f32);

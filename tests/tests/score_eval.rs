@@ -21,6 +21,7 @@ fn cfg(source: SourceKind) -> EvalConfig {
         reference: "ASPHALT".into(),
         source,
         seed: 0,
+        effort: None,
     }
 }
 
