@@ -24,9 +24,11 @@ const BUNDLED: &[(&str, &str)] = &[
     ("jackal", include_str!("../../profiles/jackal.toml")),
     ("spot", include_str!("../../profiles/spot.toml")),
     ("husky", include_str!("../../profiles/husky.toml")),
+    ("spot-sim", include_str!("../../profiles/spot-sim.toml")),
+    ("husky-sim", include_str!("../../profiles/husky-sim.toml")),
 ];
 
-const NAMES: &[&str] = &["husky-borealtc", "jackal", "spot", "husky"];
+const NAMES: &[&str] = &["husky-borealtc", "jackal", "spot", "husky", "spot-sim", "husky-sim"];
 
 /// Names accepted by [`load_profile`] without a path.
 pub fn bundled_profile_names() -> &'static [&'static str] {

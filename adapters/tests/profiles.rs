@@ -11,7 +11,7 @@ use cotrate_core::CoreError;
 fn bundled_names_and_files_load() {
     assert_eq!(
         bundled_profile_names(),
-        ["husky-borealtc", "jackal", "spot", "husky"]
+        ["husky-borealtc", "jackal", "spot", "husky", "spot-sim", "husky-sim"]
     );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mine.toml");
@@ -104,7 +104,7 @@ fn unknown_profile_lists_the_bundled_ones() {
     let err = load_profile("anymal").unwrap_err();
     assert_eq!(
         err.to_string(),
-        "unknown profile `anymal` (bundled: husky-borealtc, jackal, spot, husky; or give a path to a .toml file)"
+        "unknown profile `anymal` (bundled: husky-borealtc, jackal, spot, husky, spot-sim, husky-sim; or give a path to a .toml file)"
     );
     assert!(matches!(
         load_profile("/nonexistent/p.toml"),

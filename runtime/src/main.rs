@@ -35,6 +35,30 @@ enum Cmd {
     Bench(BenchCmd),
     /// Backbone patch features of an image or a raw NCHW tensor.
     Features(cotrate_backbone::FeaturesArgs),
+    /// Write a simulated world's log as ROS 2 MCAP with ground truth.
+    Sim(SimArgs),
+}
+
+#[derive(Args)]
+struct SimArgs {
+    /// spot | husky
+    #[arg(long)]
+    robot: String,
+    /// continual | E1 | E2 | E3
+    #[arg(long)]
+    scenario: String,
+    #[arg(long, default_value_t = 600.0)]
+    seconds: f64,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    out: PathBuf,
+    /// Camera frame rate, Hz.
+    #[arg(long)]
+    camera_hz: Option<f64>,
+    /// Camera resolution WxH.
+    #[arg(long)]
+    camera_size: Option<String>,
 }
 
 #[derive(Args)]
@@ -132,6 +156,7 @@ fn main() {
         }
         Cmd::Bench(BenchCmd::Backbone(a)) => cotrate_backbone::run_bench_backbone(&a),
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
+        Cmd::Sim(a) => sim_cmd(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -255,6 +280,37 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
 fn default_data_dir() -> PathBuf {
     let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     here.join("../../shared/data")
+}
+
+fn sim_cmd(a: &SimArgs) -> Result<()> {
+    use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig};
+    let mut cfg = SimConfig {
+        robot: a.robot.parse::<Robot>()?,
+        scenario: a.scenario.parse::<Scenario>()?,
+        seconds: a.seconds,
+        seed: a.seed,
+        ..SimConfig::default()
+    };
+    if let Some(hz) = a.camera_hz {
+        cfg.camera_hz = hz;
+    }
+    if let Some(sz) = &a.camera_size {
+        let (w, h) = sz.split_once('x').context("--camera-size is WxH, e.g. 320x240")?;
+        cfg.camera_size = (w.parse().context("camera width")?, h.parse().context("camera height")?);
+    }
+    let pb = bar(1000, "simulate");
+    let started = std::time::Instant::now();
+    let summary = simulate(&cfg, &a.out, &mut |f| pb.set_position((f * 1000.0) as u64))?;
+    pb.finish_and_clear();
+    println!(
+        "wrote {} ({} messages, {:.1} MB) in {:.1} s; visit order: {}",
+        summary.out.display(),
+        summary.messages,
+        summary.bytes as f64 / 1e6,
+        started.elapsed().as_secs_f64(),
+        summary.visit_order.join(", ")
+    );
+    Ok(())
 }
 
 fn bench_vae_cmd(profile: &str, json: &Path, runs: usize, warmup: usize, threads: usize) -> Result<()> {
