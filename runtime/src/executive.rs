@@ -3,16 +3,16 @@
 //! hand-over of training jobs and weights to and from the trainer thread.
 //!
 //! One cycle is one base period of the profile's sync grid. [`Executive::cycle`] drains the
-//! input queue into the sync stage, runs the proprio rate group on every grid row that became
-//! available (window ring, training-set collection, VAE scoring, trailing minimum, output),
-//! then the learning rate group (job submission on the schedule, weight adoption at a cycle
-//! boundary). Everything is allocated in [`Executive::new`]; a counting-allocator test proves
+//! input queue into the sync stage, then runs the due [`RATE_GROUPS`]: the proprio group
+//! (every cycle) on every grid row that became available (window ring, training-set
+//! collection, VAE scoring, trailing minimum, output), the learning group (10 Hz: weight
+//! adoption at a cycle boundary, then job submission on the schedule). Everything is allocated in [`Executive::new`]; a counting-allocator test proves
 //! `cycle` allocates nothing after warm-up.
 //!
-//! Determinism: in [`Mode::Deterministic`] a job submitted at cycle `c` is adopted exactly at
-//! cycle `c + adopt_delay_cycles`, the executive waiting if the trainer is late, so outputs do
-//! not depend on thread timing. In [`Mode::Live`] the cycle never waits: results are adopted
-//! at the first cycle boundary after they arrive.
+//! Determinism: in [`Mode::Deterministic`] a job submitted at cycle `c` is adopted at the
+//! first learning-group cycle at or after `c + adopt_delay_cycles`, the executive waiting if
+//! the trainer is late, so outputs do not depend on thread timing. In [`Mode::Live`] the cycle
+//! never waits: results are adopted at the first learning-group cycle after they arrive.
 
 use heapless::Deque;
 use serde::{Deserialize, Serialize};
@@ -62,6 +62,31 @@ impl Default for ExecutiveConfig {
 pub const INPUT_CAPACITY: usize = 4096;
 /// Published scores kept until the driver drains them; the oldest is overwritten (counted).
 pub const OUTPUT_CAPACITY: usize = 1024;
+
+/// Rows the proprio group processes in one cycle at most (normally one per cycle).
+pub const MAX_ROWS_PER_CYCLE: usize = 64;
+
+/// A rate group of the cyclic executive: what runs, and how often.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RateGroup {
+    pub name: &'static str,
+    /// Nominal rate in Hz; `None`: every cycle (the base rate).
+    pub rate_hz: Option<f64>,
+}
+
+impl RateGroup {
+    /// Period in cycles at the given base rate (at least 1).
+    pub fn period_cycles(&self, base_rate_hz: f64) -> u64 {
+        self.rate_hz.map_or(1, |r| ((base_rate_hz / r).round() as u64).max(1))
+    }
+}
+
+/// The rate groups, in the order a cycle runs them. Vision (10 Hz), LiDAR (10 Hz) and
+/// planning (1 Hz) join here as those stages land.
+pub const RATE_GROUPS: [RateGroup; 2] = [
+    RateGroup { name: "proprio", rate_hz: None },
+    RateGroup { name: "learning", rate_hz: Some(10.0) },
+];
 
 /// One scalar sample for channel `channel` (profile order) at time `t` (s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -314,13 +339,22 @@ impl Executive {
                 self.st.counters.sync_dropped += 1;
             }
         }
-        // Proprio rate group: every grid row that became available.
-        while let Some(meta) = self.st.sync.pop_row(&mut self.row) {
-            self.proprio_row(meta.t, meta.valid);
+        // Proprio rate group (every cycle): the grid rows that became available, at most
+        // MAX_ROWS_PER_CYCLE so a burst (a gap closing, a bogus far-future stamp) is spread
+        // over the next cycles instead of overrunning this one.
+        if self.st.cycle % RATE_GROUPS[0].period_cycles(self.profile.window.base_rate_hz) == 0 {
+            let mut n = 0;
+            while n < MAX_ROWS_PER_CYCLE {
+                let Some(meta) = self.st.sync.pop_row(&mut self.row) else { break };
+                self.proprio_row(meta.t, meta.valid);
+                n += 1;
+            }
         }
-        // Learning rate group: adoption at the cycle boundary, then the schedule.
-        self.adopt_due()?;
-        self.schedule(now)?;
+        // Learning rate group: adoption at a cycle boundary, then the training schedule.
+        if self.st.cycle % RATE_GROUPS[1].period_cycles(self.profile.window.base_rate_hz) == 0 {
+            self.adopt_due()?;
+            self.schedule(now)?;
+        }
         self.st.cycle += 1;
         self.st.counters.cycles += 1;
         Ok(())
