@@ -215,8 +215,10 @@ impl Executive {
         let sched = &profile.schedule;
         let per_base = (sched.base_train_s * rate / stride).ceil() as usize;
         let per_online = (sched.online_period_s * rate / stride).ceil() as usize;
-        // A job holds one period's windows; slack for a late trainer in live mode.
-        let job_cap = per_base.max(per_online) * 2 + 16;
+        // A job holds one period's windows, slack for a late trainer in live mode, and never
+        // more than the replay's byte budget could keep.
+        let replay_windows = (profile.vae.replay_bytes / (wl * std::mem::size_of::<f32>())).max(16);
+        let job_cap = (per_base.max(per_online) * 2 + 16).min(replay_windows);
         let trailing_cap = ((profile.trailing_min_s * rate / stride).ceil() as usize + 4).max(8);
         let st = ExecState {
             sync: ChannelSync::new(profile)?,
