@@ -93,6 +93,24 @@ pub enum AdapterError {
         #[source]
         source: cdr::Error,
     },
+    /// A log lacks a ground-truth topic (`/gt/terrain_id`, `/gt/effort_table`) or its messages.
+    #[error("{}: no ground-truth topic `{topic}` with messages (score-eval --log needs a labelled log, e.g. from `cotrate sim`)",
+        path.display())]
+    MissingGroundTruth { path: PathBuf, topic: String },
+    /// A ground-truth topic's messages do not decode or do not agree with each other.
+    #[error("{}: bad ground truth on `{topic}`: {reason}", path.display())]
+    BadGroundTruth {
+        path: PathBuf,
+        topic: String,
+        reason: String,
+    },
+    /// The `mcap` crate's reader refused the file (bad magic, CRC, damaged record).
+    #[error("{}: MCAP read failed: {source}", path.display())]
+    McapRead {
+        path: PathBuf,
+        #[source]
+        source: mcap::McapError,
+    },
     /// A CSV run directory holds no `<TERRAIN>/<topic>_XX.csv` files.
     #[error("{}: no runs found (expected <TERRAIN>/<topic>_XX.csv for topics {topics:?})",
         path.display())]

@@ -16,11 +16,13 @@
 //! | [`cdr`] | bounded CDR (de)serialisation helpers |
 //! | [`field_path`] | profile field paths (`twist.twist.linear.x`, `effort[3]`) to message scalars |
 //! | [`csv_runs`] | labelled BorealTC-style CSV runs |
+//! | [`labelled_log`] | labelled terrain blocks, visit order and effort from a log's ground truth (`/gt/*`) |
 
 pub mod cdr;
 pub mod csv_runs;
 pub mod error;
 pub mod field_path;
+pub mod labelled_log;
 pub mod mcap_reader;
 pub mod mcap_records;
 pub mod mcap_scan;

@@ -13,6 +13,7 @@ use cotrate::replay::{run_log, RunOptions};
 use cotrate::score_eval::{evaluate, prepare_run, EvalConfig, EvalReport, SourceKind};
 use cotrate::{bench, plot};
 use cotrate_adapters::csv_runs::read_csv_runs;
+use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
 
 #[derive(Parser)]
@@ -63,15 +64,19 @@ struct SimArgs {
 
 #[derive(Args)]
 struct ScoreEvalArgs {
-    /// Directory of labelled runs: `<TERRAIN>/<topic>_XX.csv`.
+    /// Directory of labelled runs: `<TERRAIN>/<topic>_XX.csv` (exactly one of --csv-dir, --log).
     #[arg(long)]
-    csv_dir: PathBuf,
-    /// Continual order of terrains, comma separated.
+    csv_dir: Option<PathBuf>,
+    /// MCAP log with ground truth (`/gt/terrain_id`, `/gt/effort_table`, e.g. from `cotrate
+    /// sim`): runs = its terrain blocks, effort = its effort table.
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// Continual order of terrains, comma separated (with --log: default the log's visit order).
     #[arg(long, value_delimiter = ',')]
     order: Vec<String>,
-    /// Number of terrains (from the start of --order) for base training.
+    /// Number of terrains (from the start of --order) for base training (with --log: default 3).
     #[arg(long)]
-    base: usize,
+    base: Option<usize>,
     /// Reference terrain A.
     #[arg(long)]
     reference: String,
@@ -182,23 +187,34 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 
 fn score_eval_cmd(a: &ScoreEvalArgs) -> Result<EvalReport> {
     let profile = load_profile(&a.profile)?;
-    let runs = read_csv_runs(&a.csv_dir, &profile)?;
-    if runs.is_empty() {
-        bail!("{}: no runs found", a.csv_dir.display());
-    }
+    // CSV folders: --order and --base as given, effort measured from the torque channels.
+    // A labelled log: runs = its terrain blocks, defaults from its ground truth.
+    let (runs, order, base, effort) = match (&a.csv_dir, &a.log) {
+        (Some(dir), None) => {
+            let Some(base) = a.base else { bail!("--base is required with --csv-dir") };
+            let runs = read_csv_runs(dir, &profile)?;
+            if runs.is_empty() {
+                bail!("{}: no runs found", dir.display());
+            }
+            (runs, a.order.clone(), base, None)
+        }
+        (None, Some(log)) => {
+            let l = read_labelled_log(log, &profile)?;
+            if l.runs.is_empty() {
+                bail!("{}: no labelled samples of profile `{}`", log.display(), profile.name);
+            }
+            let order = if a.order.is_empty() { l.visit_order } else { a.order.clone() };
+            (l.runs, order, a.base.unwrap_or(3), Some(l.effort))
+        }
+        (Some(_), Some(_)) => bail!("give either --csv-dir or --log, not both"),
+        (None, None) => bail!("give one of --csv-dir DIR (labelled CSV runs) or --log FILE.mcap (labelled log)"),
+    };
     let prepared = runs
         .iter()
         .enumerate()
         .map(|(i, r)| prepare_run(&profile, r, i as u32))
         .collect::<Result<Vec<_>, _>>()?;
-    let cfg = EvalConfig {
-        order: a.order.clone(),
-        base: a.base,
-        reference: a.reference.clone(),
-        source: a.source,
-        seed: a.seed,
-        effort: None,
-    };
+    let cfg = EvalConfig { order, base, reference: a.reference.clone(), source: a.source, seed: a.seed, effort };
     let pb = bar(1, &format!("{} train", a.source.name()));
     let report = evaluate(&profile, &prepared, &cfg, &mut |done, total| {
         pb.set_length(total);
@@ -251,9 +267,10 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
     let mut rows = Vec::new();
     for source in [SourceKind::Vae, SourceKind::Vibration, SourceKind::Torque, SourceKind::Traction] {
         let args = ScoreEvalArgs {
-            csv_dir: csv_dir.clone(),
+            csv_dir: Some(csv_dir.clone()),
+            log: None,
             order: ["ASPHALT", "FLOORING", "SANDY_LOAM", "SNOW", "ICE"].map(String::from).to_vec(),
-            base: 3,
+            base: Some(3),
             reference: "ASPHALT".into(),
             source,
             profile: "husky-borealtc".into(),

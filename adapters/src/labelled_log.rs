@@ -1,0 +1,333 @@
+//! Labelled runs from one MCAP log with ground truth (the simulated world's logs, see
+//! `docs/sim.md`): the score-eval protocol's input taken from a log instead of CSV folders.
+//!
+//! * **Samples**: the profile's channels through [`McapLog`], each sample at its message's
+//!   header stamp (log time where the message has no header), in seconds since the first
+//!   ground-truth terrain label.
+//! * **Labels**: `/gt/terrain_id` (`std_msgs/UInt8`, the terrain under the robot, 10 Hz) read
+//!   with the `mcap` crate's streaming [`LinearReader`](mcap::sans_io::LinearReader), so
+//!   memory stays bounded by one chunk. A sample at time `t` carries the label of the latest
+//!   `/gt/terrain_id` message at or before `t`; samples before the first label, or under an
+//!   id the effort table does not name (an obstacle), are counted in
+//!   [`LabelledLog::unlabelled`].
+//! * **Runs**: the log is cut into contiguous terrain blocks (a new block whenever the label
+//!   changes); each block is one [`LabelledRun`] named `blockNN` (NN = block index in time
+//!   order), its terrain the name the effort table gives the id (`asphalt`,
+//!   `cobblestone_grass`, ...).
+//! * **Visit order**: terrains in the order the robot first stays on them long enough to be
+//!   scored: at least [`min_visit_s`] = the longest of [`MIN_VISIT_S`], one window and the
+//!   vibration source's PSD window. A brush against a neighbouring field's border, or a
+//!   terrain the log only reaches in its last seconds, is no visit (its block is still kept as
+//!   a run of that terrain; score-eval only scores terrains in its order).
+//! * **Effort**: `/gt/effort_table` (`cotrate_sim_msgs/TerrainEffortTable`, once at the start),
+//!   terrain name -> ground-truth effort in (0, 1].
+//!
+//! A log without the ground-truth topics, or with ones that do not decode, is a typed
+//! [`AdapterError`] naming the file and the topic; nothing here panics on bad input.
+//!
+//! ```no_run
+//! use cotrate_adapters::{labelled_log::read_labelled_log, profile::load_profile};
+//! let profile = load_profile("spot-sim")?;
+//! let log = read_labelled_log("spot.mcap".as_ref(), &profile)?;
+//! println!("{} runs, order {:?}, effort {:?}", log.runs.len(), log.visit_order, log.effort);
+//! # Ok::<(), cotrate_adapters::AdapterError>(())
+//! ```
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::Read;
+use std::path::Path;
+
+use mcap::records::op;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use serde::Deserialize;
+
+use cotrate_core::profile::Profile;
+
+use crate::cdr::{bounded_seq, bounded_string, bounded_string_seq};
+use crate::csv_runs::LabelledRun;
+use crate::mcap_reader::McapLog;
+use crate::mcap_records::{self, MESSAGE_HEADER_LEN};
+use crate::ros2_msgs::Header;
+use crate::AdapterError;
+
+/// Ground-truth terrain id under the robot.
+pub const TERRAIN_ID_TOPIC: &str = "/gt/terrain_id";
+/// Ground-truth effort per terrain.
+pub const EFFORT_TABLE_TOPIC: &str = "/gt/effort_table";
+/// Shortest stay on a terrain that ever counts as a visit (see [`min_visit_s`]), s.
+pub const MIN_VISIT_S: f64 = 2.0;
+/// Shortest stay that counts as a visit for `profile`: every score source can score it.
+pub fn min_visit_s(profile: &Profile) -> f64 {
+    let window_s = profile.w() as f64 / profile.window.base_rate_hz;
+    MIN_VISIT_S.max(window_s).max(profile.sources.vibration_window_s)
+}
+
+/// Longest record the ground-truth pass accepts (bounds memory on a damaged length field).
+const RECORD_LIMIT: usize = 1 << 30;
+
+/// A log cut into labelled terrain blocks, with its ground truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelledLog {
+    /// One run per contiguous terrain block, in time order.
+    pub runs: Vec<LabelledRun>,
+    /// Terrains in the order the log first visits them.
+    pub visit_order: Vec<String>,
+    /// Ground-truth effort per terrain name (`/gt/effort_table`).
+    pub effort: BTreeMap<String, f64>,
+    /// The effort table's robot name (`spot`, `husky`).
+    pub robot: String,
+    /// Profile channel samples with no terrain label (before the first label, or on an
+    /// obstacle / unknown id).
+    pub unlabelled: usize,
+}
+
+/// cotrate_sim_msgs/TerrainEffortTable (see `sim::msgs::EFFORT_TABLE` for the schema text).
+#[derive(Debug, Clone, Deserialize)]
+struct EffortTableMsg {
+    #[allow(dead_code)]
+    header: Header,
+    #[serde(with = "bounded_string")]
+    robot: String,
+    #[serde(with = "bounded_string_seq")]
+    names: Vec<String>,
+    #[serde(with = "bounded_seq")]
+    ids: Vec<u8>,
+    #[serde(with = "bounded_seq")]
+    #[allow(dead_code)]
+    mean_power_w: Vec<f64>,
+    #[serde(with = "bounded_seq")]
+    effort: Vec<f64>,
+}
+
+/// std_msgs/UInt8.
+#[derive(Debug, Clone, Copy, Deserialize)]
+struct UInt8Msg {
+    data: u8,
+}
+
+/// What the ground-truth pass found.
+struct GroundTruth {
+    /// `(log time ns, terrain id)` in log-time order.
+    labels: Vec<(u64, u8)>,
+    table: EffortTableMsg,
+}
+
+/// Read `path` for `profile`'s channels and cut it into labelled terrain blocks.
+pub fn read_labelled_log(path: &Path, profile: &Profile) -> Result<LabelledLog, AdapterError> {
+    let gt = read_ground_truth(path)?;
+    let bad = |topic: &str, reason: String| AdapterError::BadGroundTruth {
+        path: path.to_path_buf(),
+        topic: topic.to_string(),
+        reason,
+    };
+    let t = &gt.table;
+    if t.names.len() != t.ids.len() || t.names.len() != t.effort.len() {
+        return Err(bad(
+            EFFORT_TABLE_TOPIC,
+            format!(
+                "array lengths differ: {} names, {} ids, {} efforts",
+                t.names.len(),
+                t.ids.len(),
+                t.effort.len()
+            ),
+        ));
+    }
+    let mut name_of: [Option<usize>; 256] = [None; 256];
+    let mut effort = BTreeMap::new();
+    for (i, ((name, &id), &e)) in t.names.iter().zip(&t.ids).zip(&t.effort).enumerate() {
+        if !e.is_finite() {
+            return Err(bad(EFFORT_TABLE_TOPIC, format!("effort of `{name}` is {e}")));
+        }
+        if name_of[id as usize].is_some() || effort.contains_key(name) {
+            return Err(bad(EFFORT_TABLE_TOPIC, format!("terrain id {id} / name `{name}` listed twice")));
+        }
+        name_of[id as usize] = Some(i);
+        effort.insert(name.clone(), e);
+    }
+    let Some(&(t0_ns, _)) = gt.labels.first() else {
+        return Err(AdapterError::MissingGroundTruth {
+            path: path.to_path_buf(),
+            topic: TERRAIN_ID_TOPIC.to_string(),
+        });
+    };
+
+    // Contiguous label blocks: (start ns, table index or None for an unnamed id).
+    let mut blocks: Vec<(u64, Option<usize>)> = Vec::new();
+    for &(ns, id) in &gt.labels {
+        let k = name_of[id as usize];
+        if blocks.last().is_none_or(|&(_, last)| last != k) {
+            blocks.push((ns, k));
+        }
+    }
+    let last_label_ns = gt.labels.last().map_or(t0_ns, |&(ns, _)| ns);
+    let s = profile.s();
+    let mut runs: Vec<Option<LabelledRun>> = Vec::with_capacity(blocks.len());
+    let mut run_no = 0usize;
+    for &(_, k) in &blocks {
+        runs.push(k.map(|k| {
+            let r = LabelledRun {
+                terrain: t.names[k].clone(),
+                run: format!("block{run_no:02}"),
+                path: path.to_path_buf(),
+                streams: vec![Vec::new(); s],
+                dropped: 0,
+            };
+            run_no += 1;
+            r
+        }));
+    }
+
+    let mut log = McapLog::open(path, profile)?;
+    let mut unlabelled = 0usize;
+    let mut out = Vec::with_capacity(s);
+    while let Some((_, stamp_ns)) = log.next_stamped(&mut out) {
+        // Latest block starting at or before the sample.
+        let b = blocks.partition_point(|&(start, _)| start <= stamp_ns);
+        let run = if b == 0 { None } else { runs[b - 1].as_mut() };
+        let Some(run) = run else {
+            unlabelled += out.len();
+            continue;
+        };
+        let t_s = stamp_ns.abs_diff(t0_ns) as f64 * 1e-9;
+        for &(ch, v) in &out {
+            if let Some(stream) = run.streams.get_mut(ch as usize) {
+                stream.push((t_s, v));
+            }
+        }
+    }
+    let dropped = log.stats().messages_dropped as usize;
+
+    // Visit order: first block per terrain lasting at least min_visit_s.
+    let min_visit = min_visit_s(profile);
+    let mut visit_order: Vec<String> = Vec::new();
+    for (i, &(start, k)) in blocks.iter().enumerate() {
+        let Some(k) = k else { continue };
+        let end = blocks.get(i + 1).map_or(last_label_ns, |&(e, _)| e);
+        let name = &t.names[k];
+        if end.saturating_sub(start) as f64 * 1e-9 >= min_visit && !visit_order.contains(name) {
+            visit_order.push(name.clone());
+        }
+    }
+    let mut runs: Vec<LabelledRun> = runs.into_iter().flatten().collect();
+    // Messages the reader dropped (damage) are reported on the first run, as the CSV reader
+    // reports rows dropped per run.
+    if let Some(first) = runs.first_mut() {
+        first.dropped = dropped;
+    }
+    Ok(LabelledLog { runs, visit_order, effort, robot: t.robot.clone(), unlabelled })
+}
+
+/// Stream the file once for `/gt/terrain_id` and the first `/gt/effort_table`.
+fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
+    let io = |source| AdapterError::Io { path: path.to_path_buf(), source };
+    let mcap_err = |source| AdapterError::McapRead { path: path.to_path_buf(), source };
+    let bad = |topic: &str, reason: String| AdapterError::BadGroundTruth {
+        path: path.to_path_buf(),
+        topic: topic.to_string(),
+        reason,
+    };
+    let mut file = File::open(path).map_err(io)?;
+    let mut reader =
+        LinearReader::new_with_options(LinearReaderOptions::default().with_record_length_limit(RECORD_LIMIT));
+    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+    let mut id_channel: Option<u16> = None;
+    let mut table_channel: Option<u16> = None;
+    let mut labels: Vec<(u64, u8)> = Vec::new();
+    let mut table: Option<EffortTableMsg> = None;
+    while let Some(event) = reader.next_event() {
+        match event.map_err(mcap_err)? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = file.read(reader.insert(need)).map_err(io)?;
+                reader.notify_read(n);
+            }
+            LinearReadEvent::Record { opcode, data } => match opcode {
+                op::SCHEMA => {
+                    let rec = mcap_records::schema(data)
+                        .map_err(|e| bad("<schema record>", format!("{} at byte {}", e.what, e.at)))?;
+                    schemas.insert(rec.id, rec.name);
+                }
+                op::CHANNEL => {
+                    let rec = mcap_records::channel(data)
+                        .map_err(|e| bad("<channel record>", format!("{} at byte {}", e.what, e.at)))?;
+                    let (slot, want) = match rec.topic.as_str() {
+                        TERRAIN_ID_TOPIC => (&mut id_channel, "std_msgs/UInt8"),
+                        EFFORT_TABLE_TOPIC => (&mut table_channel, "cotrate_sim_msgs/TerrainEffortTable"),
+                        _ => continue,
+                    };
+                    let got = schemas.get(&rec.schema_id).map(|s| s.replace("/msg/", "/")).unwrap_or_default();
+                    if got != want {
+                        return Err(AdapterError::WrongSchema {
+                            path: path.to_path_buf(),
+                            topic: rec.topic,
+                            expected: want.to_string(),
+                            got,
+                        });
+                    }
+                    if rec.message_encoding != "cdr" {
+                        return Err(AdapterError::WrongEncoding {
+                            path: path.to_path_buf(),
+                            topic: rec.topic,
+                            got: rec.message_encoding,
+                        });
+                    }
+                    *slot = Some(rec.id);
+                }
+                op::MESSAGE => {
+                    let (channel, log_ns) = mcap_records::message_header(data)
+                        .map_err(|e| bad("<message record>", format!("{} at byte {}", e.what, e.at)))?;
+                    let payload = &data[MESSAGE_HEADER_LEN.min(data.len())..];
+                    if Some(channel) == id_channel {
+                        let m: UInt8Msg = crate::cdr::decode(payload, "std_msgs/UInt8")
+                            .map_err(|e| bad(TERRAIN_ID_TOPIC, e.to_string()))?;
+                        labels.push((log_ns, m.data));
+                    } else if Some(channel) == table_channel && table.is_none() {
+                        let m: EffortTableMsg =
+                            crate::cdr::decode(payload, "cotrate_sim_msgs/TerrainEffortTable")
+                                .map_err(|e| bad(EFFORT_TABLE_TOPIC, e.to_string()))?;
+                        table = Some(m);
+                    }
+                }
+                _ => {}
+            },
+        }
+    }
+    let missing = |topic: &str| AdapterError::MissingGroundTruth { path: path.to_path_buf(), topic: topic.to_string() };
+    let table = table.ok_or_else(|| missing(EFFORT_TABLE_TOPIC))?;
+    if labels.is_empty() {
+        return Err(missing(TERRAIN_ID_TOPIC));
+    }
+    // Chunks of a well-formed log are in log-time order; sort anyway (stable: equal times keep
+    // file order) so that block boundaries never depend on chunk layout.
+    labels.sort_by_key(|&(ns, _)| ns);
+    Ok(GroundTruth { labels, table })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_log_without_ground_truth_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("plain.mcap");
+        let mut w = mcap::WriteOptions::new().profile("ros2").create(std::io::BufWriter::new(File::create(&p).unwrap())).unwrap();
+        w.finish().unwrap();
+        drop(w);
+        let profile = crate::profile::load_profile("husky-sim").unwrap();
+        let e = read_labelled_log(&p, &profile).unwrap_err();
+        let text = e.to_string();
+        assert!(matches!(e, AdapterError::MissingGroundTruth { .. }), "{text}");
+        assert!(text.contains("plain.mcap") && text.contains("/gt/"), "{text}");
+    }
+
+    #[test]
+    fn a_file_that_is_not_mcap_is_an_error_not_a_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("junk.mcap");
+        std::fs::write(&p, b"definitely not an mcap file").unwrap();
+        let profile = crate::profile::load_profile("husky-sim").unwrap();
+        let e = read_labelled_log(&p, &profile).unwrap_err();
+        assert!(e.to_string().contains("junk.mcap"), "{e}");
+    }
+}
