@@ -9,11 +9,17 @@
 use std::path::Path;
 use std::time::Instant;
 
-use cotrate_adapters::sim::{render_contact_sheet, render_top_down, simulate, Robot, Scenario, SimConfig};
+use cotrate_adapters::sim::{
+    render_contact_sheet, render_top_down, simulate, Robot, Scenario, SimConfig,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().skip(1).collect();
-    let arg = |i: usize| a.get(i).map(String::as_str).ok_or("missing argument, see the example's docs");
+    let arg = |i: usize| {
+        a.get(i)
+            .map(String::as_str)
+            .ok_or("missing argument, see the example's docs")
+    };
     match arg(0)? {
         "log" => {
             let mut cfg = SimConfig {
@@ -33,7 +39,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let start = Instant::now();
             let s = simulate(&cfg, Path::new(arg(5)?), &mut |_| {})?;
             let dt = start.elapsed().as_secs_f64();
-            println!("wrote {} ({} messages, {:.1} MB) in {:.2} s", s.out.display(), s.messages, s.bytes as f64 / 1e6, dt);
+            println!(
+                "wrote {} ({} messages, {:.1} MB) in {:.2} s",
+                s.out.display(),
+                s.messages,
+                s.bytes as f64 / 1e6,
+                dt
+            );
             for (t, n) in &s.topics {
                 println!("  {t:32} {n}");
             }
@@ -42,7 +54,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 println!("  power {t:20} {p:8.1} W");
             }
         }
-        "sheet" => render_contact_sheet(arg(1)?.parse()?, arg(2)?.parse()?, (320, 240), Path::new(arg(3)?))?,
+        "sheet" => render_contact_sheet(
+            arg(1)?.parse()?,
+            arg(2)?.parse()?,
+            (320, 240),
+            Path::new(arg(3)?),
+        )?,
         "topdown" => render_top_down(arg(1)?.parse()?, arg(2)?.parse()?, 8.0, Path::new(arg(3)?))?,
         other => return Err(format!("unknown mode {other}").into()),
     }

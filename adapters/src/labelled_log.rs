@@ -60,7 +60,9 @@ pub const MIN_VISIT_S: f64 = 2.0;
 /// Shortest stay that counts as a visit for `profile`: every score source can score it.
 pub fn min_visit_s(profile: &Profile) -> f64 {
     let window_s = profile.w() as f64 / profile.window.base_rate_hz;
-    MIN_VISIT_S.max(window_s).max(profile.sources.vibration_window_s)
+    MIN_VISIT_S
+        .max(window_s)
+        .max(profile.sources.vibration_window_s)
 }
 
 /// Longest record the ground-truth pass accepts (bounds memory on a damaged length field).
@@ -137,10 +139,16 @@ pub fn read_labelled_log(path: &Path, profile: &Profile) -> Result<LabelledLog, 
     let mut effort = BTreeMap::new();
     for (i, ((name, &id), &e)) in t.names.iter().zip(&t.ids).zip(&t.effort).enumerate() {
         if !e.is_finite() {
-            return Err(bad(EFFORT_TABLE_TOPIC, format!("effort of `{name}` is {e}")));
+            return Err(bad(
+                EFFORT_TABLE_TOPIC,
+                format!("effort of `{name}` is {e}"),
+            ));
         }
         if name_of[id as usize].is_some() || effort.contains_key(name) {
-            return Err(bad(EFFORT_TABLE_TOPIC, format!("terrain id {id} / name `{name}` listed twice")));
+            return Err(bad(
+                EFFORT_TABLE_TOPIC,
+                format!("terrain id {id} / name `{name}` listed twice"),
+            ));
         }
         name_of[id as usize] = Some(i);
         effort.insert(name.clone(), e);
@@ -215,21 +223,34 @@ pub fn read_labelled_log(path: &Path, profile: &Profile) -> Result<LabelledLog, 
     if let Some(first) = runs.first_mut() {
         first.dropped = dropped;
     }
-    Ok(LabelledLog { runs, visit_order, effort, robot: t.robot.clone(), unlabelled })
+    Ok(LabelledLog {
+        runs,
+        visit_order,
+        effort,
+        robot: t.robot.clone(),
+        unlabelled,
+    })
 }
 
 /// Stream the file once for `/gt/terrain_id` and the first `/gt/effort_table`.
 fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
-    let io = |source| AdapterError::Io { path: path.to_path_buf(), source };
-    let mcap_err = |source| AdapterError::McapRead { path: path.to_path_buf(), source };
+    let io = |source| AdapterError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mcap_err = |source| AdapterError::McapRead {
+        path: path.to_path_buf(),
+        source,
+    };
     let bad = |topic: &str, reason: String| AdapterError::BadGroundTruth {
         path: path.to_path_buf(),
         topic: topic.to_string(),
         reason,
     };
     let mut file = File::open(path).map_err(io)?;
-    let mut reader =
-        LinearReader::new_with_options(LinearReaderOptions::default().with_record_length_limit(RECORD_LIMIT));
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default().with_record_length_limit(RECORD_LIMIT),
+    );
     let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
     let mut id_channel: Option<u16> = None;
     let mut table_channel: Option<u16> = None;
@@ -243,19 +264,26 @@ fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
             }
             LinearReadEvent::Record { opcode, data } => match opcode {
                 op::SCHEMA => {
-                    let rec = mcap_records::schema(data)
-                        .map_err(|e| bad("<schema record>", format!("{} at byte {}", e.what, e.at)))?;
+                    let rec = mcap_records::schema(data).map_err(|e| {
+                        bad("<schema record>", format!("{} at byte {}", e.what, e.at))
+                    })?;
                     schemas.insert(rec.id, rec.name);
                 }
                 op::CHANNEL => {
-                    let rec = mcap_records::channel(data)
-                        .map_err(|e| bad("<channel record>", format!("{} at byte {}", e.what, e.at)))?;
+                    let rec = mcap_records::channel(data).map_err(|e| {
+                        bad("<channel record>", format!("{} at byte {}", e.what, e.at))
+                    })?;
                     let (slot, want) = match rec.topic.as_str() {
                         TERRAIN_ID_TOPIC => (&mut id_channel, "std_msgs/UInt8"),
-                        EFFORT_TABLE_TOPIC => (&mut table_channel, "cotrate_sim_msgs/TerrainEffortTable"),
+                        EFFORT_TABLE_TOPIC => {
+                            (&mut table_channel, "cotrate_sim_msgs/TerrainEffortTable")
+                        }
                         _ => continue,
                     };
-                    let got = schemas.get(&rec.schema_id).map(|s| s.replace("/msg/", "/")).unwrap_or_default();
+                    let got = schemas
+                        .get(&rec.schema_id)
+                        .map(|s| s.replace("/msg/", "/"))
+                        .unwrap_or_default();
                     if got != want {
                         return Err(AdapterError::WrongSchema {
                             path: path.to_path_buf(),
@@ -274,8 +302,9 @@ fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
                     *slot = Some(rec.id);
                 }
                 op::MESSAGE => {
-                    let (channel, log_ns) = mcap_records::message_header(data)
-                        .map_err(|e| bad("<message record>", format!("{} at byte {}", e.what, e.at)))?;
+                    let (channel, log_ns) = mcap_records::message_header(data).map_err(|e| {
+                        bad("<message record>", format!("{} at byte {}", e.what, e.at))
+                    })?;
                     let payload = &data[MESSAGE_HEADER_LEN.min(data.len())..];
                     if Some(channel) == id_channel {
                         let m: UInt8Msg = crate::cdr::decode(payload, "std_msgs/UInt8")
@@ -292,7 +321,10 @@ fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
             },
         }
     }
-    let missing = |topic: &str| AdapterError::MissingGroundTruth { path: path.to_path_buf(), topic: topic.to_string() };
+    let missing = |topic: &str| AdapterError::MissingGroundTruth {
+        path: path.to_path_buf(),
+        topic: topic.to_string(),
+    };
     let table = table.ok_or_else(|| missing(EFFORT_TABLE_TOPIC))?;
     if labels.is_empty() {
         return Err(missing(TERRAIN_ID_TOPIC));
@@ -311,14 +343,23 @@ mod tests {
     fn a_log_without_ground_truth_is_a_clear_error() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("plain.mcap");
-        let mut w = mcap::WriteOptions::new().profile("ros2").create(std::io::BufWriter::new(File::create(&p).unwrap())).unwrap();
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .create(std::io::BufWriter::new(File::create(&p).unwrap()))
+            .unwrap();
         w.finish().unwrap();
         drop(w);
         let profile = crate::profile::load_profile("husky-sim").unwrap();
         let e = read_labelled_log(&p, &profile).unwrap_err();
         let text = e.to_string();
-        assert!(matches!(e, AdapterError::MissingGroundTruth { .. }), "{text}");
-        assert!(text.contains("plain.mcap") && text.contains("/gt/"), "{text}");
+        assert!(
+            matches!(e, AdapterError::MissingGroundTruth { .. }),
+            "{text}"
+        );
+        assert!(
+            text.contains("plain.mcap") && text.contains("/gt/"),
+            "{text}"
+        );
     }
 
     #[test]

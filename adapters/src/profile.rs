@@ -28,7 +28,14 @@ const BUNDLED: &[(&str, &str)] = &[
     ("husky-sim", include_str!("../../profiles/husky-sim.toml")),
 ];
 
-const NAMES: &[&str] = &["husky-borealtc", "jackal", "spot", "husky", "spot-sim", "husky-sim"];
+const NAMES: &[&str] = &[
+    "husky-borealtc",
+    "jackal",
+    "spot",
+    "husky",
+    "spot-sim",
+    "husky-sim",
+];
 
 /// Names accepted by [`load_profile`] without a path.
 pub fn bundled_profile_names() -> &'static [&'static str] {

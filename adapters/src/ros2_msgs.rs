@@ -298,7 +298,9 @@ impl Ros2Msg {
             Ros2Msg::TwistStamped(m) => m.header.stamp,
             Ros2Msg::Twist(_) => return None,
         };
-        u64::try_from(t.sec).ok().map(|s| s * 1_000_000_000 + t.nanosec as u64)
+        u64::try_from(t.sec)
+            .ok()
+            .map(|s| s * 1_000_000_000 + t.nanosec as u64)
     }
 
     /// Decode a payload of type `ty`.

@@ -11,7 +11,14 @@ use cotrate_core::CoreError;
 fn bundled_names_and_files_load() {
     assert_eq!(
         bundled_profile_names(),
-        ["husky-borealtc", "jackal", "spot", "husky", "spot-sim", "husky-sim"]
+        [
+            "husky-borealtc",
+            "jackal",
+            "spot",
+            "husky",
+            "spot-sim",
+            "husky-sim"
+        ]
     );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("mine.toml");

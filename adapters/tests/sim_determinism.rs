@@ -5,7 +5,15 @@
 use cotrate_adapters::sim::{record, simulate, Robot, Scenario, SimConfig};
 
 fn cfg(robot: Robot, scenario: Scenario, seed: u64) -> SimConfig {
-    SimConfig { robot, scenario, seconds: 4.0, seed, camera_hz: 2.0, camera_size: (64, 48), ..SimConfig::default() }
+    SimConfig {
+        robot,
+        scenario,
+        seconds: 4.0,
+        seed,
+        camera_hz: 2.0,
+        camera_size: (64, 48),
+        ..SimConfig::default()
+    }
 }
 
 fn log_bytes(c: &SimConfig, dir: &std::path::Path, name: &str) -> Vec<u8> {
@@ -24,7 +32,10 @@ fn log_bytes(c: &SimConfig, dir: &std::path::Path, name: &str) -> Vec<u8> {
 #[test]
 fn same_seed_gives_byte_identical_mcap() {
     let dir = tempfile::tempdir().unwrap();
-    for (robot, scenario) in [(Robot::Spot, Scenario::Continual), (Robot::Husky, Scenario::E2)] {
+    for (robot, scenario) in [
+        (Robot::Spot, Scenario::Continual),
+        (Robot::Husky, Scenario::E2),
+    ] {
         let a = log_bytes(&cfg(robot, scenario, 7), dir.path(), "a.mcap");
         let b = log_bytes(&cfg(robot, scenario, 7), dir.path(), "b.mcap");
         assert_eq!(a.len(), b.len());
@@ -38,12 +49,29 @@ fn different_seeds_give_different_worlds_and_logs() {
     let a = log_bytes(&cfg(Robot::Husky, Scenario::E1, 1), dir.path(), "a.mcap");
     let b = log_bytes(&cfg(Robot::Husky, Scenario::E1, 2), dir.path(), "b.mcap");
     assert!(a != b);
-    for scenario in [Scenario::Continual, Scenario::E1, Scenario::E2, Scenario::E3] {
+    for scenario in [
+        Scenario::Continual,
+        Scenario::E1,
+        Scenario::E2,
+        Scenario::E3,
+    ] {
         let (_, w1) = record::build_world(&cfg(Robot::Spot, scenario, 1));
         let (_, w2) = record::build_world(&cfg(Robot::Spot, scenario, 2));
-        let differing_cells = w1.terrain.iter().zip(&w2.terrain).filter(|(x, y)| x != y).count()
-            + w1.solid.iter().zip(&w2.solid).filter(|(x, y)| (*x - *y).abs() > 1e-3).count();
-        assert!(differing_cells > 1000, "{scenario:?}: only {differing_cells} cells differ");
+        let differing_cells = w1
+            .terrain
+            .iter()
+            .zip(&w2.terrain)
+            .filter(|(x, y)| x != y)
+            .count()
+            + w1.solid
+                .iter()
+                .zip(&w2.solid)
+                .filter(|(x, y)| (*x - *y).abs() > 1e-3)
+                .count();
+        assert!(
+            differing_cells > 1000,
+            "{scenario:?}: only {differing_cells} cells differ"
+        );
         assert_ne!(w1.lighting, w2.lighting);
     }
 }

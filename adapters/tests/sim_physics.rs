@@ -16,7 +16,14 @@ fn profile_path(name: &str) -> String {
 fn sim_logs_read_back_with_every_profile_channel() {
     let dir = tempfile::tempdir().unwrap();
     for (robot, profile) in [(Robot::Spot, "spot-sim"), (Robot::Husky, "husky-sim")] {
-        let cfg = SimConfig { robot, scenario: Scenario::E3, seconds: 3.0, seed: 3, camera_size: (48, 32), ..SimConfig::default() };
+        let cfg = SimConfig {
+            robot,
+            scenario: Scenario::E3,
+            seconds: 3.0,
+            seed: 3,
+            camera_size: (48, 32),
+            ..SimConfig::default()
+        };
         let path = dir.path().join(format!("{profile}.mcap"));
         simulate(&cfg, &path, &mut |_| {}).unwrap();
         let p = load_profile(&profile_path(profile)).unwrap();
@@ -30,7 +37,11 @@ fn sim_logs_read_back_with_every_profile_channel() {
         }
         for (i, n) in seen.iter().enumerate() {
             // 1 Hz status channels appear at least twice in 3 s, the rest far more often.
-            assert!(*n >= 2, "{profile}: channel {} never read", p.channels[i].name);
+            assert!(
+                *n >= 2,
+                "{profile}: channel {} never read",
+                p.channels[i].name
+            );
         }
     }
 }
@@ -48,7 +59,10 @@ fn effort_follows_resistance_for_both_robots() {
         // vegetated terrains cost far more; paved cobblestone stays cheap.
         assert!(power[asphalt] <= 1.05 * min, "{robot:?} {power:?}");
         assert!(power[cobble] < power[tall], "{robot:?} {power:?}");
-        assert!(power[tall] > 1.3 * power[asphalt] && power[sand] > 1.3 * power[asphalt], "{robot:?} {power:?}");
+        assert!(
+            power[tall] > 1.3 * power[asphalt] && power[sand] > 1.3 * power[asphalt],
+            "{robot:?} {power:?}"
+        );
         assert!((effort.iter().cloned().fold(0.0, f64::max) - 1.0).abs() < 1e-12);
     }
 }

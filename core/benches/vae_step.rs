@@ -11,7 +11,9 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use cotrate_core::vae::gemm::gemm_nn;
-use cotrate_core::vae::{paper_spec, Adam, TrainBatch, VaeEncoder, VaeParams, VaeShape, VaeTrainer};
+use cotrate_core::vae::{
+    paper_spec, Adam, TrainBatch, VaeEncoder, VaeParams, VaeShape, VaeTrainer,
+};
 use criterion::{criterion_group, criterion_main, Criterion};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -19,7 +21,10 @@ use rand_chacha::ChaCha8Rng;
 const BATCH: usize = 128;
 
 fn shapes() -> [(&'static str, VaeShape); 2] {
-    [("spot", VaeShape::paper_spot()), ("husky", VaeShape::paper_husky())]
+    [
+        ("spot", VaeShape::paper_spot()),
+        ("husky", VaeShape::paper_husky()),
+    ]
 }
 
 fn random_batch(shape: VaeShape, rng: &mut ChaCha8Rng) -> TrainBatch {
@@ -35,9 +40,14 @@ fn random_batch(shape: VaeShape, rng: &mut ChaCha8Rng) -> TrainBatch {
 }
 
 fn bench_step(c: &mut Criterion) {
-    let threads = std::env::var("VAE_BENCH_THREADS").ok().and_then(|s| s.parse().ok()).unwrap_or(2);
+    let threads = std::env::var("VAE_BENCH_THREADS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2);
     let mut g = c.benchmark_group("vae_step");
-    g.sample_size(10).measurement_time(Duration::from_secs(12)).warm_up_time(Duration::from_secs(2));
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(12))
+        .warm_up_time(Duration::from_secs(2));
     for (name, shape) in shapes() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let batch = random_batch(shape, &mut rng);
@@ -46,7 +56,11 @@ fn bench_step(c: &mut Criterion) {
         let mut trainer = VaeTrainer::with_threads(shape, BATCH, threads).unwrap();
         let spec = paper_spec();
         g.bench_function(format!("{name}/b{BATCH}/t{threads}"), |b| {
-            b.iter(|| trainer.step(&mut params, &mut adam, &batch, 1e-5, &spec, &mut rng).unwrap())
+            b.iter(|| {
+                trainer
+                    .step(&mut params, &mut adam, &batch, 1e-5, &spec, &mut rng)
+                    .unwrap()
+            })
         });
     }
     g.finish();
@@ -57,9 +71,13 @@ fn bench_encode(c: &mut Criterion) {
     for (name, shape) in shapes() {
         let params = VaeParams::init(shape, 1);
         let mut enc = VaeEncoder::new(shape);
-        let window: Vec<f32> = (0..shape.window_len()).map(|i| ((i % 13) as f32 - 6.0) / 6.0).collect();
+        let window: Vec<f32> = (0..shape.window_len())
+            .map(|i| ((i % 13) as f32 - 6.0) / 6.0)
+            .collect();
         let mut mu = vec![0.0; shape.latent];
-        g.bench_function(name, |b| b.iter(|| enc.encode(&params, black_box(&window), &mut mu).unwrap()));
+        g.bench_function(name, |b| {
+            b.iter(|| enc.encode(&params, black_box(&window), &mut mu).unwrap())
+        });
     }
     g.finish();
 }
@@ -70,7 +88,9 @@ fn bench_gemm_backends(c: &mut Criterion) {
     for (name, sh) in shapes() {
         let (m, k, n, lda) = (sh.t1(), sh.k1 * sh.s, sh.c1, sh.s);
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let a: Vec<f32> = (0..sh.window_len()).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let a: Vec<f32> = (0..sh.window_len())
+            .map(|_| rng.gen_range(-1.0..1.0))
+            .collect();
         let w: Vec<f32> = (0..k * n).map(|_| rng.gen_range(-1.0..1.0)).collect();
         let mut y = vec![0.0f32; m * n];
         g.bench_function(format!("{name}/ours"), |b| {
@@ -79,16 +99,45 @@ fn bench_gemm_backends(c: &mut Criterion) {
         g.bench_function(format!("{name}/gemm-0.19"), |b| {
             b.iter(|| unsafe {
                 gemm::gemm(
-                    m, n, k, y.as_mut_ptr(), 1, n as isize, false, black_box(a.as_ptr()), 1, lda as isize,
-                    w.as_ptr(), 1, n as isize, 0.0, 1.0, false, false, false, gemm::Parallelism::None,
+                    m,
+                    n,
+                    k,
+                    y.as_mut_ptr(),
+                    1,
+                    n as isize,
+                    false,
+                    black_box(a.as_ptr()),
+                    1,
+                    lda as isize,
+                    w.as_ptr(),
+                    1,
+                    n as isize,
+                    0.0,
+                    1.0,
+                    false,
+                    false,
+                    false,
+                    gemm::Parallelism::None,
                 )
             })
         });
         g.bench_function(format!("{name}/matrixmultiply-0.3"), |b| {
             b.iter(|| unsafe {
                 matrixmultiply::sgemm(
-                    m, k, n, 1.0, black_box(a.as_ptr()), lda as isize, 1, w.as_ptr(), n as isize, 1, 0.0,
-                    y.as_mut_ptr(), n as isize, 1,
+                    m,
+                    k,
+                    n,
+                    1.0,
+                    black_box(a.as_ptr()),
+                    lda as isize,
+                    1,
+                    w.as_ptr(),
+                    n as isize,
+                    1,
+                    0.0,
+                    y.as_mut_ptr(),
+                    n as isize,
+                    1,
                 )
             })
         });

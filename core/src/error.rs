@@ -11,13 +11,21 @@ pub enum CoreError {
     InvalidProfile { field: &'static str, reason: String },
     /// A buffer handed to a stage has the wrong length.
     #[error("shape mismatch for {what}: expected {expected}, got {got}")]
-    Shape { what: &'static str, expected: usize, got: usize },
+    Shape {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     /// A channel name referenced by the profile does not exist.
     #[error("unknown channel `{name}`")]
     UnknownChannel { name: String },
     /// Not enough data to do what was asked (e.g. a reference with no windows).
     #[error("not enough data for {what}: have {have}, need {need}")]
-    NotEnoughData { what: &'static str, have: usize, need: usize },
+    NotEnoughData {
+        what: &'static str,
+        have: usize,
+        need: usize,
+    },
     /// A computed value that must be finite is not (e.g. a training loss that diverged; the
     /// update is skipped and the weights stay as they were).
     #[error("{what} is not finite")]

@@ -15,7 +15,11 @@ pub(crate) struct FixedDeque<T> {
 impl<T: Copy + Default> FixedDeque<T> {
     /// Allocates `capacity` slots (at least one).
     pub(crate) fn new(capacity: usize) -> Self {
-        Self { buf: vec![T::default(); capacity.max(1)], head: 0, len: 0 }
+        Self {
+            buf: vec![T::default(); capacity.max(1)],
+            head: 0,
+            len: 0,
+        }
     }
 
     pub(crate) fn capacity(&self) -> usize {

@@ -51,7 +51,13 @@ pub struct LossReportSer {
 
 impl From<LossReport> for LossReportSer {
     fn from(l: LossReport) -> Self {
-        LossReportSer { total: l.total, kl: l.kl, rec: l.rec, vic: l.vic, inc: l.inc }
+        LossReportSer {
+            total: l.total,
+            kl: l.kl,
+            rec: l.rec,
+            vic: l.vic,
+            inc: l.inc,
+        }
     }
 }
 
@@ -154,8 +160,14 @@ impl VaeLearner {
 
     /// Latent mean `P_t` of a raw window under the current weights.
     pub fn encode(&mut self, raw_window: &[f32], mu_out: &mut [f32]) -> Result<(), CoreError> {
-        normalize_window(&self.state.norm, self.shape.s, raw_window, &mut self.norm_scratch);
-        self.encoder.encode(&self.state.params, &self.norm_scratch, mu_out)
+        normalize_window(
+            &self.state.norm,
+            self.shape.s,
+            raw_window,
+            &mut self.norm_scratch,
+        );
+        self.encoder
+            .encode(&self.state.params, &self.norm_scratch, mu_out)
     }
 
     /// Learn one job: the new windows of `set` for the phase's epochs (online jobs mix in
@@ -175,7 +187,10 @@ impl VaeLearner {
             0
         };
         let n_new_per_batch = b - n_old;
-        let mut report = JobReport { windows: set.len(), ..JobReport::default() };
+        let mut report = JobReport {
+            windows: set.len(),
+            ..JobReport::default()
+        };
         let n = set.len();
         for _ in 0..epochs {
             self.order.clear();
@@ -210,7 +225,9 @@ impl VaeLearner {
     }
 
     fn learned_count(&self) -> usize {
-        (0..self.state.replay.len()).filter(|&i| self.state.replay.meta(i).learned).count()
+        (0..self.state.replay.len())
+            .filter(|&i| self.state.replay.meta(i).learned)
+            .count()
     }
 
     fn fill_batch(&mut self, set: &WindowSet, start: usize, end: usize, n_old: usize) {
@@ -269,7 +286,11 @@ impl VaeLearner {
             count += 1;
         }
         if count > 0 {
-            let r = self.ref_sum.iter().map(|&x| (x / count as f64) as f32).collect();
+            let r = self
+                .ref_sum
+                .iter()
+                .map(|&x| (x / count as f64) as f32)
+                .collect();
             self.state.reference = Some(r);
         }
         Ok(())
@@ -301,7 +322,11 @@ impl VaeLearner {
         let mut mu = std::mem::take(&mut self.mu);
         for i in 0..set.len() {
             let m = set.meta(i);
-            match self.state.replay.offer(set.window(i), m.t_end, m.segment, &mut self.state.rng) {
+            match self
+                .state
+                .replay
+                .offer(set.window(i), m.t_end, m.segment, &mut self.state.rng)
+            {
                 Some(slot) => {
                     if let Err(e) = self.encode(set.window(i), &mut mu) {
                         self.mu = mu;

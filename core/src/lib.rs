@@ -23,9 +23,9 @@
 pub mod baselines;
 pub mod error;
 pub mod learner;
-pub mod profile;
 pub mod metrics;
 pub mod normalize;
+pub mod profile;
 pub mod replay;
 pub mod score;
 pub mod source;

@@ -29,7 +29,8 @@ fn histogram(xs: &[f32]) -> Option<[f64; OVERLAP_BINS]> {
     let mut h = [0.0f64; OVERLAP_BINS];
     let mut n = 0usize;
     for &x in xs.iter().filter(|x| !x.is_nan()) {
-        let bin = ((f64::from(x).clamp(0.0, 1.0) * OVERLAP_BINS as f64) as usize).min(OVERLAP_BINS - 1);
+        let bin =
+            ((f64::from(x).clamp(0.0, 1.0) * OVERLAP_BINS as f64) as usize).min(OVERLAP_BINS - 1);
         h[bin] += 1.0;
         n += 1;
     }
@@ -97,8 +98,11 @@ pub fn percentile_range(scores: &[f32], lo: f64, hi: f64) -> f32 {
 /// Mean over runs of the 5th..95th percentile range of each run's scores (empty runs
 /// skipped; NaN without any run).
 pub fn average_range(runs: &[&[f32]]) -> f32 {
-    let ranges: Vec<f32> =
-        runs.iter().map(|r| percentile_range(r, 5.0, 95.0)).filter(|x| !x.is_nan()).collect();
+    let ranges: Vec<f32> = runs
+        .iter()
+        .map(|r| percentile_range(r, 5.0, 95.0))
+        .filter(|x| !x.is_nan())
+        .collect();
     mean_std(&ranges).0
 }
 
@@ -106,7 +110,11 @@ pub fn average_range(runs: &[&[f32]]) -> f32 {
 /// terrains, `first[i]` = (mean, std) of terrain i right after it was learned, `final_[i]` =
 /// after the last step (same order, panics if the lengths differ). NaN without terrains.
 pub fn stability(first: &[(f32, f32)], final_: &[(f32, f32)]) -> f32 {
-    assert_eq!(first.len(), final_.len(), "stability: one (mean, std) pair per terrain in both");
+    assert_eq!(
+        first.len(),
+        final_.len(),
+        "stability: one (mean, std) pair per terrain in both"
+    );
     if first.is_empty() {
         return f32::NAN;
     }
@@ -148,7 +156,11 @@ pub fn pearson(x: &[f32], y: &[f32]) -> f32 {
 
 /// Mean and population standard deviation (NaN values skipped; `(NaN, NaN)` if none).
 pub fn mean_std(xs: &[f32]) -> (f32, f32) {
-    let vals: Vec<f64> = xs.iter().filter(|x| !x.is_nan()).map(|&x| f64::from(x)).collect();
+    let vals: Vec<f64> = xs
+        .iter()
+        .filter(|x| !x.is_nan())
+        .map(|&x| f64::from(x))
+        .collect();
     if vals.is_empty() {
         return (f32::NAN, f32::NAN);
     }
@@ -203,7 +215,10 @@ mod tests {
         // drifts: 0.1 + 0 = 0.1 and 0.05 + 0.1 = 0.15 -> 1 - 0.125.
         assert!(close(stability(&first, &last), 0.875));
         assert!(close(stability(&first, &first), 1.0));
-        assert!(close(pearson(&[1.0, 2.0, 3.0, 4.0], &[4.0, 3.0, 2.0, 1.0]), -1.0));
+        assert!(close(
+            pearson(&[1.0, 2.0, 3.0, 4.0], &[4.0, 3.0, 2.0, 1.0]),
+            -1.0
+        ));
         // x = [1,2,3], y = [1,3,2]: sxy = 1, sxx = syy = 2 -> r = 0.5.
         assert!(close(pearson(&[1.0, 2.0, 3.0], &[1.0, 3.0, 2.0]), 0.5));
         assert!(pearson(&[1.0, 1.0], &[1.0, 2.0]).is_nan());

@@ -76,7 +76,11 @@ impl RunningNorm {
     /// Adds one row (length S, panics otherwise). Returns false, changing nothing, when frozen
     /// or when the row holds a non-finite value.
     pub fn update(&mut self, row: &[f32]) -> bool {
-        assert_eq!(row.len(), self.mean.len(), "RunningNorm::update: row length");
+        assert_eq!(
+            row.len(),
+            self.mean.len(),
+            "RunningNorm::update: row length"
+        );
         if self.frozen || !row.iter().all(|x| x.is_finite()) {
             return false;
         }
@@ -89,7 +93,11 @@ impl RunningNorm {
             self.m2[c] += delta * (x - self.mean[c]);
             self.shift[c] = self.mean[c] as f32;
             let std = (self.m2[c] / n).sqrt();
-            self.inv_scale[c] = if std < MIN_STD { 1.0 } else { (1.0 / std) as f32 };
+            self.inv_scale[c] = if std < MIN_STD {
+                1.0
+            } else {
+                (1.0 / std) as f32
+            };
         }
         true
     }
@@ -111,7 +119,12 @@ impl RunningNorm {
     /// `row_out = (row_in - mean) / std`, both of length S (panics otherwise).
     pub fn apply(&self, row_in: &[f32], row_out: &mut [f32]) {
         assert!(row_in.len() == self.shift.len() && row_out.len() == self.shift.len());
-        for (((o, &x), &m), &k) in row_out.iter_mut().zip(row_in).zip(&self.shift).zip(&self.inv_scale) {
+        for (((o, &x), &m), &k) in row_out
+            .iter_mut()
+            .zip(row_in)
+            .zip(&self.shift)
+            .zip(&self.inv_scale)
+        {
             *o = (x - m) * k;
         }
     }
@@ -119,7 +132,10 @@ impl RunningNorm {
     /// Normalises a row-major window (`len` a multiple of S, panics otherwise) in place.
     pub fn apply_in_place(&self, window: &mut [f32]) {
         let s = self.shift.len();
-        assert!(s > 0 && window.len() % s == 0, "RunningNorm::apply_in_place: length");
+        assert!(
+            s > 0 && window.len() % s == 0,
+            "RunningNorm::apply_in_place: length"
+        );
         for row in window.chunks_exact_mut(s) {
             for ((x, &m), &k) in row.iter_mut().zip(&self.shift).zip(&self.inv_scale) {
                 *x = (*x - m) * k;
@@ -134,8 +150,9 @@ mod tests {
 
     #[test]
     fn matches_two_pass_statistics_and_freezes() {
-        let rows: Vec<[f32; 3]> =
-            (0..500).map(|i| [i as f32 * 0.1, 1000.0 + (i as f32 * 0.37).sin(), 5.0]).collect();
+        let rows: Vec<[f32; 3]> = (0..500)
+            .map(|i| [i as f32 * 0.1, 1000.0 + (i as f32 * 0.37).sin(), 5.0])
+            .collect();
         let mut norm = RunningNorm::new(3);
         for r in &rows {
             assert!(norm.update(r));
@@ -143,7 +160,11 @@ mod tests {
         for c in 0..3 {
             let n = rows.len() as f64;
             let mean = rows.iter().map(|r| f64::from(r[c])).sum::<f64>() / n;
-            let var = rows.iter().map(|r| (f64::from(r[c]) - mean).powi(2)).sum::<f64>() / n;
+            let var = rows
+                .iter()
+                .map(|r| (f64::from(r[c]) - mean).powi(2))
+                .sum::<f64>()
+                / n;
             assert!((norm.mean()[c] - mean).abs() < 1e-9 * (1.0 + mean.abs()));
             assert!((norm.std(c) - var.sqrt()).abs() < 1e-9 * (1.0 + var.sqrt()));
         }
@@ -163,7 +184,10 @@ mod tests {
             let col: Vec<f64> = window.chunks(3).map(|r| f64::from(r[c])).collect();
             let m = col.iter().sum::<f64>() / col.len() as f64;
             let v = col.iter().map(|x| (x - m).powi(2)).sum::<f64>() / col.len() as f64;
-            assert!(m.abs() < 1e-3 && (v - 1.0).abs() < 1e-3, "c={c} m={m} v={v}");
+            assert!(
+                m.abs() < 1e-3 && (v - 1.0).abs() < 1e-3,
+                "c={c} m={m} v={v}"
+            );
         }
         assert!(window.chunks(3).all(|r| r[2] == 0.0));
         let mut out = [0.0; 3];

@@ -73,10 +73,18 @@ pub struct VaeSpec {
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
 pub enum TractionSpec {
     /// Commanded vs measured twist components, pairwise (WVN).
-    Twist { commanded: Vec<String>, measured: Vec<String> },
+    Twist {
+        commanded: Vec<String>,
+        measured: Vec<String>,
+    },
     /// Skid-steer: yaw rate from wheel speeds `(right - left) / track` vs gyro yaw rate,
     /// plus nothing else (no independent forward-speed reference on such logs).
-    SkidYaw { left: String, right: String, track_m: f64, gyro_z: String },
+    SkidYaw {
+        left: String,
+        right: String,
+        track_m: f64,
+        gyro_z: String,
+    },
 }
 
 /// Baseline score sources (paper, supplementary "score comparison").
@@ -156,13 +164,18 @@ impl Profile {
         self.channels
             .iter()
             .position(|c| c.name == name)
-            .ok_or_else(|| CoreError::UnknownChannel { name: name.to_string() })
+            .ok_or_else(|| CoreError::UnknownChannel {
+                name: name.to_string(),
+            })
     }
 
     /// Check every value once, at load.
     pub fn validate(&self) -> Result<(), CoreError> {
         fn bad(field: &'static str, reason: impl Into<String>) -> CoreError {
-            CoreError::InvalidProfile { field, reason: reason.into() }
+            CoreError::InvalidProfile {
+                field,
+                reason: reason.into(),
+            }
         }
         let w = &self.window;
         if !(w.base_rate_hz.is_finite() && w.base_rate_hz > 0.0) {
@@ -170,7 +183,10 @@ impl Profile {
         }
         let k_total = self.vae.kernels[0] + self.vae.kernels[1] - 1;
         if w.rows < k_total {
-            return Err(bad("window.rows", format!("must be >= {k_total} (kernel support)")));
+            return Err(bad(
+                "window.rows",
+                format!("must be >= {k_total} (kernel support)"),
+            ));
         }
         if w.stride == 0 {
             return Err(bad("window.stride", "must be >= 1"));
@@ -183,10 +199,16 @@ impl Profile {
         }
         for (i, c) in self.channels.iter().enumerate() {
             if self.channels[..i].iter().any(|d| d.name == c.name) {
-                return Err(bad("channels", format!("duplicate channel name `{}`", c.name)));
+                return Err(bad(
+                    "channels",
+                    format!("duplicate channel name `{}`", c.name),
+                ));
             }
             if !(c.rate_hz.is_finite() && c.rate_hz > 0.0) {
-                return Err(bad("channels.rate_hz", format!("channel `{}` must be > 0", c.name)));
+                return Err(bad(
+                    "channels.rate_hz",
+                    format!("channel `{}` must be > 0", c.name),
+                ));
             }
         }
         let v = &self.vae;
@@ -215,10 +237,16 @@ impl Profile {
         }
         let s = &self.schedule;
         if !(s.reference_end_s > s.reference_start_s) {
-            return Err(bad("schedule.reference_end_s", "must be after reference_start_s"));
+            return Err(bad(
+                "schedule.reference_end_s",
+                "must be after reference_start_s",
+            ));
         }
         if !(s.base_train_s > 0.0 && s.online_period_s > 0.0) {
-            return Err(bad("schedule", "base_train_s and online_period_s must be > 0"));
+            return Err(bad(
+                "schedule",
+                "base_train_s and online_period_s must be > 0",
+            ));
         }
         if let Some(names) = &self.vae_channels {
             if names.is_empty() {
@@ -236,15 +264,26 @@ impl Profile {
             self.channel_index(c)?;
         }
         match &self.sources.traction {
-            Some(TractionSpec::Twist { commanded, measured }) => {
+            Some(TractionSpec::Twist {
+                commanded,
+                measured,
+            }) => {
                 if commanded.len() != measured.len() || commanded.is_empty() {
-                    return Err(bad("sources.traction", "commanded and measured must pair up"));
+                    return Err(bad(
+                        "sources.traction",
+                        "commanded and measured must pair up",
+                    ));
                 }
                 for c in commanded.iter().chain(measured) {
                     self.channel_index(c)?;
                 }
             }
-            Some(TractionSpec::SkidYaw { left, right, gyro_z, track_m }) => {
+            Some(TractionSpec::SkidYaw {
+                left,
+                right,
+                gyro_z,
+                track_m,
+            }) => {
                 for c in [left, right, gyro_z] {
                     self.channel_index(c)?;
                 }

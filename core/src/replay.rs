@@ -103,10 +103,15 @@ impl SensorReplay {
     ) -> Option<usize> {
         debug_assert_eq!(window.len(), self.window_len);
         self.seen += 1;
-        let meta = ReplayMeta { t_end, segment, learned: false };
+        let meta = ReplayMeta {
+            t_end,
+            segment,
+            learned: false,
+        };
         if self.meta.len() < self.capacity {
             self.data.extend_from_slice(window);
-            self.latents.extend(std::iter::repeat_n(0.0, self.latent_len));
+            self.latents
+                .extend(std::iter::repeat_n(0.0, self.latent_len));
             self.meta.push(meta);
             return Some(self.meta.len() - 1);
         }
@@ -125,7 +130,9 @@ impl SensorReplay {
     /// windows are stored in time order until the reservoir starts replacing, so the
     /// neighbouring slots are searched.
     pub fn positive(&self, i: usize, h: f64) -> usize {
-        nearest_positive(i, self.meta.len(), h, |j| (self.meta[j].t_end, self.meta[j].segment))
+        nearest_positive(i, self.meta.len(), h, |j| {
+            (self.meta[j].t_end, self.meta[j].segment)
+        })
     }
 }
 
@@ -162,7 +169,11 @@ mod tests {
         }
         assert_eq!(r.positive(0, 1.6), 1);
         assert_eq!(r.positive(1, 1.6), 0);
-        assert_eq!(r.positive(2, 1.6), 2, "only neighbour within H is another segment");
+        assert_eq!(
+            r.positive(2, 1.6),
+            2,
+            "only neighbour within H is another segment"
+        );
         assert_eq!(r.positive(3, 1.6), 3);
     }
 

@@ -62,7 +62,11 @@ pub struct ReferenceLatent {
 impl ReferenceLatent {
     /// An empty reference of latent size L.
     pub fn new(latent: usize) -> Self {
-        Self { sum: vec![0.0; latent], count: 0, mean: vec![0.0; latent] }
+        Self {
+            sum: vec![0.0; latent],
+            count: 0,
+            mean: vec![0.0; latent],
+        }
     }
 
     /// A reference with a given mean (e.g. restored or commanded at runtime), count 1.
@@ -84,7 +88,11 @@ impl ReferenceLatent {
     /// Adds the latent mean `P_{A,m}` of one reference window (length L, panics otherwise).
     /// Non-finite latents are ignored (returns false).
     pub fn push(&mut self, latent: &[f32]) -> bool {
-        assert_eq!(latent.len(), self.sum.len(), "ReferenceLatent::push: latent length");
+        assert_eq!(
+            latent.len(),
+            self.sum.len(),
+            "ReferenceLatent::push: latent length"
+        );
         if !latent.iter().all(|x| x.is_finite()) {
             return false;
         }
@@ -134,15 +142,26 @@ pub struct TrailingMin {
 impl TrailingMin {
     pub fn new(window_s: f64, capacity: usize) -> Result<Self, CoreError> {
         if !(window_s.is_finite() && window_s >= 0.0) {
-            return Err(CoreError::InvalidProfile { field: "trailing_min_s", reason: "must be finite and >= 0".into() });
+            return Err(CoreError::InvalidProfile {
+                field: "trailing_min_s",
+                reason: "must be finite and >= 0".into(),
+            });
         }
-        Ok(Self { window_s, deque: FixedDeque::new(capacity.max(1)), last_t: f64::NEG_INFINITY, overflows: 0 })
+        Ok(Self {
+            window_s,
+            deque: FixedDeque::new(capacity.max(1)),
+            last_t: f64::NEG_INFINITY,
+            overflows: 0,
+        })
     }
 
     /// The profile's trailing window, sized for one score per `window.stride` rows.
     pub fn for_profile(profile: &Profile) -> Result<Self, CoreError> {
         let rate = profile.window.base_rate_hz / profile.window.stride as f64;
-        Self::new(profile.trailing_min_s, (profile.trailing_min_s * rate).ceil() as usize + 2)
+        Self::new(
+            profile.trailing_min_s,
+            (profile.trailing_min_s * rate).ceil() as usize + 2,
+        )
     }
 
     pub fn window_s(&self) -> f64 {
@@ -172,7 +191,11 @@ impl TrailingMin {
         }
         let t = t.max(self.last_t);
         self.last_t = t;
-        while self.deque.front().is_some_and(|(ti, _)| ti < t - self.window_s) {
+        while self
+            .deque
+            .front()
+            .is_some_and(|(ti, _)| ti < t - self.window_s)
+        {
             self.deque.pop_front();
         }
         if !value.is_nan() {
@@ -211,7 +234,10 @@ impl CostCalibration {
     pub const MIN_SCALE: f32 = 1e-9;
 
     pub fn from_parts(median: f32, scale: f32) -> Self {
-        Self { median, scale: scale.max(Self::MIN_SCALE) }
+        Self {
+            median,
+            scale: scale.max(Self::MIN_SCALE),
+        }
     }
 
     /// Fits on the reference terrain's costs (non-finite costs ignored). Copies the input.
@@ -231,7 +257,11 @@ impl CostCalibration {
         }
         let costs = &mut costs[..n];
         if costs.is_empty() {
-            return Err(CoreError::NotEnoughData { what: "cost calibration reference", have: 0, need: 1 });
+            return Err(CoreError::NotEnoughData {
+                what: "cost calibration reference",
+                have: 0,
+                need: 1,
+            });
         }
         let median = median_in_place(costs);
         costs.iter_mut().for_each(|c| *c = (*c - median).abs());

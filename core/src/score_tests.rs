@@ -29,7 +29,10 @@ fn reference_latent_is_the_mean_of_pushed_latents() {
     assert_eq!(r.count(), 3);
     assert_eq!(r.mean().unwrap(), &[2.0, 3.0, 1.0]);
     assert!((r.score(&[4.0, 6.0, 2.0]).unwrap() - 1.0).abs() < 1e-7);
-    assert_eq!(ReferenceLatent::from_mean(&[2.0, 3.0, 1.0]).mean(), r.mean());
+    assert_eq!(
+        ReferenceLatent::from_mean(&[2.0, 3.0, 1.0]).mean(),
+        r.mean()
+    );
     r.clear();
     assert!(r.mean().is_none());
 }
@@ -43,7 +46,11 @@ fn trailing_min_matches_brute_force_on_random_data() {
         let mut t = 0.0;
         for _ in 0..3000 {
             t += rng.gen_range(0.0..0.1); // repeated times included
-            let v = if rng.gen_bool(0.02) { f32::NAN } else { rng.gen_range(0.0..1.0) };
+            let v = if rng.gen_bool(0.02) {
+                f32::NAN
+            } else {
+                rng.gen_range(0.0..1.0)
+            };
             let got = tmin.push(t, v);
             if !v.is_nan() {
                 history.push((t, v));
@@ -79,7 +86,10 @@ fn trailing_min_counts_overflow_and_clamps_backwards_time() {
 
 #[test]
 fn cost_calibration_is_one_at_the_reference_and_halves_per_scale() {
-    let reference: Vec<f32> = (0..101).map(|i| 10.0 + (i as f32 - 50.0) * 0.05).chain([f32::NAN, 1e6]).collect();
+    let reference: Vec<f32> = (0..101)
+        .map(|i| 10.0 + (i as f32 - 50.0) * 0.05)
+        .chain([f32::NAN, 1e6])
+        .collect();
     let cal = CostCalibration::fit(&reference).unwrap();
     // 10 +- 2.5 plus one outlier: median 10.025, MAD 1.275 (the outlier barely moves them).
     assert!((cal.median - 10.025).abs() < 1e-4, "{cal:?}");

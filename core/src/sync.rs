@@ -148,7 +148,10 @@ impl ChannelSync {
         hold_limit_s: f64,
         capacity: usize,
     ) -> Result<Self, CoreError> {
-        let bad = |field, reason: &str| CoreError::InvalidProfile { field, reason: reason.into() };
+        let bad = |field, reason: &str| CoreError::InvalidProfile {
+            field,
+            reason: reason.into(),
+        };
         if n_channels == 0 {
             return Err(bad("channels", "at least one channel"));
         }
@@ -223,14 +226,19 @@ impl ChannelSync {
     }
 
     fn try_push(&mut self, channel: usize, t: f64, value: f32) -> Result<(), SampleDrop> {
-        let queue = self.queues.get_mut(channel).ok_or(SampleDrop::UnknownChannel)?;
+        let queue = self
+            .queues
+            .get_mut(channel)
+            .ok_or(SampleDrop::UnknownChannel)?;
         if !(t.is_finite() && value.is_finite()) {
             return Err(SampleDrop::NonFinite);
         }
         if queue.back().is_some_and(|last| t <= last.t) {
             return Err(SampleDrop::TimeBackwards);
         }
-        queue.push_back(Sample { t, v: value }).map_err(|_| SampleDrop::QueueFull)?;
+        queue
+            .push_back(Sample { t, v: value })
+            .map_err(|_| SampleDrop::QueueFull)?;
         self.now = self.now.max(t);
         Ok(())
     }
@@ -238,7 +246,11 @@ impl ChannelSync {
     /// Emits the next grid row into `out` (length `n_channels`, panics otherwise), or `None`
     /// if the data does not yet determine it.
     pub fn pop_row(&mut self, out: &mut [f32]) -> Option<RowMeta> {
-        assert_eq!(out.len(), self.queues.len(), "ChannelSync::pop_row: row length");
+        assert_eq!(
+            out.len(),
+            self.queues.len(),
+            "ChannelSync::pop_row: row length"
+        );
         let k = match self.next_k {
             Some(k) => k,
             None => self.start()?,
@@ -351,9 +363,16 @@ impl SyncedRows {
 /// channel `c`'s `(t, value)` samples in the profile's channel order (`streams.len()` must be
 /// S). Samples are fed in merged time order through a [`ChannelSync`] built from the profile,
 /// so the result is exactly what the realtime path produces.
-pub fn sync_streams(profile: &Profile, streams: &[Vec<(f64, f32)>]) -> Result<SyncedRows, CoreError> {
+pub fn sync_streams(
+    profile: &Profile,
+    streams: &[Vec<(f64, f32)>],
+) -> Result<SyncedRows, CoreError> {
     if streams.len() != profile.s() {
-        return Err(CoreError::Shape { what: "sync_streams streams", expected: profile.s(), got: streams.len() });
+        return Err(CoreError::Shape {
+            what: "sync_streams streams",
+            expected: profile.s(),
+            got: streams.len(),
+        });
     }
     let mut sync = ChannelSync::new(profile)?;
     let mut out = SyncedRows::default();

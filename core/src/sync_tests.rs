@@ -8,7 +8,10 @@ struct Rows {
 }
 
 fn run(sync: &mut ChannelSync, streams: &[Vec<(f64, f32)>]) -> Rows {
-    let mut rows = Rows { values: Vec::new(), meta: Vec::new() };
+    let mut rows = Rows {
+        values: Vec::new(),
+        meta: Vec::new(),
+    };
     feed_merged(sync, streams, |row, meta| {
         rows.values.push(row.to_vec());
         rows.meta.push(meta);
@@ -18,7 +21,10 @@ fn run(sync: &mut ChannelSync, streams: &[Vec<(f64, f32)>]) -> Rows {
 
 fn sampled(rate: f64, t0: f64, t1: f64, f: impl Fn(f64) -> f64) -> Vec<(f64, f32)> {
     let n = ((t1 - t0) * rate).floor() as usize;
-    (0..=n).map(|i| t0 + i as f64 / rate).map(|t| (t, f(t) as f32)).collect()
+    (0..=n)
+        .map(|i| t0 + i as f64 / rate)
+        .map(|t| (t, f(t) as f32))
+        .collect()
 }
 
 fn lin_a(t: f64) -> f64 {
@@ -44,13 +50,21 @@ fn linear_signals_interpolate_exactly_at_mixed_rates() {
     let rows = run(&mut sync, &[a, b, c]);
     assert_eq!(sync.drops().total(), 0);
     // Grid starts at the first grid time when all channels have data (0.05 -> 0.05).
-    assert!((rows.meta[0].t - 0.05).abs() < 1e-9, "start {}", rows.meta[0].t);
+    assert!(
+        (rows.meta[0].t - 0.05).abs() < 1e-9,
+        "start {}",
+        rows.meta[0].t
+    );
     assert!(rows.meta.len() > 1900, "rows {}", rows.meta.len());
     for (k, (v, m)) in rows.values.iter().zip(&rows.meta).enumerate() {
         assert!(m.valid);
         assert!((m.t - (5 + k) as f64 * 0.01).abs() < 1e-9);
         for (got, want) in v.iter().zip([lin_a(m.t), lin_b(m.t), lin_c(m.t)]) {
-            assert!((f64::from(*got) - want).abs() < 1e-4 * (1.0 + want.abs()), "t={} {got} vs {want}", m.t);
+            assert!(
+                (f64::from(*got) - want).abs() < 1e-4 * (1.0 + want.abs()),
+                "t={} {got} vs {want}",
+                m.t
+            );
         }
     }
 }
@@ -139,7 +153,15 @@ fn bad_samples_are_counted_and_good_data_around_them_kept() {
     let dirty = run(&mut sync, &[dirty_fast, dirty_slow]);
 
     let d = sync.drops();
-    assert_eq!((d.non_finite, d.time_backwards, d.queue_full, d.unknown_channel), (2, 3, 0, 0));
+    assert_eq!(
+        (
+            d.non_finite,
+            d.time_backwards,
+            d.queue_full,
+            d.unknown_channel
+        ),
+        (2, 3, 0, 0)
+    );
     assert_eq!(sync.push(7, 1.0, 1.0), Err(SampleDrop::UnknownChannel));
     assert_eq!(sync.drops().total(), 6);
     assert_eq!(dirty.meta, clean.meta);

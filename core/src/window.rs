@@ -109,7 +109,10 @@ impl WindowRing {
     /// number of rows written. `out` must hold at least `len * S` values (panics otherwise).
     pub fn copy_window(&self, out: &mut [f32]) -> usize {
         let s = self.channels;
-        assert!(out.len() >= self.len * s, "WindowRing::copy_window: output too short");
+        assert!(
+            out.len() >= self.len * s,
+            "WindowRing::copy_window: output too short"
+        );
         let oldest = self.slot(0);
         let first = (self.rows - oldest).min(self.len);
         out[..first * s].copy_from_slice(&self.data[oldest * s..(oldest + first) * s]);

@@ -38,8 +38,10 @@ struct WindowSetRepr {
 impl From<WindowSetRepr> for WindowSet {
     fn from(r: WindowSetRepr) -> Self {
         let mut set = WindowSet::new(r.window_len, r.capacity);
-        set.data.extend_from_slice(&r.data[..r.data.len().min(r.window_len * r.capacity)]);
-        set.meta.extend_from_slice(&r.meta[..r.meta.len().min(r.capacity)]);
+        set.data
+            .extend_from_slice(&r.data[..r.data.len().min(r.window_len * r.capacity)]);
+        set.meta
+            .extend_from_slice(&r.meta[..r.meta.len().min(r.capacity)]);
         set
     }
 }
@@ -100,7 +102,9 @@ impl WindowSet {
 
     /// Temporal positive of window `i` within `h` seconds in the same segment, else `i`.
     pub fn positive(&self, i: usize, h: f64) -> usize {
-        nearest_positive(i, self.meta.len(), h, |j| (self.meta[j].t_end, self.meta[j].segment))
+        nearest_positive(i, self.meta.len(), h, |j| {
+            (self.meta[j].t_end, self.meta[j].segment)
+        })
     }
 }
 
@@ -132,7 +136,11 @@ mod tests {
     #[test]
     fn full_set_rejects_without_growing() {
         let mut s = WindowSet::new(2, 2);
-        let m = WindowMeta { t_end: 0.0, segment: 0, reference: false };
+        let m = WindowMeta {
+            t_end: 0.0,
+            segment: 0,
+            reference: false,
+        };
         assert!(s.push(&[1.0, 2.0], m).is_ok());
         assert!(s.push(&[3.0, 4.0], WindowMeta { t_end: 1.0, ..m }).is_ok());
         assert!(s.push(&[5.0, 6.0], m).is_err());

@@ -72,8 +72,11 @@ fn signal_path_allocates_nothing_after_new() {
     let profile = common::husky_borealtc();
     let streams = common::borealtc_streams("SNOW", "06");
     // Merge once, outside the counted region: (channel, t, value) in time order.
-    let mut samples: Vec<(usize, f64, f32)> =
-        streams.iter().enumerate().flat_map(|(c, s)| s.iter().map(move |&(t, v)| (c, t, v))).collect();
+    let mut samples: Vec<(usize, f64, f32)> = streams
+        .iter()
+        .enumerate()
+        .flat_map(|(c, s)| s.iter().map(move |&(t, v)| (c, t, v)))
+        .collect();
     samples.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
     // A few bad samples so the drop paths run too.
     samples.insert(5000, (3, f64::NAN, 0.0));
@@ -134,10 +137,15 @@ fn signal_path_allocates_nothing_after_new() {
     cycle(&samples[..split]);
     let counted = allocations_in(|| {
         cycle(&samples[split..]);
-        fitted = CostCalibration::fit_in_place(&mut fit_scratch).unwrap().median;
+        fitted = CostCalibration::fit_in_place(&mut fit_scratch)
+            .unwrap()
+            .median;
     });
     assert_eq!(counted, 0, "allocations on the signal path after warm-up");
-    assert!(rows > 10_000 && costs > 300 && checksum.is_finite(), "{rows} {costs} {checksum}");
+    assert!(
+        rows > 10_000 && costs > 300 && checksum.is_finite(),
+        "{rows} {costs} {checksum}"
+    );
     assert!(cost_scratch.iter().all(|c| c.is_finite()) && (fitted - 3.15).abs() < 1e-5);
     assert_eq!(sync.drops().total(), 3);
 }

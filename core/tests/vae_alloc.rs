@@ -8,7 +8,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use cotrate_core::vae::{paper_spec, Adam, TrainBatch, VaeEncoder, VaeParams, VaeShape, VaeTrainer};
+use cotrate_core::vae::{
+    paper_spec, Adam, TrainBatch, VaeEncoder, VaeParams, VaeShape, VaeTrainer,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -50,7 +52,9 @@ fn batch(shape: VaeShape, n: usize) -> TrainBatch {
     let mut b = TrainBatch::new(shape, n);
     let wl = shape.window_len();
     for i in 0..n {
-        let a: Vec<f32> = (0..wl).map(|k| ((k * 7 + i * 13) % 17) as f32 / 8.0 - 1.0).collect();
+        let a: Vec<f32> = (0..wl)
+            .map(|k| ((k * 7 + i * 13) % 17) as f32 / 8.0 - 1.0)
+            .collect();
         let p: Vec<f32> = a.iter().map(|v| v * 0.9).collect();
         let inc = (i % 5 == 0).then(|| vec![0.2; shape.latent]);
         b.push(&a, &p, inc.as_deref()).unwrap();
@@ -61,7 +65,10 @@ fn batch(shape: VaeShape, n: usize) -> TrainBatch {
 fn main() {
     // `cargo test <filter>` passes the filter through; honour it like libtest would.
     let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
-    if filter.as_deref().is_some_and(|f| !"vae_hot_paths_allocate_nothing".contains(f)) {
+    if filter
+        .as_deref()
+        .is_some_and(|f| !"vae_hot_paths_allocate_nothing".contains(f))
+    {
         return;
     }
     encode_allocates_nothing();
@@ -97,15 +104,22 @@ fn step_allocates_nothing_after_warm_up() {
         let mut tr = VaeTrainer::with_threads(shape, 16, threads).unwrap();
         assert_eq!(tr.threads(), threads);
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        tr.step(&mut params, &mut adam, &b, 1e-3, &spec, &mut rng).unwrap();
+        tr.step(&mut params, &mut adam, &b, 1e-3, &spec, &mut rng)
+            .unwrap();
         let (r, n) = count(|| {
             let mut last = None;
             for _ in 0..5 {
-                last = Some(tr.step(&mut params, &mut adam, &b, 1e-3, &spec, &mut rng).unwrap());
+                last = Some(
+                    tr.step(&mut params, &mut adam, &b, 1e-3, &spec, &mut rng)
+                        .unwrap(),
+                );
             }
             last
         });
-        assert_eq!(n, 0, "VaeTrainer::step ({threads} threads) allocated {n} times after warm-up");
+        assert_eq!(
+            n, 0,
+            "VaeTrainer::step ({threads} threads) allocated {n} times after warm-up"
+        );
         assert!(r.unwrap().total.is_finite());
     }
 }

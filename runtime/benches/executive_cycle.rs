@@ -13,7 +13,11 @@ fn feed(exec: &mut Executive, s: usize, k: u64, dt: f64) {
     exec.advance_to(t).expect("cycle");
     for c in 0..s {
         let v = ((t * (1.0 + c as f64)).sin() + 0.05 * ((k * 7 + c as u64) % 11) as f64) as f32;
-        exec.push_sample(Sample { channel: c as u16, t, value: v });
+        exec.push_sample(Sample {
+            channel: c as u16,
+            t,
+            value: v,
+        });
     }
 }
 
@@ -21,7 +25,8 @@ fn bench(c: &mut Criterion) {
     for name in ["jackal", "spot"] {
         let mut profile = load_profile(name).expect("bundled profile");
         // Keep the bench's warm-up short: base-train on the first few seconds of input.
-        profile.schedule.base_train_s = profile.window.rows as f64 / profile.window.base_rate_hz + 4.0;
+        profile.schedule.base_train_s =
+            profile.window.rows as f64 / profile.window.base_rate_hz + 4.0;
         profile.schedule.reference_end_s = profile.schedule.base_train_s;
         profile.vae.base_epochs = 1;
         // No online jobs while measuring: the bench times the cycle, not the trainer.

@@ -9,8 +9,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use cotrate_core::profile::Profile;
-use cotrate_core::CoreError;
 use cotrate_core::vae::{Adam, TrainBatch, VaeParams, VaeShape, VaeTrainer};
+use cotrate_core::CoreError;
 
 /// The bench JSON (exact keys).
 #[derive(Debug, Clone, Serialize)]
@@ -50,14 +50,33 @@ pub fn vae_step(
     let mut adam = Adam::new(&params);
     let mut trainer = VaeTrainer::with_threads(shape, n, threads)?;
     for _ in 0..warmup {
-        trainer.step(&mut params, &mut adam, &batch, spec.online_lr, spec, &mut rng)?;
+        trainer.step(
+            &mut params,
+            &mut adam,
+            &batch,
+            spec.online_lr,
+            spec,
+            &mut rng,
+        )?;
     }
     let mut ms = Vec::with_capacity(runs.max(1));
     for _ in 0..runs.max(1) {
         let t = Instant::now();
-        trainer.step(&mut params, &mut adam, &batch, spec.online_lr, spec, &mut rng)?;
+        trainer.step(
+            &mut params,
+            &mut adam,
+            &batch,
+            spec.online_lr,
+            spec,
+            &mut rng,
+        )?;
         ms.push(t.elapsed().as_secs_f64() * 1e3);
     }
     ms.sort_by(f64::total_cmp);
-    Ok(BenchReport { median_ms: ms[ms.len() / 2], min_ms: ms[0], runs: ms.len(), threads })
+    Ok(BenchReport {
+        median_ms: ms[ms.len() / 2],
+        min_ms: ms[0],
+        runs: ms.len(),
+        threads,
+    })
 }

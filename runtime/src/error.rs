@@ -16,10 +16,17 @@ pub enum RuntimeError {
     #[error("checkpoint {path}: {reason}")]
     Checkpoint { path: PathBuf, reason: String },
     #[error("checkpoint {path} was made for profile `{found}`, not `{expected}`")]
-    CheckpointProfile { path: PathBuf, expected: String, found: String },
+    CheckpointProfile {
+        path: PathBuf,
+        expected: String,
+        found: String,
+    },
     /// The evaluation protocol cannot run on the given data or arguments.
     #[error("score-eval: {reason}")]
     Eval { reason: String },
     #[error("io error on {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
 }

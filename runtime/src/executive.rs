@@ -77,15 +77,22 @@ pub struct RateGroup {
 impl RateGroup {
     /// Period in cycles at the given base rate (at least 1).
     pub fn period_cycles(&self, base_rate_hz: f64) -> u64 {
-        self.rate_hz.map_or(1, |r| ((base_rate_hz / r).round() as u64).max(1))
+        self.rate_hz
+            .map_or(1, |r| ((base_rate_hz / r).round() as u64).max(1))
     }
 }
 
 /// The rate groups, in the order a cycle runs them. Vision (10 Hz), LiDAR (10 Hz) and
 /// planning (1 Hz) join here as those stages land.
 pub const RATE_GROUPS: [RateGroup; 2] = [
-    RateGroup { name: "proprio", rate_hz: None },
-    RateGroup { name: "learning", rate_hz: Some(10.0) },
+    RateGroup {
+        name: "proprio",
+        rate_hz: None,
+    },
+    RateGroup {
+        name: "learning",
+        rate_hz: Some(10.0),
+    },
 ];
 
 /// One scalar sample for channel `channel` (profile order) at time `t` (s).
@@ -310,7 +317,12 @@ impl Executive {
     pub fn digest_hex(&self) -> String {
         let mut d = self.st.digest;
         let c = self.st.counters;
-        for x in [c.windows_scored, c.train_steps, c.weight_adoptions, c.sync_dropped] {
+        for x in [
+            c.windows_scored,
+            c.train_steps,
+            c.weight_adoptions,
+            c.sync_dropped,
+        ] {
             d.u64(x);
         }
         d.hex()
@@ -347,7 +359,9 @@ impl Executive {
         if self.st.cycle % RATE_GROUPS[0].period_cycles(self.profile.window.base_rate_hz) == 0 {
             let mut n = 0;
             while n < MAX_ROWS_PER_CYCLE {
-                let Some(meta) = self.st.sync.pop_row(&mut self.row) else { break };
+                let Some(meta) = self.st.sync.pop_row(&mut self.row) else {
+                    break;
+                };
                 self.proprio_row(meta.t, meta.valid);
                 n += 1;
             }
@@ -400,7 +414,11 @@ impl Executive {
         }
         if st.scoring {
             normalize_window(&st.norm, self.vae_row.len(), &self.window, &mut self.normed);
-            if self.encoder.encode(&st.weights, &self.normed, &mut self.mu).is_err() {
+            if self
+                .encoder
+                .encode(&st.weights, &self.normed, &mut self.mu)
+                .is_err()
+            {
                 // Shapes are fixed at `new`; an error here means corrupted state: count it.
                 st.counters.windows_invalid += 1;
                 return;
@@ -421,8 +439,10 @@ impl Executive {
     fn schedule(&mut self, now: f64) -> Result<(), RuntimeError> {
         let Some(t0) = self.st.t0 else { return Ok(()) };
         let rel = now - t0;
-        let (base_train_s, online_period_s) =
-            (self.profile.schedule.base_train_s, self.profile.schedule.online_period_s);
+        let (base_train_s, online_period_s) = (
+            self.profile.schedule.base_train_s,
+            self.profile.schedule.online_period_s,
+        );
         match self.st.stage {
             Stage::Collecting if rel >= base_train_s && self.st.collecting.len() >= 2 => {
                 self.st.norm.freeze();
@@ -460,13 +480,18 @@ impl Executive {
             norm,
             out,
         })?;
-        self.st.in_flight = Some(InFlight { id, due: self.st.cycle + self.adopt_delay });
+        self.st.in_flight = Some(InFlight {
+            id,
+            due: self.st.cycle + self.adopt_delay,
+        });
         self.st.counters.train_jobs += 1;
         Ok(())
     }
 
     fn adopt_due(&mut self) -> Result<(), RuntimeError> {
-        let Some(job) = self.st.in_flight else { return Ok(()) };
+        let Some(job) = self.st.in_flight else {
+            return Ok(());
+        };
         if let Some(r) = self.restored_ready.take() {
             if self.st.cycle >= r.due {
                 self.adopt_params(r.params, r.reference.as_deref(), r.steps);

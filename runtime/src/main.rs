@@ -17,7 +17,11 @@ use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
 
 #[derive(Parser)]
-#[command(name = "cotrate", version, about = "Self-supervised, online, robot-agnostic traversability estimation")]
+#[command(
+    name = "cotrate",
+    version,
+    about = "Self-supervised, online, robot-agnostic traversability estimation"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -156,9 +160,13 @@ fn main() {
         Cmd::ScoreEval(a) => score_eval_cmd(&a).map(|_| ()),
         Cmd::Run(a) => run_cmd(&a),
         Cmd::Demo(a) => demo_cmd(&a),
-        Cmd::Bench(BenchCmd::VaeStep { profile, json, runs, warmup, threads }) => {
-            bench_vae_cmd(&profile, &json, runs, warmup, threads)
-        }
+        Cmd::Bench(BenchCmd::VaeStep {
+            profile,
+            json,
+            runs,
+            warmup,
+            threads,
+        }) => bench_vae_cmd(&profile, &json, runs, warmup, threads),
         Cmd::Bench(BenchCmd::Backbone(a)) => cotrate_backbone::run_bench_backbone(&a),
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
         Cmd::Sim(a) => sim_cmd(&a),
@@ -172,9 +180,11 @@ fn main() {
 fn bar(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     pb.set_style(
-        ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     pb.set_message(what.to_string());
     pb
@@ -191,7 +201,9 @@ fn score_eval_cmd(a: &ScoreEvalArgs) -> Result<EvalReport> {
     // A labelled log: runs = its terrain blocks, defaults from its ground truth.
     let (runs, order, base, effort) = match (&a.csv_dir, &a.log) {
         (Some(dir), None) => {
-            let Some(base) = a.base else { bail!("--base is required with --csv-dir") };
+            let Some(base) = a.base else {
+                bail!("--base is required with --csv-dir")
+            };
             let runs = read_csv_runs(dir, &profile)?;
             if runs.is_empty() {
                 bail!("{}: no runs found", dir.display());
@@ -201,20 +213,37 @@ fn score_eval_cmd(a: &ScoreEvalArgs) -> Result<EvalReport> {
         (None, Some(log)) => {
             let l = read_labelled_log(log, &profile)?;
             if l.runs.is_empty() {
-                bail!("{}: no labelled samples of profile `{}`", log.display(), profile.name);
+                bail!(
+                    "{}: no labelled samples of profile `{}`",
+                    log.display(),
+                    profile.name
+                );
             }
-            let order = if a.order.is_empty() { l.visit_order } else { a.order.clone() };
+            let order = if a.order.is_empty() {
+                l.visit_order
+            } else {
+                a.order.clone()
+            };
             (l.runs, order, a.base.unwrap_or(3), Some(l.effort))
         }
         (Some(_), Some(_)) => bail!("give either --csv-dir or --log, not both"),
-        (None, None) => bail!("give one of --csv-dir DIR (labelled CSV runs) or --log FILE.mcap (labelled log)"),
+        (None, None) => {
+            bail!("give one of --csv-dir DIR (labelled CSV runs) or --log FILE.mcap (labelled log)")
+        }
     };
     let prepared = runs
         .iter()
         .enumerate()
         .map(|(i, r)| prepare_run(&profile, r, i as u32))
         .collect::<Result<Vec<_>, _>>()?;
-    let cfg = EvalConfig { order, base, reference: a.reference.clone(), source: a.source, seed: a.seed, effort };
+    let cfg = EvalConfig {
+        order,
+        base,
+        reference: a.reference.clone(),
+        source: a.source,
+        seed: a.seed,
+        effort,
+    };
     let pb = bar(1, &format!("{} train", a.source.name()));
     let report = evaluate(&profile, &prepared, &cfg, &mut |done, total| {
         pb.set_length(total);
@@ -223,9 +252,16 @@ fn score_eval_cmd(a: &ScoreEvalArgs) -> Result<EvalReport> {
     pb.finish_and_clear();
     write_json(&a.json, &report)?;
     if let Some(p) = &a.plot {
-        let series: Vec<(String, Vec<f32>)> =
-            report.final_scores.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-        plot::score_distributions(p, &format!("{} scores per terrain ({})", a.source.name(), profile.name), &series)?;
+        let series: Vec<(String, Vec<f32>)> = report
+            .final_scores
+            .iter()
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        plot::score_distributions(
+            p,
+            &format!("{} scores per terrain ({})", a.source.name(), profile.name),
+            &series,
+        )?;
     }
     Ok(report)
 }
@@ -234,7 +270,11 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     let profile = load_profile(&a.profile)?;
     let opts = RunOptions {
         exec: ExecutiveConfig {
-            mode: if a.live { Mode::Live } else { Mode::Deterministic },
+            mode: if a.live {
+                Mode::Live
+            } else {
+                Mode::Deterministic
+            },
             seed: a.seed,
             ..ExecutiveConfig::default()
         },
@@ -243,11 +283,17 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         until_s: a.until,
     };
     let pb = bar(1000, "replay");
-    let report = run_log(&profile, &a.log, &opts, &mut |f| pb.set_position((f * 1000.0) as u64))?;
+    let report = run_log(&profile, &a.log, &opts, &mut |f| {
+        pb.set_position((f * 1000.0) as u64)
+    })?;
     pb.finish_and_clear();
     write_json(&a.out_json, &report)?;
     if let Some(p) = &a.plot {
-        plot::score_timeline(p, &format!("{} scores, {}", profile.name, a.log.display()), &report.scores)?;
+        plot::score_timeline(
+            p,
+            &format!("{} scores, {}", profile.name, a.log.display()),
+            &report.scores,
+        )?;
     }
     let c = report.counters;
     println!(
@@ -263,13 +309,23 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
         None => default_data_dir().join("borealtc"),
     };
     fs::create_dir_all(&a.out_dir).with_context(|| format!("creating {}", a.out_dir.display()))?;
-    println!("COTRATE demo: score-eval protocol on {} (Husky, BorealTC)", csv_dir.display());
+    println!(
+        "COTRATE demo: score-eval protocol on {} (Husky, BorealTC)",
+        csv_dir.display()
+    );
     let mut rows = Vec::new();
-    for source in [SourceKind::Vae, SourceKind::Vibration, SourceKind::Torque, SourceKind::Traction] {
+    for source in [
+        SourceKind::Vae,
+        SourceKind::Vibration,
+        SourceKind::Torque,
+        SourceKind::Traction,
+    ] {
         let args = ScoreEvalArgs {
             csv_dir: Some(csv_dir.clone()),
             log: None,
-            order: ["ASPHALT", "FLOORING", "SANDY_LOAM", "SNOW", "ICE"].map(String::from).to_vec(),
+            order: ["ASPHALT", "FLOORING", "SANDY_LOAM", "SNOW", "ICE"]
+                .map(String::from)
+                .to_vec(),
             base: Some(3),
             reference: "ASPHALT".into(),
             source,
@@ -312,8 +368,13 @@ fn sim_cmd(a: &SimArgs) -> Result<()> {
         cfg.camera_hz = hz;
     }
     if let Some(sz) = &a.camera_size {
-        let (w, h) = sz.split_once('x').context("--camera-size is WxH, e.g. 320x240")?;
-        cfg.camera_size = (w.parse().context("camera width")?, h.parse().context("camera height")?);
+        let (w, h) = sz
+            .split_once('x')
+            .context("--camera-size is WxH, e.g. 320x240")?;
+        cfg.camera_size = (
+            w.parse().context("camera width")?,
+            h.parse().context("camera height")?,
+        );
     }
     let pb = bar(1000, "simulate");
     let started = std::time::Instant::now();
@@ -330,7 +391,13 @@ fn sim_cmd(a: &SimArgs) -> Result<()> {
     Ok(())
 }
 
-fn bench_vae_cmd(profile: &str, json: &Path, runs: usize, warmup: usize, threads: usize) -> Result<()> {
+fn bench_vae_cmd(
+    profile: &str,
+    json: &Path,
+    runs: usize,
+    warmup: usize,
+    threads: usize,
+) -> Result<()> {
     let profile = load_profile(profile)?;
     let r = bench::vae_step(&profile, warmup, runs, threads, 0)?;
     println!(

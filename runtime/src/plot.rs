@@ -19,7 +19,10 @@ const PALETTE: [RGBColor; 8] = [
 ];
 
 fn plot_err(path: &Path, e: impl std::fmt::Display) -> RuntimeError {
-    RuntimeError::Io { path: path.to_path_buf(), source: std::io::Error::other(e.to_string()) }
+    RuntimeError::Io {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    }
 }
 
 /// Normalised 50-bin histograms on [0, 1] of each terrain's scores, overlaid, with the
@@ -73,7 +76,9 @@ pub fn score_distributions(
             .draw_series(LineSeries::new(pts, color.stroke_width(2)))
             .map_err(|e| plot_err(path, e))?
             .label(format!("{name} (mean {mean:.2}, n {})", v.len()))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3))
+            });
         chart
             .draw_series(LineSeries::new([(mean, 0.0), (mean, ymax)], color.mix(0.5)))
             .map_err(|e| plot_err(path, e))?;
@@ -111,7 +116,10 @@ pub fn score_timeline(path: &Path, title: &str, scores: &[[f64; 2]]) -> Result<(
         .draw()
         .map_err(|e| plot_err(path, e))?;
     chart
-        .draw_series(LineSeries::new(scores.iter().map(|p| (p[0], p[1])), PALETTE[0].stroke_width(2)))
+        .draw_series(LineSeries::new(
+            scores.iter().map(|p| (p[0], p[1])),
+            PALETTE[0].stroke_width(2),
+        ))
         .map_err(|e| plot_err(path, e))?;
     root.present().map_err(|e| plot_err(path, e))?;
     Ok(())

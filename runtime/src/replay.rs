@@ -101,8 +101,11 @@ pub fn run_log(
     progress(1.0);
     let stats = reader.stats();
     let c = exec.counters();
-    let mut drops: Vec<(String, u64)> =
-        stats.drops_by_reason.iter().map(|(k, v)| (format!("{k:?}"), *v)).collect();
+    let mut drops: Vec<(String, u64)> = stats
+        .drops_by_reason
+        .iter()
+        .map(|(k, v)| (format!("{k:?}"), *v))
+        .collect();
     drops.push(("input_queue_full".into(), c.input_queue_dropped));
     let sd = exec.sync_drops();
     drops.push(("sync_non_finite".into(), sd.non_finite));

@@ -98,17 +98,27 @@ pub struct PreparedRun {
 }
 
 /// Synchronise a labelled run and cut it into windows (segment = run index).
-pub fn prepare_run(profile: &Profile, run: &LabelledRun, segment: u32) -> Result<PreparedRun, RuntimeError> {
+pub fn prepare_run(
+    profile: &Profile,
+    run: &LabelledRun,
+    segment: u32,
+) -> Result<PreparedRun, RuntimeError> {
     let synced = sync_streams(profile, &run.streams)?;
     let (rows, times, valid) = (synced.rows, synced.times, synced.valid);
     let idx = profile.vae_channel_indices()?;
-    let vae_rows: Vec<f32> =
-        rows.chunks_exact(profile.s()).flat_map(|r| idx.iter().map(|&i| r[i])).collect();
+    let vae_rows: Vec<f32> = rows
+        .chunks_exact(profile.s())
+        .flat_map(|r| idx.iter().map(|&i| r[i]))
+        .collect();
     let s = idx.len();
     let w = profile.w();
     let stride = profile.window.stride;
     let n_rows = times.len();
-    let cap = if n_rows >= w { (n_rows - w) / stride + 1 } else { 0 };
+    let cap = if n_rows >= w {
+        (n_rows - w) / stride + 1
+    } else {
+        0
+    };
     let mut windows = WindowSet::new(w * s, cap.max(1));
     let mut ring = WindowRing::new(w, s);
     let mut buf = vec![0.0f32; w * s];
@@ -120,7 +130,11 @@ pub fn prepare_run(profile: &Profile, run: &LabelledRun, segment: u32) -> Result
             since = 0;
             if ring.window_valid() {
                 ring.copy_window(&mut buf);
-                let meta = WindowMeta { t_end: times[i], segment, reference: false };
+                let meta = WindowMeta {
+                    t_end: times[i],
+                    segment,
+                    reference: false,
+                };
                 // Capacity was computed from the row count: a push cannot fail here.
                 let _ = windows.push(&buf, meta);
             }
@@ -175,10 +189,15 @@ pub fn evaluate(
     cfg: &EvalConfig,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<EvalReport, RuntimeError> {
-    let missing: Vec<&String> =
-        cfg.order.iter().filter(|t| !runs.iter().any(|r| &r.terrain == *t)).collect();
+    let missing: Vec<&String> = cfg
+        .order
+        .iter()
+        .filter(|t| !runs.iter().any(|r| &r.terrain == *t))
+        .collect();
     if let Some(t) = missing.first() {
-        return Err(RuntimeError::Eval { reason: format!("terrain `{t}` has no runs") });
+        return Err(RuntimeError::Eval {
+            reason: format!("terrain `{t}` has no runs"),
+        });
     }
     if !cfg.order.contains(&cfg.reference) {
         return Err(RuntimeError::Eval {
@@ -190,11 +209,14 @@ pub fn evaluate(
             reason: format!("--base {} must be in 1..={}", cfg.base, cfg.order.len()),
         });
     }
-    let in_order: Vec<usize> =
-        (0..runs.len()).filter(|&i| cfg.order.contains(&runs[i].terrain)).collect();
+    let in_order: Vec<usize> = (0..runs.len())
+        .filter(|&i| cfg.order.contains(&runs[i].terrain))
+        .collect();
     let mut steps_scores: Vec<RunScores> = Vec::new();
     match cfg.source {
-        SourceKind::Vae => vae_protocol(profile, runs, &in_order, cfg, progress, &mut steps_scores)?,
+        SourceKind::Vae => {
+            vae_protocol(profile, runs, &in_order, cfg, progress, &mut steps_scores)?
+        }
         other => {
             let scores = baseline_scores(profile, runs, &in_order, cfg, other)?;
             // Baselines do not learn: every continual step sees the same scores.
@@ -217,8 +239,11 @@ fn vae_protocol(
     let s = profile.vae_s();
     let wl = profile.w() * s;
     let terrain_set = |terrains: &[String]| -> WindowSet {
-        let sel: Vec<&PreparedRun> =
-            in_order.iter().map(|&i| &runs[i]).filter(|r| terrains.contains(&r.terrain)).collect();
+        let sel: Vec<&PreparedRun> = in_order
+            .iter()
+            .map(|&i| &runs[i])
+            .filter(|r| terrains.contains(&r.terrain))
+            .collect();
         let n: usize = sel.iter().map(|r| r.windows.len()).sum();
         let mut set = WindowSet::new(wl, n.max(1));
         for r in sel {
@@ -230,7 +255,11 @@ fn vae_protocol(
     };
     let base_terrains = &cfg.order[..cfg.base];
     let base_set = terrain_set(base_terrains);
-    let max_job = in_order.iter().map(|&i| runs[i].windows.len()).sum::<usize>().max(1);
+    let max_job = in_order
+        .iter()
+        .map(|&i| runs[i].windows.len())
+        .sum::<usize>()
+        .max(1);
     // Offline: use both cores for the training step (bit-identical to one thread).
     let mut learner = VaeLearner::with_threads(profile, max_job, cfg.seed, 2)?;
     // Channel statistics from the base terrains' rows, frozen after base training.
@@ -254,8 +283,11 @@ fn vae_protocol(
     let steps_of = |n: usize, per: usize, epochs: usize| epochs as u64 * n.div_ceil(per) as u64;
     let mut total = steps_of(base_set.len(), batch, profile.vae.base_epochs);
     for t in &cfg.order[cfg.base..] {
-        let n: usize =
-            in_order.iter().filter(|&&i| &runs[i].terrain == t).map(|&i| runs[i].windows.len()).sum();
+        let n: usize = in_order
+            .iter()
+            .filter(|&&i| &runs[i].terrain == t)
+            .map(|&i| runs[i].windows.len())
+            .sum();
         total += steps_of(n, batch - n_old, profile.vae.online_epochs);
     }
     let mut done = 0u64;
@@ -298,7 +330,10 @@ fn score_all(
     in_order: &[usize],
 ) -> Result<RunScores, RuntimeError> {
     let latent = learner.shape().latent;
-    let reference = learner.reference().map(|r| r.to_vec()).unwrap_or_else(|| vec![1.0; latent]);
+    let reference = learner
+        .reference()
+        .map(|r| r.to_vec())
+        .unwrap_or_else(|| vec![1.0; latent]);
     let mut mu = vec![0.0; latent];
     let mut out = Vec::with_capacity(in_order.len());
     for &i in in_order {
@@ -364,12 +399,19 @@ fn baseline_scores(
         .iter()
         .map(|c| {
             let mut tmin = trailing(profile, c.len())?;
-            Ok(c.iter().map(|&(t, v)| tmin.push(t, calib.score(v))).collect())
+            Ok(c.iter()
+                .map(|&(t, v)| tmin.push(t, calib.score(v)))
+                .collect())
         })
         .collect()
 }
 
-fn summarise(runs: &[PreparedRun], in_order: &[usize], cfg: &EvalConfig, steps: &[RunScores]) -> EvalReport {
+fn summarise(
+    runs: &[PreparedRun],
+    in_order: &[usize],
+    cfg: &EvalConfig,
+    steps: &[RunScores],
+) -> EvalReport {
     let terrain_scores = |step: &RunScores, t: &str| -> Vec<f32> {
         in_order
             .iter()
@@ -390,24 +432,50 @@ fn summarise(runs: &[PreparedRun], in_order: &[usize], cfg: &EvalConfig, steps: 
         let (sum, n): (f64, usize) = in_order
             .iter()
             .filter(|&&i| &runs[i].terrain == t)
-            .fold((0.0, 0), |(s, n), &i| (s + runs[i].effort_sum, n + runs[i].effort_n));
+            .fold((0.0, 0), |(s, n), &i| {
+                (s + runs[i].effort_sum, n + runs[i].effort_n)
+            });
         let measured = if n > 0 { sum / n as f64 } else { f64::NAN };
-        let effort = cfg.effort.as_ref().map_or(measured, |e| e.get(t).copied().unwrap_or(f64::NAN));
-        terrains.insert(t.clone(), TerrainSummary { mean, std, n: sc.len(), effort });
+        let effort = cfg
+            .effort
+            .as_ref()
+            .map_or(measured, |e| e.get(t).copied().unwrap_or(f64::NAN));
+        terrains.insert(
+            t.clone(),
+            TerrainSummary {
+                mean,
+                std,
+                n: sc.len(),
+                effort,
+            },
+        );
         means.push(mean as f32);
         efforts.push(-effort as f32);
         finals.push(sc);
     }
     let refs: Vec<&[f32]> = finals.iter().map(|v| v.as_slice()).collect();
-    let final_scores = cfg.order.iter().cloned().zip(finals.iter().cloned()).collect();
+    let final_scores = cfg
+        .order
+        .iter()
+        .cloned()
+        .zip(finals.iter().cloned())
+        .collect();
     let pairwise_overlap = f64::from(metrics::pairwise_overlap(&refs));
-    let per_run: Vec<&[f32]> = final_step.iter().filter(|s| !s.is_empty()).map(|s| s.as_slice()).collect();
+    let per_run: Vec<&[f32]> = final_step
+        .iter()
+        .filter(|s| !s.is_empty())
+        .map(|s| s.as_slice())
+        .collect();
     let average_range = f64::from(metrics::average_range(&per_run));
     // First = the step right after the terrain was learned (base terrains: step 0).
     let mut first = Vec::new();
     let mut last = Vec::new();
     for (k, t) in cfg.order.iter().enumerate() {
-        let learned_at = if k < cfg.base { 0 } else { (k + 1 - cfg.base).min(steps.len() - 1) };
+        let learned_at = if k < cfg.base {
+            0
+        } else {
+            (k + 1 - cfg.base).min(steps.len() - 1)
+        };
         first.push(metrics::mean_std(&terrain_scores(&steps[learned_at], t)));
         last.push(metrics::mean_std(&terrain_scores(final_step, t)));
     }
@@ -418,7 +486,12 @@ fn summarise(runs: &[PreparedRun], in_order: &[usize], cfg: &EvalConfig, steps: 
         .map(|step| {
             cfg.order
                 .iter()
-                .map(|t| (t.clone(), f64::from(metrics::mean_std(&terrain_scores(step, t)).0)))
+                .map(|t| {
+                    (
+                        t.clone(),
+                        f64::from(metrics::mean_std(&terrain_scores(step, t)).0),
+                    )
+                })
                 .collect()
         })
         .collect();

@@ -86,8 +86,16 @@ impl TrainerThread {
                 lower_priority();
                 trainer_loop(&mut learner, crx, ctx, opts);
             })
-            .map_err(|e| RuntimeError::Io { path: "<thread>".into(), source: e })?;
-        Ok(TrainerThread { tx, rx, handle: Some(handle), parked: Vec::with_capacity(8) })
+            .map_err(|e| RuntimeError::Io {
+                path: "<thread>".into(),
+                source: e,
+            })?;
+        Ok(TrainerThread {
+            tx,
+            rx,
+            handle: Some(handle),
+            parked: Vec::with_capacity(8),
+        })
     }
 
     /// Submit a job; fails only if the thread is gone. The channel is bounded: the caller
@@ -119,7 +127,11 @@ impl TrainerThread {
                 Ok(Reply::Trained(r)) if r.id == id => return Ok(r),
                 Ok(Reply::Trained(r)) => self.parked.push(r),
                 Ok(Reply::Snapshot(_)) => {}
-                Err(_) => return Err(RuntimeError::TrainerGone { what: "wait_result" }),
+                Err(_) => {
+                    return Err(RuntimeError::TrainerGone {
+                        what: "wait_result",
+                    })
+                }
             }
         }
     }

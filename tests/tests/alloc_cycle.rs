@@ -86,7 +86,14 @@ fn executive_cycle_allocates_nothing_after_warmup() {
     let c = exec.counters();
     let adoptions_measured = c.weight_adoptions - adoptions_at_arm.unwrap();
     assert!(measured_cycles > 1000, "measured {measured_cycles} cycles");
-    assert!(adoptions_measured >= 1, "hand-over must be inside the measured stretch: {c:?}");
+    assert!(
+        adoptions_measured >= 1,
+        "hand-over must be inside the measured stretch: {c:?}"
+    );
     assert!(c.windows_scored > 100, "{c:?}");
-    assert_eq!(ALLOCS.load(Ordering::Relaxed), 0, "allocations inside cycles after warm-up");
+    assert_eq!(
+        ALLOCS.load(Ordering::Relaxed),
+        0,
+        "allocations inside cycles after warm-up"
+    );
 }

@@ -25,7 +25,10 @@ fn truncated_log_reads_what_is_intact() {
         match run_log(&profile, &path, &RunOptions::default(), &mut |_| {}) {
             Ok(r) => {
                 assert!(r.counters.messages_read < full.counters.messages_read);
-                assert!(r.counters.messages_read > 0, "cut at {frac}: intact chunks must be read");
+                assert!(
+                    r.counters.messages_read > 0,
+                    "cut at {frac}: intact chunks must be read"
+                );
                 // the scores produced from the intact prefix are the uninterrupted run's
                 let n = r.scores.len();
                 assert_eq!(&r.scores[..n], &full.scores[..n], "cut at {frac}");
@@ -44,7 +47,10 @@ fn corrupted_bytes_never_panic() {
     let profile = load_profile("jackal").unwrap();
     let bytes = std::fs::read(jackal_log()).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    for (k, at) in [bytes.len() / 3, bytes.len() / 2, bytes.len() * 2 / 3].into_iter().enumerate() {
+    for (k, at) in [bytes.len() / 3, bytes.len() / 2, bytes.len() * 2 / 3]
+        .into_iter()
+        .enumerate()
+    {
         let mut b = bytes.clone();
         for x in &mut b[at..at + 64] {
             *x ^= 0x5a;
@@ -77,9 +83,17 @@ fn nan_and_time_backwards_are_counted_drops() {
                 v = f32::NAN;
                 nan += 1;
             }
-            exec.push_sample(Sample { channel: c, t, value: v });
+            exec.push_sample(Sample {
+                channel: c,
+                t,
+                value: v,
+            });
             if k % 501 == 400 && c == 0 {
-                exec.push_sample(Sample { channel: c, t: t - 0.5, value: v });
+                exec.push_sample(Sample {
+                    channel: c,
+                    t: t - 0.5,
+                    value: v,
+                });
                 back += 1;
             }
         }
@@ -87,7 +101,10 @@ fn nan_and_time_backwards_are_counted_drops() {
     exec.finish().unwrap();
     let c = exec.counters();
     assert_eq!(c.sync_dropped, nan + back, "{c:?}");
-    assert!(c.windows_scored > 0, "good data around the bad samples is still scored: {c:?}");
+    assert!(
+        c.windows_scored > 0,
+        "good data around the bad samples is still scored: {c:?}"
+    );
     assert!(c.weight_adoptions >= 1);
 }
 
@@ -98,6 +115,9 @@ fn missing_channel_is_a_clear_error() {
     let err = run_log(&profile, &jackal_log(), &RunOptions::default(), &mut |_| {});
     match err {
         Err(e) => assert!(e.to_string().contains("/does_not_exist"), "{e}"),
-        Ok(r) => panic!("a profile channel with no topic in the log must be refused: {:?}", r.counters),
+        Ok(r) => panic!(
+            "a profile channel with no topic in the log must be refused: {:?}",
+            r.counters
+        ),
     }
 }

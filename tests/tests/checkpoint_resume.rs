@@ -16,7 +16,11 @@ fn resume_matches_uninterrupted() {
     let first = run_log(
         &profile,
         &jackal_log(),
-        &RunOptions { save: Some(ck.clone()), until_s: Some(t_first + 12.37), ..RunOptions::default() },
+        &RunOptions {
+            save: Some(ck.clone()),
+            until_s: Some(t_first + 12.37),
+            ..RunOptions::default()
+        },
         &mut |_| {},
     )
     .unwrap();
@@ -25,7 +29,10 @@ fn resume_matches_uninterrupted() {
     let second = run_log(
         &profile,
         &jackal_log(),
-        &RunOptions { checkpoint_in: Some(ck.clone()), ..RunOptions::default() },
+        &RunOptions {
+            checkpoint_in: Some(ck.clone()),
+            ..RunOptions::default()
+        },
         &mut |_| {},
     )
     .unwrap();
@@ -34,7 +41,10 @@ fn resume_matches_uninterrupted() {
     assert_eq!(joined, full.scores);
     assert_eq!(second.digest, full.digest);
     assert_eq!(second.counters.train_steps, full.counters.train_steps);
-    assert_eq!(second.counters.weight_adoptions, full.counters.weight_adoptions);
+    assert_eq!(
+        second.counters.weight_adoptions,
+        full.counters.weight_adoptions
+    );
 }
 
 #[test]
@@ -45,13 +55,21 @@ fn checkpoint_for_other_profile_is_refused() {
     run_log(
         &profile,
         &jackal_log(),
-        &RunOptions { save: Some(ck.clone()), until_s: Some(60.0), ..RunOptions::default() },
+        &RunOptions {
+            save: Some(ck.clone()),
+            until_s: Some(60.0),
+            ..RunOptions::default()
+        },
         &mut |_| {},
     )
     .unwrap();
-    let err = cotrate::checkpoint::load(&ck, "spot").err().expect("must refuse");
+    let err = cotrate::checkpoint::load(&ck, "spot")
+        .err()
+        .expect("must refuse");
     assert!(err.to_string().contains("profile"), "{err}");
     std::fs::write(&ck, b"garbage").unwrap();
-    let err = cotrate::checkpoint::load(&ck, "jackal").err().expect("must refuse");
+    let err = cotrate::checkpoint::load(&ck, "jackal")
+        .err()
+        .expect("must refuse");
     assert!(err.to_string().contains("magic"), "{err}");
 }

@@ -15,7 +15,9 @@ fn slow_trainer_same_digest() {
     let fast = run_log(&profile, &jackal_log(), &RunOptions::default(), &mut |_| {}).unwrap();
     let slow_opts = RunOptions {
         exec: ExecutiveConfig {
-            trainer: TrainerOptions { artificial_delay: Duration::from_millis(150) },
+            trainer: TrainerOptions {
+                artificial_delay: Duration::from_millis(150),
+            },
             ..ExecutiveConfig::default()
         },
         ..RunOptions::default()
@@ -33,9 +35,15 @@ fn different_seed_different_digest() {
     let profile = load_profile("jackal").unwrap();
     let a = run_log(&profile, &jackal_log(), &RunOptions::default(), &mut |_| {}).unwrap();
     let opts = RunOptions {
-        exec: ExecutiveConfig { seed: 7, ..ExecutiveConfig::default() },
+        exec: ExecutiveConfig {
+            seed: 7,
+            ..ExecutiveConfig::default()
+        },
         ..RunOptions::default()
     };
     let b = run_log(&profile, &jackal_log(), &opts, &mut |_| {}).unwrap();
-    assert_ne!(a.digest, b.digest, "the digest must depend on the learned weights");
+    assert_ne!(
+        a.digest, b.digest,
+        "the digest must depend on the learned weights"
+    );
 }

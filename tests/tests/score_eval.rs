@@ -11,7 +11,10 @@ const ORDER: [&str; 5] = ["ASPHALT", "FLOORING", "SANDY_LOAM", "SNOW", "ICE"];
 
 fn prepared(profile: &Profile) -> Vec<PreparedRun> {
     let runs = read_csv_runs(&data_dir().join("borealtc"), profile).unwrap();
-    runs.iter().enumerate().map(|(i, r)| prepare_run(profile, r, i as u32).unwrap()).collect()
+    runs.iter()
+        .enumerate()
+        .map(|(i, r)| prepare_run(profile, r, i as u32).unwrap())
+        .collect()
 }
 
 fn cfg(source: SourceKind) -> EvalConfig {
@@ -35,7 +38,15 @@ fn torque_baseline_json_contract_and_effort() {
     keys.sort();
     assert_eq!(
         keys,
-        ["average_range", "pairwise_overlap", "pearson_effort", "source", "stability", "steps", "terrains"]
+        [
+            "average_range",
+            "pairwise_overlap",
+            "pearson_effort",
+            "source",
+            "stability",
+            "steps",
+            "terrains"
+        ]
     );
     assert_eq!(v["source"], "torque");
     // effort = mean (|curL| + |curR|) / 2 over the terrain's pro samples (checked by hand).
@@ -49,9 +60,20 @@ fn torque_baseline_json_contract_and_effort() {
         let m = term["mean"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&m));
     }
-    assert_eq!(v["steps"].as_array().unwrap().len(), 3, "base step + 2 online steps");
-    assert!(report.pearson_effort > 0.5, "raw current tracks effort: {}", report.pearson_effort);
-    assert!((report.stability - 1.0).abs() < 1e-9, "baselines do not learn");
+    assert_eq!(
+        v["steps"].as_array().unwrap().len(),
+        3,
+        "base step + 2 online steps"
+    );
+    assert!(
+        report.pearson_effort > 0.5,
+        "raw current tracks effort: {}",
+        report.pearson_effort
+    );
+    assert!(
+        (report.stability - 1.0).abs() < 1e-9,
+        "baselines do not learn"
+    );
 }
 
 #[test]
@@ -62,14 +84,24 @@ fn vae_protocol_end_to_end_shortened() {
     profile.window.stride = 200;
     let runs = prepared(&profile);
     let mut calls = 0;
-    let report = evaluate(&profile, &runs, &cfg(SourceKind::Vae), &mut |done, total| {
-        calls += 1;
-        assert!(done <= total);
-    })
+    let report = evaluate(
+        &profile,
+        &runs,
+        &cfg(SourceKind::Vae),
+        &mut |done, total| {
+            calls += 1;
+            assert!(done <= total);
+        },
+    )
     .unwrap();
     assert_eq!(calls, 3, "one progress report per learning step");
     assert_eq!(report.steps.len(), 3);
-    for x in [report.pairwise_overlap, report.average_range, report.stability, report.pearson_effort] {
+    for x in [
+        report.pairwise_overlap,
+        report.average_range,
+        report.stability,
+        report.pearson_effort,
+    ] {
         assert!(x.is_finite());
     }
     assert!((0.0..=1.0).contains(&report.pairwise_overlap));

@@ -25,7 +25,12 @@ fn short_log(robot: Robot, out: &Path) -> SimSummary {
         seed: 3,
         camera_hz: 0.2,
         camera_size: (16, 16),
-        lidar: LidarConfig { rings: 1, columns: 8, hz: 0.5, ..LidarConfig::default() },
+        lidar: LidarConfig {
+            rings: 1,
+            columns: 8,
+            hz: 0.5,
+            ..LidarConfig::default()
+        },
     };
     simulate(&cfg, out, &mut |_| {}).unwrap()
 }
@@ -41,7 +46,11 @@ fn short_profile(name: &str) -> Profile {
 }
 
 fn prepared(profile: &Profile, log: &LabelledLog) -> Vec<PreparedRun> {
-    log.runs.iter().enumerate().map(|(i, r)| prepare_run(profile, r, i as u32).unwrap()).collect()
+    log.runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| prepare_run(profile, r, i as u32).unwrap())
+        .collect()
 }
 
 fn cfg(log: &LabelledLog, source: SourceKind) -> EvalConfig {
@@ -64,7 +73,11 @@ fn check_robot(robot: Robot, profile_name: &str) {
 
     // Labels and order come from the log: the sim's own record of where it drove.
     assert!(log.visit_order.len() >= 4, "{:?}", log.visit_order);
-    assert_eq!(log.visit_order[..4], summary.visit_order[..4], "visit order follows /gt/terrain_id");
+    assert_eq!(
+        log.visit_order[..4],
+        summary.visit_order[..4],
+        "visit order follows /gt/terrain_id"
+    );
     assert_eq!(log.visit_order[0], "asphalt");
     assert_eq!(log.robot, robot.name());
     assert_eq!(log.effort.len(), 11, "{:?}", log.effort);
@@ -85,7 +98,10 @@ fn check_robot(robot: Robot, profile_name: &str) {
     // The first block (the asphalt reference drive) is about half the log.
     let first = &log.runs[0];
     let t_end = first.streams[0].last().unwrap().0;
-    assert!((t_end - SECONDS / 2.0).abs() < 15.0, "reference block ends at {t_end} s");
+    assert!(
+        (t_end - SECONDS / 2.0).abs() < 15.0,
+        "reference block ends at {t_end} s"
+    );
 
     let runs = prepared(&profile, &log);
     for source in [SourceKind::Vae, SourceKind::Torque] {
@@ -95,7 +111,15 @@ fn check_robot(robot: Robot, profile_name: &str) {
         keys.sort();
         assert_eq!(
             keys,
-            ["average_range", "pairwise_overlap", "pearson_effort", "source", "stability", "steps", "terrains"]
+            [
+                "average_range",
+                "pairwise_overlap",
+                "pearson_effort",
+                "source",
+                "stability",
+                "steps",
+                "terrains"
+            ]
         );
         assert_eq!(v["source"], source.name());
         let terrains = v["terrains"].as_object().unwrap();
@@ -105,11 +129,23 @@ fn check_robot(robot: Robot, profile_name: &str) {
         want.sort();
         assert_eq!(labels, want, "JSON terrains = the log's visited terrains");
         for (t, s) in terrains {
-            assert_eq!(s["effort"].as_f64().unwrap(), log.effort[t], "effort of {t} from {EFFORT_TABLE_TOPIC}");
+            assert_eq!(
+                s["effort"].as_f64().unwrap(),
+                log.effort[t],
+                "effort of {t} from {EFFORT_TABLE_TOPIC}"
+            );
             assert!(s["n"].as_u64().unwrap() > 0, "{t} has windows");
         }
-        assert_eq!(v["steps"].as_array().unwrap().len(), log.visit_order.len() - 3 + 1);
-        for x in [report.pairwise_overlap, report.average_range, report.stability, report.pearson_effort] {
+        assert_eq!(
+            v["steps"].as_array().unwrap().len(),
+            log.visit_order.len() - 3 + 1
+        );
+        for x in [
+            report.pairwise_overlap,
+            report.average_range,
+            report.stability,
+            report.pearson_effort,
+        ] {
             assert!(x.is_finite(), "{source:?}: {report:?}");
         }
     }
@@ -137,7 +173,12 @@ fn a_log_of_the_other_robot_or_without_ground_truth_is_a_clear_error() {
         seed: 0,
         camera_hz: 0.5,
         camera_size: (16, 16),
-        lidar: LidarConfig { rings: 1, columns: 8, hz: 1.0, ..LidarConfig::default() },
+        lidar: LidarConfig {
+            rings: 1,
+            columns: 8,
+            hz: 1.0,
+            ..LidarConfig::default()
+        },
     };
     simulate(&cfg, &path, &mut |_| {}).unwrap();
     let e = read_labelled_log(&path, &load_profile("husky-sim").unwrap()).unwrap_err();
@@ -148,5 +189,8 @@ fn a_log_of_the_other_robot_or_without_ground_truth_is_a_clear_error() {
     let jackal = cotrate_tests::jackal_log();
     let e = read_labelled_log(&jackal, &load_profile("jackal").unwrap()).unwrap_err();
     assert!(matches!(e, AdapterError::MissingGroundTruth { .. }), "{e}");
-    assert!(e.to_string().contains("jackal_imu_odom.mcap") && e.to_string().contains("/gt/"), "{e}");
+    assert!(
+        e.to_string().contains("jackal_imu_odom.mcap") && e.to_string().contains("/gt/"),
+        "{e}"
+    );
 }

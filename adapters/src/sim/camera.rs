@@ -8,10 +8,10 @@
 //! which with the world's max-height tiles keeps a 320 x 240 frame at a few milliseconds.
 //! Frames: `camera` is the ROS optical frame (z forward, x right, y down).
 
+use super::noise;
 use super::robot::rotation;
 use super::terrain::{OBSTACLE_ID, SKY_ID, TERRAINS};
 use super::world::World;
-use super::noise;
 
 /// Intrinsics and mounting of the camera.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -69,16 +69,36 @@ pub fn mat_to_quat(m: &[[f64; 3]; 3]) -> [f64; 4] {
     let tr = m[0][0] + m[1][1] + m[2][2];
     if tr > 0.0 {
         let s = (tr + 1.0).sqrt() * 2.0;
-        [(m[2][1] - m[1][2]) / s, (m[0][2] - m[2][0]) / s, (m[1][0] - m[0][1]) / s, 0.25 * s]
+        [
+            (m[2][1] - m[1][2]) / s,
+            (m[0][2] - m[2][0]) / s,
+            (m[1][0] - m[0][1]) / s,
+            0.25 * s,
+        ]
     } else if m[0][0] > m[1][1] && m[0][0] > m[2][2] {
         let s = (1.0 + m[0][0] - m[1][1] - m[2][2]).sqrt() * 2.0;
-        [0.25 * s, (m[0][1] + m[1][0]) / s, (m[0][2] + m[2][0]) / s, (m[2][1] - m[1][2]) / s]
+        [
+            0.25 * s,
+            (m[0][1] + m[1][0]) / s,
+            (m[0][2] + m[2][0]) / s,
+            (m[2][1] - m[1][2]) / s,
+        ]
     } else if m[1][1] > m[2][2] {
         let s = (1.0 + m[1][1] - m[0][0] - m[2][2]).sqrt() * 2.0;
-        [(m[0][1] + m[1][0]) / s, 0.25 * s, (m[1][2] + m[2][1]) / s, (m[0][2] - m[2][0]) / s]
+        [
+            (m[0][1] + m[1][0]) / s,
+            0.25 * s,
+            (m[1][2] + m[2][1]) / s,
+            (m[0][2] - m[2][0]) / s,
+        ]
     } else {
         let s = (1.0 + m[2][2] - m[0][0] - m[1][1]).sqrt() * 2.0;
-        [(m[0][2] + m[2][0]) / s, (m[1][2] + m[2][1]) / s, 0.25 * s, (m[1][0] - m[0][1]) / s]
+        [
+            (m[0][2] + m[2][0]) / s,
+            (m[1][2] + m[2][1]) / s,
+            0.25 * s,
+            (m[1][0] - m[0][1]) / s,
+        ]
     }
 }
 
@@ -93,7 +113,13 @@ fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
 }
 
 /// Camera pose in the world for a base pose: (position, world <- optical rotation).
-pub fn camera_pose(cam: &CameraModel, base_pos: [f64; 3], roll: f64, pitch: f64, yaw: f64) -> ([f64; 3], [[f64; 3]; 3]) {
+pub fn camera_pose(
+    cam: &CameraModel,
+    base_pos: [f64; 3],
+    roll: f64,
+    pitch: f64,
+    yaw: f64,
+) -> ([f64; 3], [[f64; 3]; 3]) {
     let rb = rotation(roll, pitch, yaw);
     let m = cam.mount;
     let p = [
@@ -193,7 +219,11 @@ fn render_columns(
         let mut prev_dh: Option<f64> = None;
         let mut sky_above = false;
         for v in (0..h).rev() {
-            let ro = [(u as f64 + 0.5 - cam.cx) / cam.fx, (v as f64 + 0.5 - cam.cy) / cam.fy, 1.0];
+            let ro = [
+                (u as f64 + 0.5 - cam.cx) / cam.fx,
+                (v as f64 + 0.5 - cam.cy) / cam.fy,
+                1.0,
+            ];
             let mut d = [
                 r_wo[0][0] * ro[0] + r_wo[0][1] * ro[1] + r_wo[0][2] * ro[2],
                 r_wo[1][0] * ro[0] + r_wo[1][1] * ro[1] + r_wo[1][2] * ro[2],
@@ -217,7 +247,8 @@ fn render_columns(
                     clab[v] = id;
                     let a = surface_albedo(world, id, p[0], p[1], t / cam.fx);
                     let nn = world.normal(p[0], p[1]);
-                    let lam = (nn[0] * l.sun_dir[0] + nn[1] * l.sun_dir[1] + nn[2] * l.sun_dir[2]).max(0.0);
+                    let lam = (nn[0] * l.sun_dir[0] + nn[1] * l.sun_dir[1] + nn[2] * l.sun_dir[2])
+                        .max(0.0);
                     let light = l.ambient + l.sun * lam;
                     let fog = 1.0 - (-t / 90.0).exp();
                     let mut c = [0.0; 3];
@@ -230,7 +261,11 @@ fn render_columns(
                     sky_above = true;
                     clab[v] = SKY_ID;
                     let e = d[2].max(0.0);
-                    [l.sky[0] * (1.0 - 0.4 * e), l.sky[1] * (1.0 - 0.25 * e), l.sky[2]]
+                    [
+                        l.sky[0] * (1.0 - 0.4 * e),
+                        l.sky[1] * (1.0 - 0.25 * e),
+                        l.sky[2],
+                    ]
                 }
             };
             for k in 0..3 {

@@ -26,7 +26,11 @@ pub fn nominal_speed(robot: Robot) -> f64 {
 fn drive(robot: Robot, k: usize) -> Command {
     let t = k as f64 * PHYSICS_DT;
     let w = if t % 11.0 >= 8.0 { 0.3 } else { 0.0 };
-    Command { v: nominal_speed(robot), vy: 0.0, w }
+    Command {
+        v: nominal_speed(robot),
+        vy: 0.0,
+        w,
+    }
 }
 
 /// Mean motor power (W) per terrain id and the normalised effort in (0, 1].

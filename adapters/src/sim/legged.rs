@@ -26,10 +26,18 @@ pub const HIPS: [[f64; 2]; 4] = [[0.29, 0.11], [0.29, -0.11], [-0.29, 0.11], [-0
 const PHASE: [f64; 4] = [0.0, 0.5, 0.5, 0.0];
 /// Joint names in the published order.
 pub const JOINTS: [&str; 12] = [
-    "front_left_hip_x", "front_left_hip_y", "front_left_knee",
-    "front_right_hip_x", "front_right_hip_y", "front_right_knee",
-    "rear_left_hip_x", "rear_left_hip_y", "rear_left_knee",
-    "rear_right_hip_x", "rear_right_hip_y", "rear_right_knee",
+    "front_left_hip_x",
+    "front_left_hip_y",
+    "front_left_knee",
+    "front_right_hip_x",
+    "front_right_hip_y",
+    "front_right_knee",
+    "rear_left_hip_x",
+    "rear_left_hip_y",
+    "rear_left_knee",
+    "rear_right_hip_x",
+    "rear_right_hip_y",
+    "rear_right_knee",
 ];
 pub const FEET: [&str; 4] = ["fl", "fr", "hl", "hr"];
 /// The 16 per-foot quantities of Spot's foot state, in the published order.
@@ -63,9 +71,22 @@ impl FootState {
     pub fn values(&self, contact: bool) -> [f64; 16] {
         let c = if contact { 1.0 } else { 0.0 };
         [
-            self.pos[0], self.pos[1], self.pos[2], c, self.slip_d[0], self.slip_d[1], self.slip_d[2],
-            self.slip_v[0], self.slip_v[1], self.slip_v[2], self.normal[0], self.normal[1], self.normal[2],
-            self.mu, self.pen_mean, self.pen_std,
+            self.pos[0],
+            self.pos[1],
+            self.pos[2],
+            c,
+            self.slip_d[0],
+            self.slip_d[1],
+            self.slip_d[2],
+            self.slip_v[0],
+            self.slip_v[1],
+            self.slip_v[2],
+            self.normal[0],
+            self.normal[1],
+            self.normal[2],
+            self.mu,
+            self.pen_mean,
+            self.pen_std,
         ]
     }
 }
@@ -105,7 +126,13 @@ impl Spot {
     pub fn new(x: f64, y: f64, yaw: f64, world: &World) -> Self {
         let z = world.solid_height(x, y) + STAND;
         Spot {
-            body: Body { x, y, z, yaw, ..Body::default() },
+            body: Body {
+                x,
+                y,
+                z,
+                yaw,
+                ..Body::default()
+            },
             phase: 0.0,
             q: [0.0; 12],
             qd: [0.0; 12],
@@ -176,7 +203,10 @@ impl Spot {
                 (0.5 * len - len * p, p)
             } else {
                 let p = (ph - DUTY) / (1.0 - DUTY);
-                (-0.5 * len + len * (0.5 - 0.5 * (std::f64::consts::PI * p).cos()), p)
+                (
+                    -0.5 * len + len * (0.5 - 0.5 * (std::f64::consts::PI * p).cos()),
+                    p,
+                )
             };
             let fw = hip_world([HIPS[i][0] + xr, HIPS[i][1]]);
             let ft = world.physics_terrain(fw[0], fw[1]);
@@ -191,7 +221,8 @@ impl Spot {
                 let dh = (g - self.last_land[i]).abs();
                 if !self.first {
                     // Impact speed: a small gait part plus the landing height error (roughness).
-                    let kick = (0.005 * ft.hardness * stroke.abs() + 2.0 * dh.min(0.05) * (0.3 + 0.7 * ft.hardness))
+                    let kick = (0.005 * ft.hardness * stroke.abs()
+                        + 2.0 * dh.min(0.05) * (0.3 + 0.7 * ft.hardness))
                         * (0.8 + 0.2 * gauss(rng).abs());
                     self.vyv -= kick;
                 }
@@ -205,13 +236,25 @@ impl Spot {
                 stance_z += fz;
                 n_stance += 1;
             }
-            let swing_speed = if stance { 0.0 } else { 2.0 * len.abs() * GAIT_HZ / (1.0 - DUTY) };
+            let swing_speed = if stance {
+                0.0
+            } else {
+                2.0 * len.abs() * GAIT_HZ / (1.0 - DUTY)
+            };
             feet[i] = [xr, fz, if stance { prog } else { -prog }, swing_speed];
             self.foot_slip[i] = if stance { (stroke - nb.v).abs() } else { 0.0 };
             // Foot state: slip, ground normal and penetration below the visible surface.
             let f = &mut self.feet[i];
-            let sink_rate = if stance && prog < 0.25 { ft.sinkage_m * 4.0 * DUTY.recip() * GAIT_HZ } else { 0.0 };
-            f.slip_v = if stance { [-(stroke - nb.v), 0.0, -sink_rate] } else { [0.0; 3] };
+            let sink_rate = if stance && prog < 0.25 {
+                ft.sinkage_m * 4.0 * DUTY.recip() * GAIT_HZ
+            } else {
+                0.0
+            };
+            f.slip_v = if stance {
+                [-(stroke - nb.v), 0.0, -sink_rate]
+            } else {
+                [0.0; 3]
+            };
             for k in 0..3 {
                 f.slip_d[k] += f.slip_v[k] * dt;
             }
@@ -224,7 +267,9 @@ impl Spot {
                 f.pen_s += pen;
                 f.pen_ss += pen * pen;
                 f.pen_mean = f.pen_s / f.pen_n;
-                f.pen_std = (f.pen_ss / f.pen_n - f.pen_mean * f.pen_mean).max(0.0).sqrt();
+                f.pen_std = (f.pen_ss / f.pen_n - f.pen_mean * f.pen_mean)
+                    .max(0.0)
+                    .sqrt();
             }
         }
         self.first = false;
@@ -252,7 +297,8 @@ impl Spot {
         // The vibration mode is a local structural mode (IMU mount), not a load on the legs.
         let f_tot = MASS * (GRAVITY + acc);
         let mut power = 40.0;
-        let hip_z = |h: [f64; 2]| nb.z - h[0] * nb.pitch.sin() + h[1] * nb.roll.sin() * nb.pitch.cos();
+        let hip_z =
+            |h: [f64; 2]| nb.z - h[0] * nb.pitch.sin() + h[1] * nb.roll.sin() * nb.pitch.cos();
         for i in 0..4 {
             let [xr, fz_world, prog, swing_speed] = feet[i];
             let zr = fz_world - hip_z(HIPS[i]);
@@ -260,7 +306,10 @@ impl Spot {
             let side = if HIPS[i][1] > 0.0 { 1.0 } else { -1.0 };
             let q0 = -nb.roll + 0.02 * side * (tau_g + std::f64::consts::PI * PHASE[i] * 2.0).sin();
             let (fx, fzf) = if prog >= 0.0 {
-                (resist / n_stance.max(1) as f64, f_tot / n_stance.max(1) as f64)
+                (
+                    resist / n_stance.max(1) as f64,
+                    f_tot / n_stance.max(1) as f64,
+                )
             } else {
                 (-20.0 * terr.vegetation_m * swing_speed, -1.5 * GRAVITY)
             };
@@ -280,7 +329,11 @@ impl Spot {
             let tn = [t0, t1, t2];
             for k in 0..3 {
                 let j = 3 * i + k;
-                let qd = if self.t > 2.0 * dt { (qn[k] - self.q[j]) / dt } else { 0.0 };
+                let qd = if self.t > 2.0 * dt {
+                    (qn[k] - self.q[j]) / dt
+                } else {
+                    0.0
+                };
                 self.qd[j] = lag(self.qd[j], qd, 0.004, dt);
                 self.q[j] = qn[k];
                 self.tau[j] = tn[k];

@@ -29,7 +29,12 @@ impl LidarModel {
         for c in 0..cfg.columns {
             let az = std::f64::consts::TAU * c as f64 / cfg.columns as f64;
             for r in 0..cfg.rings {
-                let el = if cfg.rings == 1 { lo } else { lo + (hi - lo) * r as f64 / (cfg.rings - 1) as f64 }.to_radians();
+                let el = if cfg.rings == 1 {
+                    lo
+                } else {
+                    lo + (hi - lo) * r as f64 / (cfg.rings - 1) as f64
+                }
+                .to_radians();
                 dirs.push([el.cos() * az.cos(), el.cos() * az.sin(), el.sin()]);
             }
         }
@@ -38,7 +43,14 @@ impl LidarModel {
 
     /// Cast one sweep from the base pose; appends points to `data` (cleared first) as 16-byte
     /// little-endian `x, y, z, intensity` records. Returns the number of points.
-    pub fn scan(&self, world: &World, base: [f64; 3], rpy: [f64; 3], rng: &mut ChaCha8Rng, data: &mut Vec<u8>) -> u32 {
+    pub fn scan(
+        &self,
+        world: &World,
+        base: [f64; 3],
+        rpy: [f64; 3],
+        rng: &mut ChaCha8Rng,
+        data: &mut Vec<u8>,
+    ) -> u32 {
         data.clear();
         let r = rotation(rpy[0], rpy[1], rpy[2]);
         let m = self.mount;

@@ -76,7 +76,10 @@ impl std::str::FromStr for Robot {
         match s.to_ascii_lowercase().as_str() {
             "spot" => Ok(Robot::Spot),
             "husky" => Ok(Robot::Husky),
-            _ => Err(SimError::UnknownName { what: "robot", name: s.to_string() }),
+            _ => Err(SimError::UnknownName {
+                what: "robot",
+                name: s.to_string(),
+            }),
         }
     }
 }
@@ -114,7 +117,10 @@ impl std::str::FromStr for Scenario {
             "e1" => Ok(Scenario::E1),
             "e2" => Ok(Scenario::E2),
             "e3" => Ok(Scenario::E3),
-            _ => Err(SimError::UnknownName { what: "scenario", name: s.to_string() }),
+            _ => Err(SimError::UnknownName {
+                what: "scenario",
+                name: s.to_string(),
+            }),
         }
     }
 }
@@ -132,7 +138,13 @@ pub struct LidarConfig {
 
 impl Default for LidarConfig {
     fn default() -> Self {
-        Self { rings: 16, columns: 180, elevation_deg: (-30.0, 15.0), max_range_m: 30.0, hz: 10.0 }
+        Self {
+            rings: 16,
+            columns: 180,
+            elevation_deg: (-30.0, 15.0),
+            max_range_m: 30.0,
+            hz: 10.0,
+        }
     }
 }
 
@@ -170,7 +182,10 @@ impl SimConfig {
     /// Check every value once; the simulation itself then trusts the config.
     pub fn validate(&self) -> Result<(), SimError> {
         fn bad(field: &'static str, reason: &str) -> SimError {
-            SimError::InvalidConfig { field, reason: reason.to_string() }
+            SimError::InvalidConfig {
+                field,
+                reason: reason.to_string(),
+            }
         }
         if !(self.seconds.is_finite() && self.seconds > 0.0 && self.seconds <= 86_400.0) {
             return Err(bad("seconds", "must be in (0, 86400]"));
@@ -223,9 +238,15 @@ pub enum SimError {
     #[error("unknown {what} `{name}`")]
     UnknownName { what: &'static str, name: String },
     #[error("i/o error on {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("mcap write error on {path}: {source}")]
-    Mcap { path: PathBuf, source: mcap::McapError },
+    Mcap {
+        path: PathBuf,
+        source: mcap::McapError,
+    },
     #[error("cdr encoding of {topic}: {reason}")]
     Cdr { topic: String, reason: String },
     #[error("png write error on {path}: {reason}")]
@@ -234,6 +255,9 @@ pub enum SimError {
 
 impl SimError {
     pub(crate) fn io(path: &Path, source: std::io::Error) -> Self {
-        SimError::Io { path: path.to_path_buf(), source }
+        SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
     }
 }

@@ -19,7 +19,10 @@ pub struct Time {
 
 impl Time {
     pub fn from_ns(ns: u64) -> Self {
-        Time { sec: (ns / 1_000_000_000) as i32, nanosec: (ns % 1_000_000_000) as u32 }
+        Time {
+            sec: (ns / 1_000_000_000) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+        }
     }
 }
 
@@ -38,7 +41,11 @@ pub struct Vector3 {
 
 impl From<[f64; 3]> for Vector3 {
     fn from(v: [f64; 3]) -> Self {
-        Vector3 { x: v[0], y: v[1], z: v[2] }
+        Vector3 {
+            x: v[0],
+            y: v[1],
+            z: v[2],
+        }
     }
 }
 
@@ -52,7 +59,12 @@ pub struct Quaternion {
 
 impl From<[f64; 4]> for Quaternion {
     fn from(q: [f64; 4]) -> Self {
-        Quaternion { x: q[0], y: q[1], z: q[2], w: q[3] }
+        Quaternion {
+            x: q[0],
+            y: q[1],
+            z: q[2],
+            w: q[3],
+        }
     }
 }
 
@@ -262,7 +274,8 @@ pub struct TerrainEffortTable {
 /// Serialise `msg` as CDR little endian into `buf` (cleared first).
 pub fn encode<T: Serialize>(msg: &T, buf: &mut Vec<u8>) -> Result<(), String> {
     buf.clear();
-    cdr::serialize_into::<_, _, _, cdr::CdrLe>(&mut *buf, msg, cdr::Infinite).map_err(|e| e.to_string())
+    cdr::serialize_into::<_, _, _, cdr::CdrLe>(&mut *buf, msg, cdr::Infinite)
+        .map_err(|e| e.to_string())
 }
 
 /// A message definition: name, body text, direct dependencies.
@@ -302,10 +315,26 @@ impl MsgDef {
     }
 }
 
-pub static TIME: MsgDef = MsgDef { name: "builtin_interfaces/Time", body: "int32 sec\nuint32 nanosec\n", deps: &[] };
-pub static HEADER: MsgDef = MsgDef { name: "std_msgs/Header", body: "builtin_interfaces/Time stamp\nstring frame_id\n", deps: &[&TIME] };
-pub static VECTOR3: MsgDef = MsgDef { name: "geometry_msgs/Vector3", body: "float64 x\nfloat64 y\nfloat64 z\n", deps: &[] };
-pub static POINT: MsgDef = MsgDef { name: "geometry_msgs/Point", body: "float64 x\nfloat64 y\nfloat64 z\n", deps: &[] };
+pub static TIME: MsgDef = MsgDef {
+    name: "builtin_interfaces/Time",
+    body: "int32 sec\nuint32 nanosec\n",
+    deps: &[],
+};
+pub static HEADER: MsgDef = MsgDef {
+    name: "std_msgs/Header",
+    body: "builtin_interfaces/Time stamp\nstring frame_id\n",
+    deps: &[&TIME],
+};
+pub static VECTOR3: MsgDef = MsgDef {
+    name: "geometry_msgs/Vector3",
+    body: "float64 x\nfloat64 y\nfloat64 z\n",
+    deps: &[],
+};
+pub static POINT: MsgDef = MsgDef {
+    name: "geometry_msgs/Point",
+    body: "float64 x\nfloat64 y\nfloat64 z\n",
+    deps: &[],
+};
 pub static QUATERNION: MsgDef = MsgDef {
     name: "geometry_msgs/Quaternion",
     body: "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
@@ -316,7 +345,11 @@ pub static POSE: MsgDef = MsgDef {
     body: "Point position\nQuaternion orientation\n",
     deps: &[&POINT, &QUATERNION],
 };
-pub static TWIST: MsgDef = MsgDef { name: "geometry_msgs/Twist", body: "Vector3 linear\nVector3 angular\n", deps: &[&VECTOR3] };
+pub static TWIST: MsgDef = MsgDef {
+    name: "geometry_msgs/Twist",
+    body: "Vector3 linear\nVector3 angular\n",
+    deps: &[&VECTOR3],
+};
 pub static POSE_COV: MsgDef = MsgDef {
     name: "geometry_msgs/PoseWithCovariance",
     body: "Pose pose\nfloat64[36] covariance\n",
@@ -392,7 +425,11 @@ pub static POSE_ARRAY: MsgDef = MsgDef {
     body: "std_msgs/Header header\nPose[] poses\n",
     deps: &[&HEADER, &POSE],
 };
-pub static UINT8: MsgDef = MsgDef { name: "std_msgs/UInt8", body: "uint8 data\n", deps: &[] };
+pub static UINT8: MsgDef = MsgDef {
+    name: "std_msgs/UInt8",
+    body: "uint8 data\n",
+    deps: &[],
+};
 pub static TERRAIN_GRID: MsgDef = MsgDef {
     name: "cotrate_sim_msgs/TerrainGrid",
     body: "# Ground-truth terrain class of every cell of the simulated world (frame `world`,\n\
@@ -453,8 +490,21 @@ mod tests {
     #[test]
     fn cdr_has_encapsulation_and_alignment() {
         let mut buf = Vec::new();
-        let h = Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "a".into() };
-        encode(&PoseStamped { header: h, pose: Pose { position: [1.0, 2.0, 3.0].into(), orientation: [0.0, 0.0, 0.0, 1.0].into() } }, &mut buf).unwrap();
+        let h = Header {
+            stamp: Time { sec: 1, nanosec: 2 },
+            frame_id: "a".into(),
+        };
+        encode(
+            &PoseStamped {
+                header: h,
+                pose: Pose {
+                    position: [1.0, 2.0, 3.0].into(),
+                    orientation: [0.0, 0.0, 0.0, 1.0].into(),
+                },
+            },
+            &mut buf,
+        )
+        .unwrap();
         assert_eq!(&buf[..4], &[0, 1, 0, 0]);
         // sec, nanosec, len=2, "a\0", pad to 8 -> first f64 at payload offset 16.
         assert_eq!(buf.len(), 4 + 16 + 7 * 8);

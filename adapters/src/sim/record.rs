@@ -104,21 +104,44 @@ struct Out {
 
 impl Out {
     fn channel(&mut self, topic: &str, def: &MsgDef) -> Result<usize, SimError> {
-        let map = |e| SimError::Mcap { path: self.path.clone(), source: e };
-        let sid = self.w.add_schema(def.name, "ros2msg", def.schema_text().as_bytes()).map_err(map)?;
-        let map = |e| SimError::Mcap { path: self.path.clone(), source: e };
-        let cid = self.w.add_channel(sid, topic, "cdr", &BTreeMap::new()).map_err(map)?;
+        let map = |e| SimError::Mcap {
+            path: self.path.clone(),
+            source: e,
+        };
+        let sid = self
+            .w
+            .add_schema(def.name, "ros2msg", def.schema_text().as_bytes())
+            .map_err(map)?;
+        let map = |e| SimError::Mcap {
+            path: self.path.clone(),
+            source: e,
+        };
+        let cid = self
+            .w
+            .add_channel(sid, topic, "cdr", &BTreeMap::new())
+            .map_err(map)?;
         self.channels.push((cid, topic.to_string(), 0, 0));
         Ok(self.channels.len() - 1)
     }
 
     fn put<T: Serialize>(&mut self, ch: usize, t_ns: u64, msg: &T) -> Result<(), SimError> {
         let (cid, ref topic, seq, _) = self.channels[ch];
-        m::encode(msg, &mut self.buf).map_err(|reason| SimError::Cdr { topic: topic.clone(), reason })?;
-        let header = mcap::records::MessageHeader { channel_id: cid, sequence: seq, log_time: t_ns, publish_time: t_ns };
+        m::encode(msg, &mut self.buf).map_err(|reason| SimError::Cdr {
+            topic: topic.clone(),
+            reason,
+        })?;
+        let header = mcap::records::MessageHeader {
+            channel_id: cid,
+            sequence: seq,
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
         self.w
             .write_to_known_channel(&header, &self.buf)
-            .map_err(|e| SimError::Mcap { path: self.path.clone(), source: e })?;
+            .map_err(|e| SimError::Mcap {
+                path: self.path.clone(),
+                source: e,
+            })?;
         self.channels[ch].2 += 1;
         self.channels[ch].3 += 1;
         Ok(())
@@ -126,18 +149,27 @@ impl Out {
 }
 
 fn header(t_ns: u64, frame: &str) -> m::Header {
-    m::Header { stamp: m::Time::from_ns(t_ns), frame_id: frame.to_string() }
+    m::Header {
+        stamp: m::Time::from_ns(t_ns),
+        frame_id: frame.to_string(),
+    }
 }
 
 fn pose(p: [f64; 3], q: [f64; 4]) -> m::Pose {
-    m::Pose { position: p.into(), orientation: q.into() }
+    m::Pose {
+        position: p.into(),
+        orientation: q.into(),
+    }
 }
 
 fn tf(t_ns: u64, parent: &str, child: &str, p: [f64; 3], q: [f64; 4]) -> m::TransformStamped {
     m::TransformStamped {
         header: header(t_ns, parent),
         child_frame_id: child.to_string(),
-        transform: m::Transform { translation: p.into(), rotation: q.into() },
+        transform: m::Transform {
+            translation: p.into(),
+            rotation: q.into(),
+        },
     }
 }
 
@@ -155,7 +187,11 @@ fn diag36(v: f64) -> m::Cov36 {
 
 /// Simulate `cfg` and write the MCAP log to `out`. `progress` receives the fraction of
 /// simulated time done (0..=1), about a hundred times per run.
-pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> Result<SimSummary, SimError> {
+pub fn simulate(
+    cfg: &SimConfig,
+    out: &Path,
+    progress: &mut dyn FnMut(f64),
+) -> Result<SimSummary, SimError> {
     cfg.validate()?;
     let (sw, world) = build_world(cfg);
     let mut phys_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x00B0_D1E5);
@@ -169,8 +205,16 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
         .compression_threads(0);
     let w = opts
         .create(BufWriter::with_capacity(1 << 20, file))
-        .map_err(|e| SimError::Mcap { path: out.to_path_buf(), source: e })?;
-    let mut o = Out { w, path: out.to_path_buf(), buf: Vec::with_capacity(1 << 20), channels: Vec::new() };
+        .map_err(|e| SimError::Mcap {
+            path: out.to_path_buf(),
+            source: e,
+        })?;
+    let mut o = Out {
+        w,
+        path: out.to_path_buf(),
+        buf: Vec::with_capacity(1 << 20),
+        channels: Vec::new(),
+    };
 
     // Channels, in a fixed order.
     let c_tf_static = o.channel("/tf_static", &m::TF_MESSAGE)?;
@@ -202,52 +246,88 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
     let t0 = EPOCH_NS;
 
     // Static ground truth at t = 0.
-    o.put(c_tf_static, t0, &m::TfMessage {
-        transforms: vec![
-            tf(t0, "base_link", "camera", cam.mount, cam.base_from_optical_quat()),
-            tf(t0, "base_link", "lidar", lidar.mount, [0.0, 0.0, 0.0, 1.0]),
-        ],
-    })?;
+    o.put(
+        c_tf_static,
+        t0,
+        &m::TfMessage {
+            transforms: vec![
+                tf(
+                    t0,
+                    "base_link",
+                    "camera",
+                    cam.mount,
+                    cam.base_from_optical_quat(),
+                ),
+                tf(t0, "base_link", "lidar", lidar.mount, [0.0, 0.0, 0.0, 1.0]),
+            ],
+        },
+    )?;
     let names: Vec<String> = TERRAINS.iter().map(|t| t.name.to_string()).collect();
-    let origin = m::Vector3 { x: world.origin[0], y: world.origin[1], z: 0.0 };
-    o.put(c_grid, t0, &m::TerrainGrid {
-        header: header(t0, "world"),
-        resolution: world.res as f32,
-        width: world.nx as u32,
-        height: world.ny as u32,
-        origin,
-        class_names: names.clone(),
-        data: m::Bytes(&world.terrain),
-    })?;
-    o.put(c_height, t0, &m::HeightGrid {
-        header: header(t0, "world"),
-        resolution: world.res as f32,
-        width: world.nx as u32,
-        height: world.ny as u32,
-        origin,
-        solid: &world.solid,
-        canopy: &world.canopy,
-    })?;
+    let origin = m::Vector3 {
+        x: world.origin[0],
+        y: world.origin[1],
+        z: 0.0,
+    };
+    o.put(
+        c_grid,
+        t0,
+        &m::TerrainGrid {
+            header: header(t0, "world"),
+            resolution: world.res as f32,
+            width: world.nx as u32,
+            height: world.ny as u32,
+            origin,
+            class_names: names.clone(),
+            data: m::Bytes(&world.terrain),
+        },
+    )?;
+    o.put(
+        c_height,
+        t0,
+        &m::HeightGrid {
+            header: header(t0, "world"),
+            resolution: world.res as f32,
+            width: world.nx as u32,
+            height: world.ny as u32,
+            origin,
+            solid: &world.solid,
+            canopy: &world.canopy,
+        },
+    )?;
     let (power, effort) = effort_table(cfg.robot);
-    o.put(c_effort, t0, &m::TerrainEffortTable {
-        header: header(t0, "world"),
-        robot: cfg.robot.name().to_string(),
-        names: names.clone(),
-        ids: (0..TERRAINS.len() as u8).collect(),
-        mean_power_w: power,
-        effort,
-        rolling_resistance: TERRAINS.iter().map(|t| t.rolling_resistance).collect(),
-        sinkage_m: TERRAINS.iter().map(|t| t.sinkage_m).collect(),
-        slip: TERRAINS.iter().map(|t| t.slip).collect(),
-        roughness_rms_m: TERRAINS.iter().map(|t| t.roughness_rms_m).collect(),
-    })?;
+    o.put(
+        c_effort,
+        t0,
+        &m::TerrainEffortTable {
+            header: header(t0, "world"),
+            robot: cfg.robot.name().to_string(),
+            names: names.clone(),
+            ids: (0..TERRAINS.len() as u8).collect(),
+            mean_power_w: power,
+            effort,
+            rolling_resistance: TERRAINS.iter().map(|t| t.rolling_resistance).collect(),
+            sinkage_m: TERRAINS.iter().map(|t| t.sinkage_m).collect(),
+            slip: TERRAINS.iter().map(|t| t.slip).collect(),
+            roughness_rms_m: TERRAINS.iter().map(|t| t.roughness_rms_m).collect(),
+        },
+    )?;
     let mut goal_poses = Vec::new();
     for (s, g) in &sw.mission.goals {
         for p in [s, g] {
-            goal_poses.push(pose([p[0], p[1], world.solid_height(p[0], p[1])], [0.0, 0.0, 0.0, 1.0]));
+            goal_poses.push(pose(
+                [p[0], p[1], world.solid_height(p[0], p[1])],
+                [0.0, 0.0, 0.0, 1.0],
+            ));
         }
     }
-    o.put(c_goals, t0, &m::PoseArray { header: header(t0, "world"), poses: goal_poses })?;
+    o.put(
+        c_goals,
+        t0,
+        &m::PoseArray {
+            header: header(t0, "world"),
+            poses: goal_poses,
+        },
+    )?;
 
     // Robot, sensors, controller.
     let (sx, sy) = (sw.mission.start[0], sw.mission.start[1]);
@@ -274,7 +354,12 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
     let fields = ["x", "y", "z", "intensity"]
         .iter()
         .enumerate()
-        .map(|(i, n)| m::PointField { name: n.to_string(), offset: 4 * i as u32, datatype: 7, count: 1 })
+        .map(|(i, n)| m::PointField {
+            name: n.to_string(),
+            offset: 4 * i as u32,
+            datatype: 7,
+            count: 1,
+        })
         .collect::<Vec<_>>();
     let (mut jp, mut jv, mut je) = (vec![0.0; 12], vec![0.0; 12], vec![0.0; 12]);
     let mut fp = vec![0.0; 64];
@@ -304,7 +389,13 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
                 power_n[id] += 1;
             }
             if let Sim::Husky(h) = &sim {
-                let v = [h.current[0], h.current[1], h.battery_v, h.driver_v[0], h.driver_v[1]];
+                let v = [
+                    h.current[0],
+                    h.current[1],
+                    h.battery_v,
+                    h.driver_v[0],
+                    h.driver_v[1],
+                ];
                 for (a, x) in cur_sum.iter_mut().zip(v) {
                     *a += x;
                 }
@@ -315,8 +406,22 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
         // 10 Hz: controller, cmd_vel, ground-truth pose and terrain.
         if k % 40 == 0 {
             cmd = ctrl.command(t_s, b.x, b.y, b.yaw);
-            o.put(c_cmd, t_ns, &m::Twist { linear: [cmd.v, cmd.vy, 0.0].into(), angular: [0.0, 0.0, cmd.w].into() })?;
-            o.put(c_pose, t_ns, &m::PoseStamped { header: header(t_ns, "world"), pose: pose([b.x, b.y, b.z], b.quaternion()) })?;
+            o.put(
+                c_cmd,
+                t_ns,
+                &m::Twist {
+                    linear: [cmd.v, cmd.vy, 0.0].into(),
+                    angular: [0.0, 0.0, cmd.w].into(),
+                },
+            )?;
+            o.put(
+                c_pose,
+                t_ns,
+                &m::PoseStamped {
+                    header: header(t_ns, "world"),
+                    pose: pose([b.x, b.y, b.z], b.quaternion()),
+                },
+            )?;
             let id = world.terrain_at(b.x, b.y);
             o.put(c_tid, t_ns, &m::UInt8 { data: id })?;
             if (id as usize) < TERRAINS.len() {
@@ -329,15 +434,19 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
         // 100 Hz IMU.
         if k % 4 == 0 && k > 0 {
             let s = imu.sample(&b, &mut sens_rng);
-            o.put(c_imu, t_ns, &m::Imu {
-                header: header(t_ns, "base_link"),
-                orientation: s.orientation.into(),
-                orientation_covariance: diag9(1e-4),
-                angular_velocity: s.gyro.into(),
-                angular_velocity_covariance: diag9(1e-5),
-                linear_acceleration: s.accel.into(),
-                linear_acceleration_covariance: diag9(1e-3),
-            })?;
+            o.put(
+                c_imu,
+                t_ns,
+                &m::Imu {
+                    header: header(t_ns, "base_link"),
+                    orientation: s.orientation.into(),
+                    orientation_covariance: diag9(1e-4),
+                    angular_velocity: s.gyro.into(),
+                    angular_velocity_covariance: diag9(1e-5),
+                    linear_acceleration: s.accel.into(),
+                    linear_acceleration_covariance: diag9(1e-3),
+                },
+            )?;
         }
         // 50 Hz joints, feet, odometry, tf.
         if k % 8 == 0 {
@@ -358,8 +467,28 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
                             fp[16 * f + q] = noisy;
                         }
                     }
-                    o.put(c_joints, t_ns, &m::JointState { header: header(t_ns, "base_link"), name: &joint_names, position: &jp, velocity: &jv, effort: &je })?;
-                    o.put(c_extra, t_ns, &m::JointState { header: header(t_ns, "base_link"), name: &extra_names, position: &fp, velocity: &[], effort: &[] })?;
+                    o.put(
+                        c_joints,
+                        t_ns,
+                        &m::JointState {
+                            header: header(t_ns, "base_link"),
+                            name: &joint_names,
+                            position: &jp,
+                            velocity: &jv,
+                            effort: &je,
+                        },
+                    )?;
+                    o.put(
+                        c_extra,
+                        t_ns,
+                        &m::JointState {
+                            header: header(t_ns, "base_link"),
+                            name: &extra_names,
+                            position: &fp,
+                            velocity: &[],
+                            effort: &[],
+                        },
+                    )?;
                 }
                 Sim::Husky(h) => {
                     for j in 0..4 {
@@ -367,20 +496,46 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
                         jv[j] = h.wheel_vel[j] + 0.01 * gauss(g);
                         je[j] = h.wheel_tau[j] * (1.0 + 0.03 * gauss(g)) + 0.1 * gauss(g);
                     }
-                    o.put(c_joints, t_ns, &m::JointState { header: header(t_ns, "base_link"), name: &joint_names, position: &jp[..4], velocity: &jv[..4], effort: &je[..4] })?;
+                    o.put(
+                        c_joints,
+                        t_ns,
+                        &m::JointState {
+                            header: header(t_ns, "base_link"),
+                            name: &joint_names,
+                            position: &jp[..4],
+                            velocity: &jv[..4],
+                            effort: &je[..4],
+                        },
+                    )?;
                 }
             }
             let od = odo.sample();
-            o.put(c_odom, t_ns, &m::Odometry {
-                header: header(t_ns, "odom"),
-                child_frame_id: "base_link".to_string(),
-                pose: m::PoseWithCovariance { pose: pose(od.position, od.orientation), covariance: diag36(1e-3) },
-                twist: m::TwistWithCovariance {
-                    twist: m::Twist { linear: od.linear.into(), angular: od.angular.into() },
-                    covariance: diag36(1e-4),
+            o.put(
+                c_odom,
+                t_ns,
+                &m::Odometry {
+                    header: header(t_ns, "odom"),
+                    child_frame_id: "base_link".to_string(),
+                    pose: m::PoseWithCovariance {
+                        pose: pose(od.position, od.orientation),
+                        covariance: diag36(1e-3),
+                    },
+                    twist: m::TwistWithCovariance {
+                        twist: m::Twist {
+                            linear: od.linear.into(),
+                            angular: od.angular.into(),
+                        },
+                        covariance: diag36(1e-4),
+                    },
                 },
-            })?;
-            o.put(c_tf, t_ns, &m::TfMessage { transforms: vec![tf(t_ns, "odom", "base_link", od.position, od.orientation)] })?;
+            )?;
+            o.put(
+                c_tf,
+                t_ns,
+                &m::TfMessage {
+                    transforms: vec![tf(t_ns, "odom", "base_link", od.position, od.orientation)],
+                },
+            )?;
         }
         // 1 Hz Husky motor driver status (mean currents over the last second).
         if let Sim::Husky(h) = &sim {
@@ -393,7 +548,17 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
                 }
                 st[5] = h.motor_temp[0] + 0.1 * super::robot::gauss(g);
                 st[6] = h.motor_temp[1] + 0.1 * super::robot::gauss(g);
-                o.put(c_extra, t_ns, &m::JointState { header: header(t_ns, "base_link"), name: &extra_names, position: &st, velocity: &[], effort: &[] })?;
+                o.put(
+                    c_extra,
+                    t_ns,
+                    &m::JointState {
+                        header: header(t_ns, "base_link"),
+                        name: &extra_names,
+                        position: &st,
+                        velocity: &[],
+                        effort: &[],
+                    },
+                )?;
                 cur_sum = [0.0; 5];
                 cur_n = 0;
             }
@@ -403,50 +568,106 @@ pub fn simulate(cfg: &SimConfig, out: &Path, progress: &mut dyn FnMut(f64)) -> R
             let (cp, r_wo) = camera::camera_pose(&cam, [b.x, b.y, b.z], b.roll, b.pitch, b.yaw);
             camera::render(&world, &cam, cp, &r_wo, &gamma, &mut rgb, &mut label);
             let (wpx, hpx) = (cam.width, cam.height);
-            o.put(c_image, t_ns, &m::Image { header: header(t_ns, "camera"), height: hpx, width: wpx, encoding: "rgb8".into(), is_bigendian: 0, step: 3 * wpx, data: m::Bytes(&rgb) })?;
+            o.put(
+                c_image,
+                t_ns,
+                &m::Image {
+                    header: header(t_ns, "camera"),
+                    height: hpx,
+                    width: wpx,
+                    encoding: "rgb8".into(),
+                    is_bigendian: 0,
+                    step: 3 * wpx,
+                    data: m::Bytes(&rgb),
+                },
+            )?;
             let kk = cam.k();
-            o.put(c_info, t_ns, &m::CameraInfo {
-                header: header(t_ns, "camera"),
-                height: hpx,
-                width: wpx,
-                distortion_model: "plumb_bob".into(),
-                d: vec![0.0; 5],
-                k: kk,
-                r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
-                p: [kk[0], 0.0, kk[2], 0.0, 0.0, kk[4], kk[5], 0.0, 0.0, 0.0, 1.0, 0.0],
-                binning_x: 0,
-                binning_y: 0,
-                roi: m::RegionOfInterest { x_offset: 0, y_offset: 0, height: 0, width: 0, do_rectify: false },
-            })?;
-            o.put(c_label, t_ns, &m::Image { header: header(t_ns, "camera"), height: hpx, width: wpx, encoding: "mono8".into(), is_bigendian: 0, step: wpx, data: m::Bytes(&label) })?;
+            o.put(
+                c_info,
+                t_ns,
+                &m::CameraInfo {
+                    header: header(t_ns, "camera"),
+                    height: hpx,
+                    width: wpx,
+                    distortion_model: "plumb_bob".into(),
+                    d: vec![0.0; 5],
+                    k: kk,
+                    r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                    p: [
+                        kk[0], 0.0, kk[2], 0.0, 0.0, kk[4], kk[5], 0.0, 0.0, 0.0, 1.0, 0.0,
+                    ],
+                    binning_x: 0,
+                    binning_y: 0,
+                    roi: m::RegionOfInterest {
+                        x_offset: 0,
+                        y_offset: 0,
+                        height: 0,
+                        width: 0,
+                        do_rectify: false,
+                    },
+                },
+            )?;
+            o.put(
+                c_label,
+                t_ns,
+                &m::Image {
+                    header: header(t_ns, "camera"),
+                    height: hpx,
+                    width: wpx,
+                    encoding: "mono8".into(),
+                    is_bigendian: 0,
+                    step: wpx,
+                    data: m::Bytes(&label),
+                },
+            )?;
         }
         // LiDAR.
         if k % lidar_period == 0 {
-            let n = lidar.scan(&world, [b.x, b.y, b.z], [b.roll, b.pitch, b.yaw], &mut sens_rng, &mut cloud);
-            o.put(c_lidar, t_ns, &m::PointCloud2 {
-                header: header(t_ns, "lidar"),
-                height: 1,
-                width: n,
-                fields: &fields,
-                is_bigendian: false,
-                point_step: 16,
-                row_step: 16 * n,
-                data: m::Bytes(&cloud),
-                is_dense: true,
-            })?;
+            let n = lidar.scan(
+                &world,
+                [b.x, b.y, b.z],
+                [b.roll, b.pitch, b.yaw],
+                &mut sens_rng,
+                &mut cloud,
+            );
+            o.put(
+                c_lidar,
+                t_ns,
+                &m::PointCloud2 {
+                    header: header(t_ns, "lidar"),
+                    height: 1,
+                    width: n,
+                    fields: &fields,
+                    is_bigendian: false,
+                    point_step: 16,
+                    row_step: 16 * n,
+                    data: m::Bytes(&cloud),
+                    is_dense: true,
+                },
+            )?;
         }
         if k % progress_every == 0 {
             progress(k as f64 / ticks.max(1) as f64);
         }
     }
-    o.w.finish().map_err(|e| SimError::Mcap { path: out.to_path_buf(), source: e })?;
+    o.w.finish().map_err(|e| SimError::Mcap {
+        path: out.to_path_buf(),
+        source: e,
+    })?;
     drop(o.w);
     progress(1.0);
-    let bytes = std::fs::metadata(out).map_err(|e| SimError::io(out, e))?.len();
+    let bytes = std::fs::metadata(out)
+        .map_err(|e| SimError::io(out, e))?
+        .len();
     let messages = o.channels.iter().map(|c| c.3).sum();
     let measured_power_w = (0..TERRAINS.len())
         .filter(|&i| power_n[i] > 0)
-        .map(|i| (TERRAINS[i].name.to_string(), power_sum[i] / power_n[i] as f64))
+        .map(|i| {
+            (
+                TERRAINS[i].name.to_string(),
+                power_sum[i] / power_n[i] as f64,
+            )
+        })
         .collect();
     Ok(SimSummary {
         out: out.to_path_buf(),

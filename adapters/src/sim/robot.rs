@@ -127,7 +127,14 @@ pub struct Controller {
 
 impl Controller {
     pub fn new(mission: &Mission, v_nominal: f64, w_max: f64) -> Self {
-        Controller { legs: mission.legs.clone(), leg: 0, wp: 0, entered: false, v_nominal, w_max }
+        Controller {
+            legs: mission.legs.clone(),
+            leg: 0,
+            wp: 0,
+            entered: false,
+            v_nominal,
+            w_max,
+        }
     }
 
     /// Index of the current leg.

@@ -76,11 +76,19 @@ pub fn continual_blocks(seconds: f64) -> [f64; 11] {
 
 fn rounded_loop(x0: f64, y0: f64, x1: f64, y1: f64, r: f64, rng: &mut ChaCha8Rng) -> Vec<[f64; 2]> {
     let mut pts = Vec::new();
-    let corners = [(x1 - r, y0 + r, -90.0f64), (x1 - r, y1 - r, 0.0), (x0 + r, y1 - r, 90.0), (x0 + r, y0 + r, 180.0)];
+    let corners = [
+        (x1 - r, y0 + r, -90.0f64),
+        (x1 - r, y1 - r, 0.0),
+        (x0 + r, y1 - r, 90.0),
+        (x0 + r, y0 + r, 180.0),
+    ];
     for (cx, cy, a0) in corners {
         for k in 0..=3 {
             let a = (a0 + 30.0 * k as f64).to_radians();
-            pts.push([cx + r * a.cos() + jit(rng, 0.3), cy + r * a.sin() + jit(rng, 0.3)]);
+            pts.push([
+                cx + r * a.cos() + jit(rng, 0.3),
+                cy + r * a.sin() + jit(rng, 0.3),
+            ]);
         }
     }
     pts
@@ -91,7 +99,11 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
     let border = 16.0;
     let cell = |k: usize| -> (f64, f64) {
         let row = k / 4;
-        let col = if row.is_multiple_of(2) { k % 4 } else { 3 - k % 4 };
+        let col = if row.is_multiple_of(2) {
+            k % 4
+        } else {
+            3 - k % 4
+        };
         (col as f64 * f, row as f64 * f)
     };
     let blocks = continual_blocks(seconds);
@@ -102,23 +114,47 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
     let mut start = [0.0, 0.0];
     for (k, block) in blocks.iter().enumerate() {
         let (x0, y0) = cell(k);
-        patches.push(Patch { shape: Shape::Rect { x0, y0, x1: x0 + f, y1: y0 + f }, terrain: k as u8, curb_m: 0.0 });
+        patches.push(Patch {
+            shape: Shape::Rect {
+                x0,
+                y0,
+                x1: x0 + f,
+                y1: y0 + f,
+            },
+            terrain: k as u8,
+            curb_m: 0.0,
+        });
         // Decoration in one corner (another terrain, never driven on): mixed images.
         let other = ((k + 3 + rng.gen_range(0..7)) % 11) as u8;
         let (cxn, cyn) = (rng.gen_range(0..2) as f64, rng.gen_range(0..2) as f64);
         patches.push(Patch {
-            shape: Shape::Disc { cx: x0 + 2.0 + cxn * (f - 4.0), cy: y0 + 2.0 + cyn * (f - 4.0), r: 2.2 },
+            shape: Shape::Disc {
+                cx: x0 + 2.0 + cxn * (f - 4.0),
+                cy: y0 + 2.0 + cyn * (f - 4.0),
+                r: 2.2,
+            },
             terrain: other,
             curb_m: 0.0,
         });
         let inset = 5.5 + jit(rng, 0.5);
-        let lp = rounded_loop(x0 + inset, y0 + inset, x0 + f - inset, y0 + f - inset, 3.5, rng);
+        let lp = rounded_loop(
+            x0 + inset,
+            y0 + inset,
+            x0 + f - inset,
+            y0 + f - inset,
+            3.5,
+            rng,
+        );
         if k == 0 {
             start = lp[0];
         }
         until += block;
         routes.push(lp.iter().copied().chain(std::iter::once(lp[0])).collect());
-        legs.push(Leg { waypoints: lp, looped: true, until_s: until });
+        legs.push(Leg {
+            waypoints: lp,
+            looped: true,
+            until_s: until,
+        });
         if k < 10 {
             let (nx0, ny0) = cell(k + 1);
             let (c0, c1) = ([x0 + f / 2.0, y0 + f / 2.0], [nx0 + f / 2.0, ny0 + f / 2.0]);
@@ -127,20 +163,56 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
             let a = [mid[0] - 3.0 * dir[0], mid[1] - 3.0 * dir[1]];
             let b = [mid[0] + 3.0 * dir[0], mid[1] + 3.0 * dir[1]];
             routes.push(vec![c0, a, b, c1]);
-            legs.push(Leg { waypoints: vec![a, b], looped: false, until_s: f64::INFINITY });
+            legs.push(Leg {
+                waypoints: vec![a, b],
+                looped: false,
+                until_s: f64::INFINITY,
+            });
         }
     }
     let size = [4.0 * f + 2.0 * border, 3.0 * f + 2.0 * border];
     let origin = [-border, -border];
     let mut obstacles = Vec::new();
-    scatter_rocks(&mut obstacles, rng, 40, [0.0, 0.0, 4.0 * f, 3.0 * f], &routes, 4.5);
+    scatter_rocks(
+        &mut obstacles,
+        rng,
+        40,
+        [0.0, 0.0, 4.0 * f, 3.0 * f],
+        &routes,
+        4.5,
+    );
     // A boundary wall along the south edge and a few free-standing walls outside the fields.
-    obstacles.push(Obstacle::Wall { a: [-6.0, -5.0], b: [4.0 * f + 6.0, -5.0], thick: 0.3, h: 1.2 });
-    obstacles.push(Obstacle::Wall { a: [-5.0, -4.0], b: [-5.0, 3.0 * f + 4.0], thick: 0.3, h: 1.0 });
-    let mut layout = Layout { origin, size, background: tid("grass"), patches, obstacles, hills_m: 0.6 };
+    obstacles.push(Obstacle::Wall {
+        a: [-6.0, -5.0],
+        b: [4.0 * f + 6.0, -5.0],
+        thick: 0.3,
+        h: 1.2,
+    });
+    obstacles.push(Obstacle::Wall {
+        a: [-5.0, -4.0],
+        b: [-5.0, 3.0 * f + 4.0],
+        thick: 0.3,
+        h: 1.0,
+    });
+    let mut layout = Layout {
+        origin,
+        size,
+        background: tid("grass"),
+        patches,
+        obstacles,
+        hills_m: 0.6,
+    };
     layout.hills_m += jit(rng, 0.2);
     let yaw = heading(start, legs[0].waypoints[1]);
-    ScenarioWorld { layout, mission: Mission { start, start_yaw: yaw, legs, goals: Vec::new() } }
+    ScenarioWorld {
+        layout,
+        mission: Mission {
+            start,
+            start_yaw: yaw,
+            legs,
+            goals: Vec::new(),
+        },
+    }
 }
 
 fn heading(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -163,7 +235,10 @@ fn scatter_rocks(
         let cy = rng.gen_range(area[1]..area[3]);
         let r = rng.gen_range(0.3..0.9);
         let h = rng.gen_range(0.25..0.7);
-        let near = routes.iter().any(|pl| pl.windows(2).any(|s| seg_dist(cx, cy, s[0], s[1]) < r + clearance));
+        let near = routes.iter().any(|pl| {
+            pl.windows(2)
+                .any(|s| seg_dist(cx, cy, s[0], s[1]) < r + clearance)
+        });
         if !near {
             out.push(Obstacle::Rock { cx, cy, r, h });
             placed += 1;
@@ -174,32 +249,120 @@ fn scatter_rocks(
 fn environment(scenario: Scenario, seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
     let mut j = |a: f64| jit(rng, a);
     let (o1, o2, o3, o4) = (j(1.5), j(1.5), j(1.5), j(1.5));
-    let path = |pts: &[[f64; 2]], hw: f64| Shape::Path { pts: pts.to_vec(), half_width: hw };
+    let path = |pts: &[[f64; 2]], hw: f64| Shape::Path {
+        pts: pts.to_vec(),
+        half_width: hw,
+    };
     let (patches, goals): (Vec<Patch>, Vec<GoalPair>) = match scenario {
         Scenario::E1 => (
             vec![
-                Patch { shape: Shape::Rect { x0: 15.0 + o1, y0: 15.0 + o2, x1: 35.0 + o1, y1: 35.0 + o2 }, terrain: tid("coarse_gravel"), curb_m: 0.0 },
-                Patch { shape: Shape::Rect { x0: 31.0 + o3, y0: 31.0 + o4, x1: 46.0, y1: 46.0 }, terrain: tid("cobblestone"), curb_m: 0.0 },
-                Patch { shape: path(&[[5.0, 8.0 + o3], [45.0 + o4, 8.0 + o3], [45.0 + o4, 44.0]], 1.6), terrain: tid("asphalt"), curb_m: 0.06 },
+                Patch {
+                    shape: Shape::Rect {
+                        x0: 15.0 + o1,
+                        y0: 15.0 + o2,
+                        x1: 35.0 + o1,
+                        y1: 35.0 + o2,
+                    },
+                    terrain: tid("coarse_gravel"),
+                    curb_m: 0.0,
+                },
+                Patch {
+                    shape: Shape::Rect {
+                        x0: 31.0 + o3,
+                        y0: 31.0 + o4,
+                        x1: 46.0,
+                        y1: 46.0,
+                    },
+                    terrain: tid("cobblestone"),
+                    curb_m: 0.0,
+                },
+                Patch {
+                    shape: path(
+                        &[[5.0, 8.0 + o3], [45.0 + o4, 8.0 + o3], [45.0 + o4, 44.0]],
+                        1.6,
+                    ),
+                    terrain: tid("asphalt"),
+                    curb_m: 0.06,
+                },
             ],
-            vec![([6.0, 9.0 + o3], [40.0, 40.0]), ([8.0, 32.0], [42.0 + o4, 14.0]), ([24.0, 4.0], [26.0, 46.0])],
+            vec![
+                ([6.0, 9.0 + o3], [40.0, 40.0]),
+                ([8.0, 32.0], [42.0 + o4, 14.0]),
+                ([24.0, 4.0], [26.0, 46.0]),
+            ],
         ),
         Scenario::E2 => (
             vec![
-                Patch { shape: Shape::Rect { x0: 3.0, y0: 3.0, x1: 22.0 + o1, y1: 16.0 + o2 }, terrain: tid("cobblestone_grass"), curb_m: 0.0 },
-                Patch { shape: path(&[[5.0 + o3, 3.0], [5.0 + o3, 45.0 + o4], [46.0, 45.0 + o4]], 1.6), terrain: tid("asphalt"), curb_m: 0.06 },
-                Patch { shape: path(&[[22.0 + o1, 6.0], [45.0, 6.0], [45.0, 40.0 + o2]], 1.6), terrain: tid("cobblestone"), curb_m: 0.0 },
+                Patch {
+                    shape: Shape::Rect {
+                        x0: 3.0,
+                        y0: 3.0,
+                        x1: 22.0 + o1,
+                        y1: 16.0 + o2,
+                    },
+                    terrain: tid("cobblestone_grass"),
+                    curb_m: 0.0,
+                },
+                Patch {
+                    shape: path(
+                        &[[5.0 + o3, 3.0], [5.0 + o3, 45.0 + o4], [46.0, 45.0 + o4]],
+                        1.6,
+                    ),
+                    terrain: tid("asphalt"),
+                    curb_m: 0.06,
+                },
+                Patch {
+                    shape: path(&[[22.0 + o1, 6.0], [45.0, 6.0], [45.0, 40.0 + o2]], 1.6),
+                    terrain: tid("cobblestone"),
+                    curb_m: 0.0,
+                },
             ],
-            vec![([9.0, 9.0], [42.0, 42.0]), ([6.0 + o3, 40.0], [40.0, 6.0]), ([30.0, 20.0], [12.0, 30.0])],
+            vec![
+                ([9.0, 9.0], [42.0, 42.0]),
+                ([6.0 + o3, 40.0], [40.0, 6.0]),
+                ([30.0, 20.0], [12.0, 30.0]),
+            ],
         ),
         _ => (
             vec![
-                Patch { shape: Shape::Rect { x0: 24.0 + o1, y0: 20.0 + o2, x1: 48.0, y1: 48.0 }, terrain: tid("bare_dirt"), curb_m: 0.0 },
-                Patch { shape: Shape::Disc { cx: 36.0 + o3, cy: 34.0 + o4, r: 6.5 }, terrain: tid("sand"), curb_m: 0.0 },
-                Patch { shape: path(&[[3.0, 10.0 + o2], [45.0, 10.0 + o2], [45.0, 19.0 + o2]], 1.5), terrain: tid("cobblestone"), curb_m: 0.0 },
-                Patch { shape: path(&[[10.0 + o1, 10.0], [10.0 + o1, 46.0]], 1.5), terrain: tid("cobblestone"), curb_m: 0.0 },
+                Patch {
+                    shape: Shape::Rect {
+                        x0: 24.0 + o1,
+                        y0: 20.0 + o2,
+                        x1: 48.0,
+                        y1: 48.0,
+                    },
+                    terrain: tid("bare_dirt"),
+                    curb_m: 0.0,
+                },
+                Patch {
+                    shape: Shape::Disc {
+                        cx: 36.0 + o3,
+                        cy: 34.0 + o4,
+                        r: 6.5,
+                    },
+                    terrain: tid("sand"),
+                    curb_m: 0.0,
+                },
+                Patch {
+                    shape: path(
+                        &[[3.0, 10.0 + o2], [45.0, 10.0 + o2], [45.0, 19.0 + o2]],
+                        1.5,
+                    ),
+                    terrain: tid("cobblestone"),
+                    curb_m: 0.0,
+                },
+                Patch {
+                    shape: path(&[[10.0 + o1, 10.0], [10.0 + o1, 46.0]], 1.5),
+                    terrain: tid("cobblestone"),
+                    curb_m: 0.0,
+                },
             ],
-            vec![([5.0, 10.0 + o2], [40.0, 40.0]), ([10.0 + o1, 44.0], [44.0, 13.0 + o2]), ([20.0, 30.0], [36.0 + o3, 34.0 + o4])],
+            vec![
+                ([5.0, 10.0 + o2], [40.0, 40.0]),
+                ([10.0 + o1, 44.0], [44.0, 13.0 + o2]),
+                ([20.0, 30.0], [36.0 + o3, 34.0 + o4]),
+            ],
         ),
     };
     let mut route: Vec<[f64; 2]> = Vec::new();
@@ -207,13 +370,39 @@ fn environment(scenario: Scenario, seconds: f64, rng: &mut ChaCha8Rng) -> Scenar
         route.push(*s);
         route.push(*g);
     }
-    let routes = vec![route.iter().copied().chain(std::iter::once(route[0])).collect::<Vec<_>>()];
+    let routes = vec![route
+        .iter()
+        .copied()
+        .chain(std::iter::once(route[0]))
+        .collect::<Vec<_>>()];
     let mut obstacles = Vec::new();
-    scatter_rocks(&mut obstacles, rng, 12, [1.0, 1.0, 49.0, 49.0], &routes, 2.5);
-    obstacles.push(Obstacle::Wall { a: [-1.5, -1.5], b: [51.5, -1.5], thick: 0.3, h: 1.0 });
-    obstacles.push(Obstacle::Wall { a: [51.5, -1.5], b: [51.5, 51.5], thick: 0.3, h: 1.0 });
+    scatter_rocks(
+        &mut obstacles,
+        rng,
+        12,
+        [1.0, 1.0, 49.0, 49.0],
+        &routes,
+        2.5,
+    );
+    obstacles.push(Obstacle::Wall {
+        a: [-1.5, -1.5],
+        b: [51.5, -1.5],
+        thick: 0.3,
+        h: 1.0,
+    });
+    obstacles.push(Obstacle::Wall {
+        a: [51.5, -1.5],
+        b: [51.5, 51.5],
+        thick: 0.3,
+        h: 1.0,
+    });
     let wy = rng.gen_range(20.0..30.0);
-    obstacles.push(Obstacle::Wall { a: [-1.5, wy], b: [-1.5, 51.5], thick: 0.25, h: 0.8 });
+    obstacles.push(Obstacle::Wall {
+        a: [-1.5, wy],
+        b: [-1.5, 51.5],
+        thick: 0.25,
+        h: 0.8,
+    });
     let layout = Layout {
         origin: [-14.0, -14.0],
         size: [78.0, 78.0],
@@ -224,8 +413,24 @@ fn environment(scenario: Scenario, seconds: f64, rng: &mut ChaCha8Rng) -> Scenar
     };
     let start = goals[0].0;
     let yaw = heading(start, goals[0].1);
-    let legs = vec![Leg { waypoints: route[1..].iter().copied().chain(std::iter::once(route[0])).collect(), looped: true, until_s: seconds }];
-    ScenarioWorld { layout, mission: Mission { start, start_yaw: yaw, legs, goals } }
+    let legs = vec![Leg {
+        waypoints: route[1..]
+            .iter()
+            .copied()
+            .chain(std::iter::once(route[0]))
+            .collect(),
+        looped: true,
+        until_s: seconds,
+    }];
+    ScenarioWorld {
+        layout,
+        mission: Mission {
+            start,
+            start_yaw: yaw,
+            legs,
+            goals,
+        },
+    }
 }
 
 #[cfg(test)]
@@ -246,6 +451,9 @@ mod tests {
         let a = build(Scenario::E1, 60.0, &mut ChaCha8Rng::seed_from_u64(1));
         let b = build(Scenario::E1, 60.0, &mut ChaCha8Rng::seed_from_u64(2));
         assert_ne!(a, b);
-        assert_eq!(a, build(Scenario::E1, 60.0, &mut ChaCha8Rng::seed_from_u64(1)));
+        assert_eq!(
+            a,
+            build(Scenario::E1, 60.0, &mut ChaCha8Rng::seed_from_u64(1))
+        );
     }
 }

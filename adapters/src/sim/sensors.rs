@@ -48,7 +48,11 @@ impl Imu {
     pub fn accumulate(&mut self, b: &Body, dt: f64) {
         let (sy, cy) = b.yaw.sin_cos();
         let a_lat = b.v * b.yaw_rate;
-        let aw = [b.ax * cy - a_lat * sy, b.ax * sy + a_lat * cy, b.az + GRAVITY];
+        let aw = [
+            b.ax * cy - a_lat * sy,
+            b.ax * sy + a_lat * cy,
+            b.az + GRAVITY,
+        ];
         let r = b.rotation();
         for (k, acc) in self.acc.iter_mut().enumerate() {
             // f_body = R^T a_world
@@ -78,7 +82,11 @@ impl Imu {
             b.pitch + 0.002 * gauss(rng),
             b.yaw + self.yaw_err,
         );
-        ImuSample { orientation, gyro, accel }
+        ImuSample {
+            orientation,
+            gyro,
+            accel,
+        }
     }
 }
 
@@ -111,7 +119,12 @@ impl Odometer {
             yaw: b.yaw,
             bias_v: rng.gen_range(-0.01..0.01),
             bias_w: rng.gen_range(-0.004..0.004),
-            last: OdomSample { position: [b.x, b.y, b.z], orientation: b.quaternion(), linear: [0.0; 3], angular: [0.0; 3] },
+            last: OdomSample {
+                position: [b.x, b.y, b.z],
+                orientation: b.quaternion(),
+                linear: [0.0; 3],
+                angular: [0.0; 3],
+            },
         }
     }
 

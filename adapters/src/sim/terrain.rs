@@ -81,33 +81,111 @@ const fn t(
 /// rolling resistance, sinkage (m), slip, roughness RMS (m), roughness length (m),
 /// lateral friction, vegetation height (m), hardness.
 pub const TERRAINS: [Terrain; 11] = [
-    t("asphalt", [0.015, 0.0, 0.01, 0.0015, 0.05, 0.80, 0.0, 1.0],
-      [0.22, 0.22, 0.23], [0.30, 0.30, 0.31], [0.02, 0.15, 0.25], Pattern::Speckle),
-    t("cobblestone_grass", [0.055, 0.012, 0.04, 0.010, 0.20, 0.60, 0.05, 0.6],
-      [0.46, 0.44, 0.40], [0.24, 0.40, 0.14], [0.05, 0.25, 0.35], Pattern::Cells { pitch: 0.20, gap: 0.20 }),
-    t("grass", [0.085, 0.020, 0.06, 0.006, 0.25, 0.55, 0.08, 0.4],
-      [0.20, 0.40, 0.12], [0.30, 0.50, 0.17], [0.05, 0.35, 0.45], Pattern::Blades),
-    t("coarse_gravel", [0.110, 0.030, 0.08, 0.016, 0.05, 0.60, 0.0, 0.8],
-      [0.50, 0.47, 0.43], [0.32, 0.30, 0.28], [0.05, 0.45, 0.40], Pattern::Speckle),
-    t("bare_dirt", [0.035, 0.008, 0.03, 0.004, 0.30, 0.70, 0.0, 0.6],
-      [0.45, 0.34, 0.22], [0.36, 0.27, 0.17], [0.30, 0.25, 0.30], Pattern::Blotch),
-    t("cobblestone", [0.028, 0.0, 0.02, 0.008, 0.15, 0.75, 0.0, 0.95],
-      [0.50, 0.48, 0.46], [0.24, 0.23, 0.21], [0.05, 0.25, 0.35], Pattern::Cells { pitch: 0.15, gap: 0.08 }),
-    t("tall_grass", [0.140, 0.035, 0.09, 0.007, 0.30, 0.50, 0.45, 0.3],
-      [0.36, 0.45, 0.16], [0.52, 0.53, 0.26], [0.12, 0.40, 0.50], Pattern::Blades),
-    t("medium_grass", [0.110, 0.028, 0.075, 0.006, 0.30, 0.52, 0.22, 0.35],
-      [0.26, 0.44, 0.14], [0.36, 0.50, 0.20], [0.08, 0.35, 0.48], Pattern::Blades),
-    t("spaced_cobblestone", [0.045, 0.010, 0.035, 0.013, 0.28, 0.65, 0.0, 0.7],
-      [0.56, 0.53, 0.49], [0.40, 0.32, 0.22], [0.05, 0.25, 0.35], Pattern::Cells { pitch: 0.28, gap: 0.25 }),
-    t("sand", [0.190, 0.060, 0.14, 0.004, 0.50, 0.45, 0.0, 0.15],
-      [0.80, 0.72, 0.52], [0.72, 0.63, 0.44], [0.40, 0.12, 0.55], Pattern::Ripples),
-    t("fine_gravel", [0.060, 0.015, 0.045, 0.006, 0.02, 0.60, 0.0, 0.7],
-      [0.62, 0.58, 0.52], [0.50, 0.47, 0.42], [0.015, 0.30, 0.45], Pattern::Speckle),
+    t(
+        "asphalt",
+        [0.015, 0.0, 0.01, 0.0015, 0.05, 0.80, 0.0, 1.0],
+        [0.22, 0.22, 0.23],
+        [0.30, 0.30, 0.31],
+        [0.02, 0.15, 0.25],
+        Pattern::Speckle,
+    ),
+    t(
+        "cobblestone_grass",
+        [0.055, 0.012, 0.04, 0.010, 0.20, 0.60, 0.05, 0.6],
+        [0.46, 0.44, 0.40],
+        [0.24, 0.40, 0.14],
+        [0.05, 0.25, 0.35],
+        Pattern::Cells {
+            pitch: 0.20,
+            gap: 0.20,
+        },
+    ),
+    t(
+        "grass",
+        [0.085, 0.020, 0.06, 0.006, 0.25, 0.55, 0.08, 0.4],
+        [0.20, 0.40, 0.12],
+        [0.30, 0.50, 0.17],
+        [0.05, 0.35, 0.45],
+        Pattern::Blades,
+    ),
+    t(
+        "coarse_gravel",
+        [0.110, 0.030, 0.08, 0.016, 0.05, 0.60, 0.0, 0.8],
+        [0.50, 0.47, 0.43],
+        [0.32, 0.30, 0.28],
+        [0.05, 0.45, 0.40],
+        Pattern::Speckle,
+    ),
+    t(
+        "bare_dirt",
+        [0.035, 0.008, 0.03, 0.004, 0.30, 0.70, 0.0, 0.6],
+        [0.45, 0.34, 0.22],
+        [0.36, 0.27, 0.17],
+        [0.30, 0.25, 0.30],
+        Pattern::Blotch,
+    ),
+    t(
+        "cobblestone",
+        [0.028, 0.0, 0.02, 0.008, 0.15, 0.75, 0.0, 0.95],
+        [0.50, 0.48, 0.46],
+        [0.24, 0.23, 0.21],
+        [0.05, 0.25, 0.35],
+        Pattern::Cells {
+            pitch: 0.15,
+            gap: 0.08,
+        },
+    ),
+    t(
+        "tall_grass",
+        [0.140, 0.035, 0.09, 0.007, 0.30, 0.50, 0.45, 0.3],
+        [0.36, 0.45, 0.16],
+        [0.52, 0.53, 0.26],
+        [0.12, 0.40, 0.50],
+        Pattern::Blades,
+    ),
+    t(
+        "medium_grass",
+        [0.110, 0.028, 0.075, 0.006, 0.30, 0.52, 0.22, 0.35],
+        [0.26, 0.44, 0.14],
+        [0.36, 0.50, 0.20],
+        [0.08, 0.35, 0.48],
+        Pattern::Blades,
+    ),
+    t(
+        "spaced_cobblestone",
+        [0.045, 0.010, 0.035, 0.013, 0.28, 0.65, 0.0, 0.7],
+        [0.56, 0.53, 0.49],
+        [0.40, 0.32, 0.22],
+        [0.05, 0.25, 0.35],
+        Pattern::Cells {
+            pitch: 0.28,
+            gap: 0.25,
+        },
+    ),
+    t(
+        "sand",
+        [0.190, 0.060, 0.14, 0.004, 0.50, 0.45, 0.0, 0.15],
+        [0.80, 0.72, 0.52],
+        [0.72, 0.63, 0.44],
+        [0.40, 0.12, 0.55],
+        Pattern::Ripples,
+    ),
+    t(
+        "fine_gravel",
+        [0.060, 0.015, 0.045, 0.006, 0.02, 0.60, 0.0, 0.7],
+        [0.62, 0.58, 0.52],
+        [0.50, 0.47, 0.42],
+        [0.015, 0.30, 0.45],
+        Pattern::Speckle,
+    ),
 ];
 
 /// Terrain id by name (`asphalt`, ..., `fine_gravel`).
 pub fn id_of(name: &str) -> Option<u8> {
-    TERRAINS.iter().position(|t| t.name == name).map(|i| i as u8)
+    TERRAINS
+        .iter()
+        .position(|t| t.name == name)
+        .map(|i| i as u8)
 }
 
 impl Terrain {
@@ -134,7 +212,13 @@ impl Terrain {
     /// octaves finer than a pixel (anti-aliasing and speed).
     pub fn albedo(&self, seed: u32, x: f64, y: f64, footprint: f64) -> [f64; 3] {
         let g = self.grain_m;
-        let fine = |s: f64| if footprint < s { 1.0 } else { (s / footprint).max(0.0) };
+        let fine = |s: f64| {
+            if footprint < s {
+                1.0
+            } else {
+                (s / footprint).max(0.0)
+            }
+        };
         let mix = |m: f64| {
             let m = m.clamp(0.0, 1.0);
             [
@@ -147,7 +231,10 @@ impl Terrain {
         let (m, shade) = match self.pattern {
             Pattern::Speckle => {
                 let s = noise::value(seed, x / g, y / g) * fine(g);
-                (0.5 * blotch + 0.5 * (0.5 + 0.5 * s), 1.0 + self.contrast * s)
+                (
+                    0.5 * blotch + 0.5 * (0.5 + 0.5 * s),
+                    1.0 + self.contrast * s,
+                )
             }
             Pattern::Blotch => {
                 let s = noise::fbm(seed, x, y, g, 3);
@@ -161,7 +248,10 @@ impl Terrain {
                 let u = (c * x + s * y) / (g * 0.25);
                 let v = (-s * x + c * y) / (g * 2.0);
                 let b = noise::value(seed, u, v) * fine(g * 0.25);
-                (0.6 * blotch + 0.4 * (0.5 + 0.5 * b), 1.0 + self.contrast * b)
+                (
+                    0.6 * blotch + 0.4 * (0.5 + 0.5 * b),
+                    1.0 + self.contrast * b,
+                )
             }
             Pattern::Ripples => {
                 let w = noise::value(seed ^ 3, x * 0.2, y * 0.2);
@@ -177,7 +267,11 @@ impl Terrain {
                     (1.0, 1.0 + 0.2 * f)
                 } else {
                     let tone = 1.0 + self.contrast * (id - 0.5) * 1.5 + 0.1 * f;
-                    let m = if footprint < pitch { 0.1 * blotch } else { gap * 1.5 };
+                    let m = if footprint < pitch {
+                        0.1 * blotch
+                    } else {
+                        gap * 1.5
+                    };
                     (m, tone)
                 }
             }

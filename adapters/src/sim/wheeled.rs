@@ -23,7 +23,12 @@ pub const K_T: f64 = 1.1;
 pub const I_0: f64 = 1.2;
 pub const BUS_V: f64 = 24.0;
 /// Wheel names in the published order.
-pub const WHEELS: [&str; 4] = ["front_left_wheel", "front_right_wheel", "rear_left_wheel", "rear_right_wheel"];
+pub const WHEELS: [&str; 4] = [
+    "front_left_wheel",
+    "front_right_wheel",
+    "rear_left_wheel",
+    "rear_right_wheel",
+];
 const WHEEL_POS: [[f64; 2]; 4] = [
     [0.5 * WHEELBASE, 0.5 * TRACK],
     [0.5 * WHEELBASE, -0.5 * TRACK],
@@ -39,8 +44,13 @@ const R_TH: f64 = 2.0;
 const C_TH: f64 = 300.0;
 /// Names of the 1 Hz status values (HuskyStatus fields), in the published order.
 pub const STATUS: [&str; 7] = [
-    "left_driver_current", "right_driver_current", "battery_voltage", "left_driver_voltage",
-    "right_driver_voltage", "left_motor_temp", "right_motor_temp",
+    "left_driver_current",
+    "right_driver_current",
+    "battery_voltage",
+    "left_driver_voltage",
+    "right_driver_voltage",
+    "left_motor_temp",
+    "right_motor_temp",
 ];
 
 /// Husky state and its latest wheel / motor quantities.
@@ -70,7 +80,13 @@ impl Husky {
     pub fn new(x: f64, y: f64, yaw: f64, world: &World) -> Self {
         let z = world.solid_height(x, y) + RIDE;
         Husky {
-            body: Body { x, y, z, yaw, ..Body::default() },
+            body: Body {
+                x,
+                y,
+                z,
+                yaw,
+                ..Body::default()
+            },
             wheel_pos: [0.0; 4],
             wheel_vel: [0.0; 4],
             wheel_tau: [0.0; 4],
@@ -97,7 +113,10 @@ impl Husky {
         let s = slip_ratio(terr, world.tex_seed, b.x, b.y, cmd.w);
         // Wheel speed controllers: skid steering needs a wider effective track.
         let b_eff = TRACK * (1.0 + 0.9 * terr.lateral_friction);
-        let set = [(cmd.v - 0.5 * cmd.w * b_eff) / RADIUS, (cmd.v + 0.5 * cmd.w * b_eff) / RADIUS];
+        let set = [
+            (cmd.v - 0.5 * cmd.w * b_eff) / RADIUS,
+            (cmd.v + 0.5 * cmd.w * b_eff) / RADIUS,
+        ];
         let (sy, cy) = b.yaw.sin_cos();
         let wheel_world = |p: [f64; 2]| [b.x + p[0] * cy - p[1] * sy, b.y + p[0] * sy + p[1] * cy];
         // Contact heights: micro-roughness averaged over the tyre patch, minus sinkage.
@@ -116,11 +135,13 @@ impl Husky {
         let v_prev = b.v;
         let slope_pitch = ((hc[2] + hc[3]) - (hc[0] + hc[1])).atan2(2.0 * WHEELBASE);
         let slope_roll = ((hc[0] + hc[2]) - (hc[1] + hc[3])).atan2(2.0 * TRACK);
-        let resist = MASS * GRAVITY * (terr.rolling_resistance + 1.5 * terr.sinkage_m) + MASS * b.ax
+        let resist = MASS * GRAVITY * (terr.rolling_resistance + 1.5 * terr.sinkage_m)
+            + MASS * b.ax
             - MASS * GRAVITY * slope_pitch.sin();
         // Skid-steer turning resistance; the tyres' lateral scrub is partly relieved by the
         // suspension and tyre compliance (factor 0.3).
-        let m_turn = 0.3 * terr.lateral_friction * MASS * GRAVITY * WHEELBASE / 4.0 * (b.yaw_rate / 0.1).tanh();
+        let m_turn = 0.3 * terr.lateral_friction * MASS * GRAVITY * WHEELBASE / 4.0
+            * (b.yaw_rate / 0.1).tanh();
         let side_force = [0.5 * resist - m_turn / TRACK, 0.5 * resist + m_turn / TRACK];
         let mut power = 0.0;
         for side in 0..2 {
@@ -148,11 +169,15 @@ impl Husky {
         self.power_w = power;
         self.charge_j += power * dt;
         // Open-circuit voltage falls with energy drawn (a 2 kJ/V lead-acid-like slope).
-        self.battery_v = BUS_V + 2.0 - self.charge_j / 2.0e5 - R_BATT * (self.current[0].abs() + self.current[1].abs());
+        self.battery_v = BUS_V + 2.0
+            - self.charge_j / 2.0e5
+            - R_BATT * (self.current[0].abs() + self.current[1].abs());
         // Body: slower than the wheels' surface speed by the slip ratio.
         let mut nb = b;
         let v_wheels = RADIUS * 0.25 * self.wheel_vel.iter().sum::<f64>();
-        let w_wheels = RADIUS * ((self.wheel_vel[1] + self.wheel_vel[3]) - (self.wheel_vel[0] + self.wheel_vel[2])) / (2.0 * b_eff);
+        let w_wheels = RADIUS
+            * ((self.wheel_vel[1] + self.wheel_vel[3]) - (self.wheel_vel[0] + self.wheel_vel[2]))
+            / (2.0 * b_eff);
         nb.v = v_wheels * (1.0 - s);
         nb.yaw_rate = w_wheels * (1.0 - 1.2 * s);
         nb.ax = (nb.v - v_prev) / dt;

@@ -15,10 +15,22 @@ use super::terrain::{OBSTACLE_ID, TERRAINS};
 /// A terrain patch shape, in world metres.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
-    Rect { x0: f64, y0: f64, x1: f64, y1: f64 },
-    Disc { cx: f64, cy: f64, r: f64 },
+    Rect {
+        x0: f64,
+        y0: f64,
+        x1: f64,
+        y1: f64,
+    },
+    Disc {
+        cx: f64,
+        cy: f64,
+        r: f64,
+    },
     /// A polyline of half width `half_width` (walkways, roads).
-    Path { pts: Vec<[f64; 2]>, half_width: f64 },
+    Path {
+        pts: Vec<[f64; 2]>,
+        half_width: f64,
+    },
 }
 
 impl Shape {
@@ -27,9 +39,9 @@ impl Shape {
         match self {
             Shape::Rect { x0, y0, x1, y1 } => x >= *x0 && x < *x1 && y >= *y0 && y < *y1,
             Shape::Disc { cx, cy, r } => (x - cx).powi(2) + (y - cy).powi(2) < r * r,
-            Shape::Path { pts, half_width } => {
-                pts.windows(2).any(|s| seg_dist(x, y, s[0], s[1]) < *half_width)
-            }
+            Shape::Path { pts, half_width } => pts
+                .windows(2)
+                .any(|s| seg_dist(x, y, s[0], s[1]) < *half_width),
         }
     }
 }
@@ -38,7 +50,11 @@ impl Shape {
 pub fn seg_dist(x: f64, y: f64, a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let l2 = dx * dx + dy * dy;
-    let u = if l2 > 0.0 { (((x - a[0]) * dx + (y - a[1]) * dy) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    let u = if l2 > 0.0 {
+        (((x - a[0]) * dx + (y - a[1]) * dy) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     ((x - a[0] - u * dx).powi(2) + (y - a[1] - u * dy).powi(2)).sqrt()
 }
 
@@ -54,8 +70,18 @@ pub struct Patch {
 /// A solid obstacle (label [`OBSTACLE_ID`]).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Obstacle {
-    Rock { cx: f64, cy: f64, r: f64, h: f64 },
-    Wall { a: [f64; 2], b: [f64; 2], thick: f64, h: f64 },
+    Rock {
+        cx: f64,
+        cy: f64,
+        r: f64,
+        h: f64,
+    },
+    Wall {
+        a: [f64; 2],
+        b: [f64; 2],
+        thick: f64,
+        h: f64,
+    },
 }
 
 /// Everything needed to build a world grid.
@@ -91,7 +117,11 @@ impl Lighting {
             sun: 1.1 * (1.0 - 0.7 * overcast),
             ambient: 0.35 + 0.35 * overcast,
             tint: [1.0 + warm, 1.0, 1.0 - warm],
-            sky: [0.55 + 0.2 * overcast, 0.68 + 0.12 * overcast, 0.90 - 0.05 * overcast],
+            sky: [
+                0.55 + 0.2 * overcast,
+                0.68 + 0.12 * overcast,
+                0.90 - 0.05 * overcast,
+            ],
         }
     }
 }
@@ -184,7 +214,8 @@ impl World {
                             let d2 = ((x - cx).powi(2) + (y - cy).powi(2)) / (r * r);
                             if d2 < 1.0 {
                                 h * (1.0 - d2).powf(0.6)
-                                    * (0.85 + 0.3 * (0.5 + 0.5 * noise::value(seed, x * 3.0, y * 3.0)))
+                                    * (0.85
+                                        + 0.3 * (0.5 + 0.5 * noise::value(seed, x * 3.0, y * 3.0)))
                             } else {
                                 0.0
                             }
@@ -212,7 +243,9 @@ impl World {
             for ix in 1..nx.saturating_sub(1) {
                 let i = iy * nx + ix;
                 let z = solid[i];
-                let lower = [i - 1, i + 1, i - nx, i + nx].iter().any(|&j| z - solid[j] > 0.04);
+                let lower = [i - 1, i + 1, i - nx, i + nx]
+                    .iter()
+                    .any(|&j| z - solid[j] > 0.04);
                 if lower && terrain[i] != OBSTACLE_ID {
                     faces.push(i);
                 }
@@ -222,7 +255,11 @@ impl World {
             terrain[i] = OBSTACLE_ID;
             canopy[i] = 0.0;
         }
-        let surf: Vec<f32> = solid.iter().zip(&canopy).map(|(s, c)| s + 0.8 * c).collect();
+        let surf: Vec<f32> = solid
+            .iter()
+            .zip(&canopy)
+            .map(|(s, c)| s + 0.8 * c)
+            .collect();
         let ntx = nx.div_ceil(TILE);
         let nty = ny.div_ceil(TILE);
         let mut tile_max = vec![f32::MIN; ntx * nty];
@@ -232,8 +269,16 @@ impl World {
             for ix in 0..nx {
                 let i = iy * nx + ix;
                 let s = surf[i];
-                let gx = if ix + 1 < nx { (surf[i + 1] - s).abs() } else { 0.0 };
-                let gy = if iy + 1 < ny { (surf[i + nx] - s).abs() } else { 0.0 };
+                let gx = if ix + 1 < nx {
+                    (surf[i + 1] - s).abs()
+                } else {
+                    0.0
+                };
+                let gy = if iy + 1 < ny {
+                    (surf[i + nx] - s).abs()
+                } else {
+                    0.0
+                };
                 let t = (iy / TILE) * ntx + ix / TILE;
                 tile_max[t] = tile_max[t].max(s);
                 tile_grad[t] = tile_grad[t].max((gx + gy) / res as f32);
@@ -304,8 +349,12 @@ impl World {
     /// Cell index of (x, y), clamped to the grid.
     #[inline]
     pub fn cell(&self, x: f64, y: f64) -> usize {
-        let ix = ((x - self.origin[0]) / self.res).floor().clamp(0.0, (self.nx - 1) as f64) as usize;
-        let iy = ((y - self.origin[1]) / self.res).floor().clamp(0.0, (self.ny - 1) as f64) as usize;
+        let ix = ((x - self.origin[0]) / self.res)
+            .floor()
+            .clamp(0.0, (self.nx - 1) as f64) as usize;
+        let iy = ((y - self.origin[1]) / self.res)
+            .floor()
+            .clamp(0.0, (self.ny - 1) as f64) as usize;
         iy * self.nx + ix
     }
 
@@ -319,7 +368,11 @@ impl World {
     #[inline]
     pub fn physics_terrain(&self, x: f64, y: f64) -> &'static super::terrain::Terrain {
         let id = self.terrain_at(x, y);
-        &TERRAINS[if (id as usize) < TERRAINS.len() { id as usize } else { 0 }]
+        &TERRAINS[if (id as usize) < TERRAINS.len() {
+            id as usize
+        } else {
+            0
+        }]
     }
 
     /// Macro solid height (m).
@@ -343,7 +396,9 @@ impl World {
     pub fn normal(&self, x: f64, y: f64) -> [f64; 3] {
         let i = self.cell(x, y);
         let (ix, iy) = (i % self.nx, i / self.nx);
-        let at = |ix: usize, iy: usize| self.surf[iy.min(self.ny - 1) * self.nx + ix.min(self.nx - 1)] as f64;
+        let at = |ix: usize, iy: usize| {
+            self.surf[iy.min(self.ny - 1) * self.nx + ix.min(self.nx - 1)] as f64
+        };
         let dzdx = (at(ix + 1, iy) - at(ix.saturating_sub(1), iy)) / (2.0 * self.res);
         let dzdy = (at(ix, iy + 1) - at(ix, iy.saturating_sub(1))) / (2.0 * self.res);
         let n = (1.0 + dzdx * dzdx + dzdy * dzdy).sqrt();
@@ -357,7 +412,13 @@ impl World {
     /// above is skipped whole; inside the others the ray advances by Lipschitz-safe steps
     /// (the gap to the surface can shrink at most at `slope * |d_xy| - d_z` per metre), then a
     /// bisection refines the hit.
-    pub fn raycast(&self, o: [f64; 3], d: [f64; 3], t_min: f64, t_max: f64) -> Option<(f64, [f64; 3])> {
+    pub fn raycast(
+        &self,
+        o: [f64; 3],
+        d: [f64; 3],
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<(f64, [f64; 3])> {
         let tile_m = TILE as f64 * self.res;
         let at = |t: f64| [o[0] + d[0] * t, o[1] + d[1] * t, o[2] + d[2] * t];
         let dh = (d[0] * d[0] + d[1] * d[1]).sqrt();
@@ -368,9 +429,21 @@ impl World {
         let (mut tx, mut ty) = (gx.floor() as i64, gy.floor() as i64);
         let step_x: i64 = if d[0] >= 0.0 { 1 } else { -1 };
         let step_y: i64 = if d[1] >= 0.0 { 1 } else { -1 };
-        let inv = |v: f64| if v.abs() > 1e-12 { tile_m / v.abs() } else { f64::INFINITY };
+        let inv = |v: f64| {
+            if v.abs() > 1e-12 {
+                tile_m / v.abs()
+            } else {
+                f64::INFINITY
+            }
+        };
         let (dtx, dty) = (inv(d[0]), inv(d[1]));
-        let frac = |g: f64, s: i64| if s > 0 { 1.0 - (g - g.floor()) } else { g - g.floor() };
+        let frac = |g: f64, s: i64| {
+            if s > 0 {
+                1.0 - (g - g.floor())
+            } else {
+                g - g.floor()
+            }
+        };
         let mut next_x = t_min + frac(gx, step_x) * dtx;
         let mut next_y = t_min + frac(gy, step_y) * dty;
         let mut t = t_min;
@@ -386,7 +459,11 @@ impl World {
             let z_out = o[2] + d[2] * t_exit;
             if z_in.min(z_out) <= tm {
                 // The ray dips below this tile's top: march it.
-                let mut tt = if z_in > tm { t + (z_in - tm) / -d[2] } else { t };
+                let mut tt = if z_in > tm {
+                    t + (z_in - tm) / -d[2]
+                } else {
+                    t
+                };
                 let grad = self.tile_grad[ti] as f64;
                 let close = grad * dh - d[2];
                 let mut t_prev = tt;
@@ -410,7 +487,11 @@ impl World {
                         return Some((hi, at(hi)));
                     }
                     t_prev = tt;
-                    let safe = if close > 1e-9 { gap / close } else { f64::INFINITY };
+                    let safe = if close > 1e-9 {
+                        gap / close
+                    } else {
+                        f64::INFINITY
+                    };
                     let min_step = (0.003 * tt).max(0.025);
                     let next = tt + safe.max(min_step);
                     if next > t_exit && tt < t_exit {
@@ -450,8 +531,21 @@ mod tests {
             origin: [-10.0, -10.0],
             size: [20.0, 20.0],
             background: 0,
-            patches: vec![Patch { shape: Shape::Disc { cx: 0.0, cy: 0.0, r: 3.0 }, terrain: 9, curb_m: 0.0 }],
-            obstacles: vec![Obstacle::Wall { a: [5.0, -5.0], b: [5.0, 5.0], thick: 0.3, h: 1.0 }],
+            patches: vec![Patch {
+                shape: Shape::Disc {
+                    cx: 0.0,
+                    cy: 0.0,
+                    r: 3.0,
+                },
+                terrain: 9,
+                curb_m: 0.0,
+            }],
+            obstacles: vec![Obstacle::Wall {
+                a: [5.0, -5.0],
+                b: [5.0, 5.0],
+                thick: 0.3,
+                h: 1.0,
+            }],
             hills_m: 0.0,
         };
         World::build(&layout, 0.1, &mut ChaCha8Rng::seed_from_u64(1))
@@ -464,13 +558,19 @@ mod tests {
         assert_eq!(w.terrain_at(-8.0, 0.0), 0);
         assert_eq!(w.terrain_at(5.0, 0.0), OBSTACLE_ID);
         // Horizontal ray at 0.5 m hits the wall face near x = 4.85.
-        let (t, p) = w.raycast([0.0, 0.0, 0.5], [1.0, 0.0, 0.0], 0.1, 20.0).unwrap();
+        let (t, p) = w
+            .raycast([0.0, 0.0, 0.5], [1.0, 0.0, 0.0], 0.1, 20.0)
+            .unwrap();
         assert!((t - 4.85).abs() < 0.15, "t = {t}, p = {p:?}");
         // A downward ray hits the ground.
         let s = 0.5f64.sqrt();
-        let (_, p) = w.raycast([-5.0, 0.0, 1.0], [s, 0.0, -s], 0.0, 20.0).unwrap();
+        let (_, p) = w
+            .raycast([-5.0, 0.0, 1.0], [s, 0.0, -s], 0.0, 20.0)
+            .unwrap();
         assert!((p[0] + 4.0).abs() < 0.15 && p[2].abs() < 0.1, "{p:?}");
         // An upward ray misses.
-        assert!(w.raycast([0.0, 0.0, 0.5], [0.0, 0.6, 0.8], 0.0, 30.0).is_none());
+        assert!(w
+            .raycast([0.0, 0.0, 0.5], [0.0, 0.6, 0.8], 0.0, 30.0)
+            .is_none());
     }
 }

@@ -17,8 +17,8 @@ pub mod traction;
 pub mod vibration;
 
 pub use torque::TorqueSource;
-pub use traction::{TractionSource, TractionParams};
-pub use vibration::{VibrationSource, VibrationBand};
+pub use traction::{TractionParams, TractionSource};
+pub use vibration::{VibrationBand, VibrationSource};
 
 use crate::profile::Profile;
 use crate::source::ScoreSource;
@@ -28,7 +28,10 @@ use crate::CoreError;
 pub const BASELINE_NAMES: [&str; 3] = ["vibration", "traction", "torque"];
 
 /// Builds a baseline by its JSON name (`--source`), with default parameters.
-pub fn baseline_by_name(name: &str, profile: &Profile) -> Result<Box<dyn ScoreSource + Send>, CoreError> {
+pub fn baseline_by_name(
+    name: &str,
+    profile: &Profile,
+) -> Result<Box<dyn ScoreSource + Send>, CoreError> {
     Ok(match name {
         "vibration" => Box::new(VibrationSource::new(profile)?),
         "traction" => Box::new(TractionSource::new(profile)?),
@@ -36,7 +39,10 @@ pub fn baseline_by_name(name: &str, profile: &Profile) -> Result<Box<dyn ScoreSo
         _ => {
             return Err(CoreError::InvalidProfile {
                 field: "source",
-                reason: format!("unknown baseline `{name}` (known: {})", BASELINE_NAMES.join(", ")),
+                reason: format!(
+                    "unknown baseline `{name}` (known: {})",
+                    BASELINE_NAMES.join(", ")
+                ),
             })
         }
     })

@@ -37,7 +37,13 @@ impl TorqueSource {
         for (slot, name) in channels.iter_mut().zip(names) {
             *slot = profile.channel_index(name)?;
         }
-        Ok(Self { channels, n: names.len(), stride: profile.window.stride, rows_since: 0, sum: 0.0 })
+        Ok(Self {
+            channels,
+            n: names.len(),
+            stride: profile.window.stride,
+            rows_since: 0,
+            sum: 0.0,
+        })
     }
 }
 
@@ -52,8 +58,11 @@ impl ScoreSource for TorqueSource {
     }
 
     fn push_row(&mut self, _t: f64, row: &[f32]) -> Option<f32> {
-        let row_mean =
-            self.channels[..self.n].iter().map(|&c| f64::from(row[c].abs())).sum::<f64>() / self.n as f64;
+        let row_mean = self.channels[..self.n]
+            .iter()
+            .map(|&c| f64::from(row[c].abs()))
+            .sum::<f64>()
+            / self.n as f64;
         if !row_mean.is_finite() {
             return None;
         }

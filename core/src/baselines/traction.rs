@@ -55,8 +55,16 @@ const MAX_PAIRS: usize = 6;
 
 #[derive(Debug, Clone, Copy)]
 enum ErrorModel {
-    Twist { pairs: [(usize, usize); MAX_PAIRS], n: usize },
-    SkidYaw { left: usize, right: usize, gyro_z: usize, track_m: f64 },
+    Twist {
+        pairs: [(usize, usize); MAX_PAIRS],
+        n: usize,
+    },
+    SkidYaw {
+        left: usize,
+        right: usize,
+        gyro_z: usize,
+        track_m: f64,
+    },
 }
 
 /// WVN velocity-tracking traversability as a cost source.
@@ -82,20 +90,37 @@ impl TractionSource {
     }
 
     pub fn with_params(profile: &Profile, params: TractionParams) -> Result<Self, CoreError> {
-        let bad = |reason: &str| CoreError::InvalidProfile { field: "sources.traction", reason: reason.into() };
+        let bad = |reason: &str| CoreError::InvalidProfile {
+            field: "sources.traction",
+            reason: reason.into(),
+        };
         let model = match &profile.sources.traction {
             None => return Err(bad("the profile has no traction spec")),
-            Some(TractionSpec::Twist { commanded, measured }) => {
-                if commanded.len() != measured.len() || commanded.is_empty() || commanded.len() > MAX_PAIRS {
+            Some(TractionSpec::Twist {
+                commanded,
+                measured,
+            }) => {
+                if commanded.len() != measured.len()
+                    || commanded.is_empty()
+                    || commanded.len() > MAX_PAIRS
+                {
                     return Err(bad("1..=6 commanded/measured pairs"));
                 }
                 let mut pairs = [(0, 0); MAX_PAIRS];
                 for (i, (c, m)) in commanded.iter().zip(measured).enumerate() {
                     pairs[i] = (profile.channel_index(c)?, profile.channel_index(m)?);
                 }
-                ErrorModel::Twist { pairs, n: commanded.len() }
+                ErrorModel::Twist {
+                    pairs,
+                    n: commanded.len(),
+                }
             }
-            Some(TractionSpec::SkidYaw { left, right, track_m, gyro_z }) => ErrorModel::SkidYaw {
+            Some(TractionSpec::SkidYaw {
+                left,
+                right,
+                track_m,
+                gyro_z,
+            }) => ErrorModel::SkidYaw {
                 left: profile.channel_index(left)?,
                 right: profile.channel_index(right)?,
                 gyro_z: profile.channel_index(gyro_z)?,
@@ -104,7 +129,10 @@ impl TractionSource {
         };
         let p = params;
         let positive = [p.process_cov, p.meas_cov, p.huber_delta, p.error_scale];
-        if positive.iter().any(|x| x.is_nan() || *x <= 0.0) || !p.sigmoid_slope.is_finite() || !p.sigmoid_cutoff.is_finite() {
+        if positive.iter().any(|x| x.is_nan() || *x <= 0.0)
+            || !p.sigmoid_slope.is_finite()
+            || !p.sigmoid_cutoff.is_finite()
+        {
             return Err(bad("traction parameters must be > 0 and finite"));
         }
         Ok(Self {
@@ -142,7 +170,12 @@ impl TractionSource {
                 .map(|&(c, m)| (f64::from(row[m]) - f64::from(row[c])).powi(2))
                 .sum::<f64>()
                 .sqrt(),
-            ErrorModel::SkidYaw { left, right, gyro_z, track_m } => {
+            ErrorModel::SkidYaw {
+                left,
+                right,
+                gyro_z,
+                track_m,
+            } => {
                 let wheel_yaw = (f64::from(row[right]) - f64::from(row[left])) / track_m;
                 (wheel_yaw - f64::from(row[gyro_z])).abs()
             }
@@ -155,7 +188,11 @@ impl TractionSource {
         let s = p_pred + p.meas_cov;
         let innovation = z - self.state;
         let normalised = innovation.abs() / s.sqrt();
-        let weight = if normalised <= p.huber_delta { 1.0 } else { p.huber_delta / normalised };
+        let weight = if normalised <= p.huber_delta {
+            1.0
+        } else {
+            p.huber_delta / normalised
+        };
         let gain = weight * p_pred / s;
         self.state += gain * innovation;
         self.cov = (1.0 - gain) * p_pred;

@@ -32,7 +32,10 @@ pub struct VibrationBand {
 
 impl Default for VibrationBand {
     fn default() -> Self {
-        Self { lo_hz: 1.0, hi_hz: f64::INFINITY }
+        Self {
+            lo_hz: 1.0,
+            hi_hz: f64::INFINITY,
+        }
     }
 }
 
@@ -84,9 +87,15 @@ impl VibrationSource {
         fs: f64,
         band: VibrationBand,
     ) -> Result<Self, CoreError> {
-        let bad = |field, reason: &str| CoreError::InvalidProfile { field, reason: reason.into() };
+        let bad = |field, reason: &str| CoreError::InvalidProfile {
+            field,
+            reason: reason.into(),
+        };
         if n < 8 || stride == 0 || !(fs.is_finite() && fs > 0.0) {
-            return Err(bad("sources.vibration_window_s", "need n >= 8, stride >= 1, fs > 0"));
+            return Err(bad(
+                "sources.vibration_window_s",
+                "need n >= 8, stride >= 1, fs > 0",
+            ));
         }
         let df = fs / n as f64;
         let last_bin = n / 2;
@@ -148,7 +157,11 @@ impl VibrationSource {
             let x = f64::from(self.ring[(oldest + i) % n]) - mean;
             *slot = (x * f64::from(w)) as f32;
         }
-        if self.fft.process_with_scratch(&mut self.input, &mut self.spectrum, &mut self.scratch).is_err() {
+        if self
+            .fft
+            .process_with_scratch(&mut self.input, &mut self.spectrum, &mut self.scratch)
+            .is_err()
+        {
             return f32::NAN;
         }
         let norm = 1.0 / (self.fs * self.window_power);
@@ -194,7 +207,7 @@ impl ScoreSource for VibrationSource {
 
 #[cfg(test)]
 mod tests {
-    use super::{VibrationSource, VibrationBand};
+    use super::{VibrationBand, VibrationSource};
     use crate::source::ScoreSource;
 
     fn run(v: &mut VibrationSource, f: impl Fn(f64) -> f64, rows: usize) -> Vec<f32> {
@@ -208,31 +221,62 @@ mod tests {
 
     #[test]
     fn sine_peaks_at_its_frequency_and_power_is_its_variance() {
-        let full = VibrationBand { lo_hz: 0.0, hi_hz: f64::INFINITY };
+        let full = VibrationBand {
+            lo_hz: 0.0,
+            hi_hz: f64::INFINITY,
+        };
         for (freq, amp, tol) in [(12.5, 0.8, 1e-4), (7.3, 2.0, 1e-2), (31.0, 0.3, 1e-2)] {
             let mut v = VibrationSource::with_params(1, 1024, 50, 100.0, full).unwrap();
             let sine = |t: f64| 9.81 + amp * (2.0 * std::f64::consts::PI * freq * t).sin();
             let costs = run(&mut v, sine, 1024 + 200);
-            assert_eq!(costs.len(), 1 + 200 / 50, "first cost when full, then every stride");
-            let peak = (0..v.psd().len()).max_by(|&a, &b| v.psd()[a].total_cmp(&v.psd()[b])).unwrap();
-            assert!((peak as f64 * v.bin_hz() - freq).abs() <= v.bin_hz() / 2.0 + 1e-9, "{freq}: peak bin {peak}");
+            assert_eq!(
+                costs.len(),
+                1 + 200 / 50,
+                "first cost when full, then every stride"
+            );
+            let peak = (0..v.psd().len())
+                .max_by(|&a, &b| v.psd()[a].total_cmp(&v.psd()[b]))
+                .unwrap();
+            assert!(
+                (peak as f64 * v.bin_hz() - freq).abs() <= v.bin_hz() / 2.0 + 1e-9,
+                "{freq}: peak bin {peak}"
+            );
             // Parseval: the full-band power of a sine is amp^2 / 2 (DC offset removed).
             let want = amp * amp / 2.0;
             for c in costs {
-                assert!((f64::from(c) - want).abs() < tol * want, "{freq} Hz: {c} vs {want}");
+                assert!(
+                    (f64::from(c) - want).abs() < tol * want,
+                    "{freq} Hz: {c} vs {want}"
+                );
             }
         }
     }
 
     #[test]
     fn band_excludes_low_frequencies_and_profile_sizing() {
-        let band = VibrationBand { lo_hz: 1.0, hi_hz: f64::INFINITY };
+        let band = VibrationBand {
+            lo_hz: 1.0,
+            hi_hz: f64::INFINITY,
+        };
         let mut v = VibrationSource::with_params(1, 1000, 10, 100.0, band).unwrap();
         assert_eq!(v.band_bins(), (10, 500));
-        let slow = |t: f64| (2.0 * std::f64::consts::PI * 0.3 * t).sin() + 0.1 * (2.0 * std::f64::consts::PI * 20.0 * t).sin();
+        let slow = |t: f64| {
+            (2.0 * std::f64::consts::PI * 0.3 * t).sin()
+                + 0.1 * (2.0 * std::f64::consts::PI * 20.0 * t).sin()
+        };
         let costs = run(&mut v, slow, 1000);
         // Only the 20 Hz part (power 0.005) counts; the 0.3 Hz swell (0.5) is outside the band.
         assert!((f64::from(costs[0]) - 0.005).abs() < 5e-4, "{}", costs[0]);
-        assert!(VibrationSource::with_params(1, 1000, 10, 100.0, VibrationBand { lo_hz: 60.0, hi_hz: 70.0 }).is_err());
+        assert!(VibrationSource::with_params(
+            1,
+            1000,
+            10,
+            100.0,
+            VibrationBand {
+                lo_hz: 60.0,
+                hi_hz: 70.0
+            }
+        )
+        .is_err());
     }
 }

@@ -24,7 +24,14 @@ impl Adam {
     /// Zero moments sized for `params`, betas 0.9 / 0.999, eps 1e-8.
     pub fn new(params: &VaeParams) -> Self {
         let n = params.as_slice().len();
-        Self { beta1: 0.9, beta2: 0.999, eps: 1e-8, m: vec![0.0; n], v: vec![0.0; n], steps: 0 }
+        Self {
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            m: vec![0.0; n],
+            v: vec![0.0; n],
+            steps: 0,
+        }
     }
 
     /// Updates taken so far.
@@ -33,10 +40,19 @@ impl Adam {
     }
 
     /// One update with gradient `grad` and learning rate `lr`. Allocation-free.
-    pub fn update(&mut self, params: &mut VaeParams, grad: &[f32], lr: f32) -> Result<(), CoreError> {
+    pub fn update(
+        &mut self,
+        params: &mut VaeParams,
+        grad: &[f32],
+        lr: f32,
+    ) -> Result<(), CoreError> {
         let p = params.as_mut_slice();
         if p.len() != self.m.len() || grad.len() != p.len() {
-            return Err(CoreError::Shape { what: "Adam::update", expected: self.m.len(), got: grad.len() });
+            return Err(CoreError::Shape {
+                what: "Adam::update",
+                expected: self.m.len(),
+                got: grad.len(),
+            });
         }
         self.steps += 1;
         let t = self.steps as i32;
@@ -65,7 +81,9 @@ mod tests {
         let sh = VaeShape::new(8, 2, 2, 2, 2, 3, 2).unwrap();
         let mut p = VaeParams::zeros(sh);
         let mut adam = Adam::new(&p);
-        let g: Vec<f32> = (0..p.as_slice().len()).map(|i| if i % 2 == 0 { 3.0 } else { -0.5 }).collect();
+        let g: Vec<f32> = (0..p.as_slice().len())
+            .map(|i| if i % 2 == 0 { 3.0 } else { -0.5 })
+            .collect();
         adam.update(&mut p, &g, 0.01).unwrap();
         for (i, v) in p.as_slice().iter().enumerate() {
             let expect = if i % 2 == 0 { -0.01 } else { 0.01 };

@@ -63,20 +63,40 @@ impl TrainBatch {
     }
 
     /// Append one pair; `inc` is the stored latent of a replayed old anchor.
-    pub fn push(&mut self, anchor: &[f32], positive: &[f32], inc: Option<&[f32]>) -> Result<(), CoreError> {
+    pub fn push(
+        &mut self,
+        anchor: &[f32],
+        positive: &[f32],
+        inc: Option<&[f32]>,
+    ) -> Result<(), CoreError> {
         let wl = self.shape.window_len();
         let l = self.shape.latent;
         if self.len == self.capacity {
-            return Err(CoreError::NotEnoughData { what: "TrainBatch capacity", have: self.capacity, need: self.len + 1 });
+            return Err(CoreError::NotEnoughData {
+                what: "TrainBatch capacity",
+                have: self.capacity,
+                need: self.len + 1,
+            });
         }
-        for (what, got) in [("TrainBatch anchor", anchor.len()), ("TrainBatch positive", positive.len())] {
+        for (what, got) in [
+            ("TrainBatch anchor", anchor.len()),
+            ("TrainBatch positive", positive.len()),
+        ] {
             if got != wl {
-                return Err(CoreError::Shape { what, expected: wl, got });
+                return Err(CoreError::Shape {
+                    what,
+                    expected: wl,
+                    got,
+                });
             }
         }
         if let Some(t) = inc {
             if t.len() != l {
-                return Err(CoreError::Shape { what: "TrainBatch inc target", expected: l, got: t.len() });
+                return Err(CoreError::Shape {
+                    what: "TrainBatch inc target",
+                    expected: l,
+                    got: t.len(),
+                });
             }
         }
         let i = self.len;

@@ -45,7 +45,17 @@ impl Conv1d {
         for row in y.chunks_exact_mut(c_out) {
             row.copy_from_slice(&b[..c_out]);
         }
-        gemm_nn(t_out, c_out, self.k * self.c_in, x, self.c_in, w, y, c_out, true);
+        gemm_nn(
+            t_out,
+            c_out,
+            self.k * self.c_in,
+            x,
+            self.c_in,
+            w,
+            y,
+            c_out,
+            true,
+        );
     }
 
     /// `dw += im2col(x)^T dy`, `db += colsum(dy)`.
@@ -75,7 +85,17 @@ impl Conv1d {
     /// `dx[t_in x c_in] = im2col(dy_pad) w_flip`. `dy_pad` holds `padded_rows()` rows of
     /// `c_out`: `k-1` zero rows, the output gradient, `k-1` zero rows.
     pub fn backward_input(&self, dy_pad: &[f32], w_flip: &[f32], dx: &mut [f32]) {
-        gemm_nn(self.t_in, self.c_in, self.k * self.c_out, dy_pad, self.c_out, w_flip, dx, self.c_in, false);
+        gemm_nn(
+            self.t_in,
+            self.c_in,
+            self.k * self.c_out,
+            dy_pad,
+            self.c_out,
+            w_flip,
+            dx,
+            self.c_in,
+            false,
+        );
     }
 }
 
@@ -110,7 +130,12 @@ mod tests {
     fn vae_conv1d_gradients_match_finite_differences() {
         // c_out = 16 exercises the AVX-512 path, 5 the portable one.
         for &(t_in, c_in, c_out, k) in &[(20, 3, 16, 5), (12, 4, 5, 3), (30, 16, 32, 7)] {
-            let conv = Conv1d { t_in, c_in, c_out, k };
+            let conv = Conv1d {
+                t_in,
+                c_in,
+                c_out,
+                k,
+            };
             let x = lcg(t_in * c_in, 1);
             let w = lcg(conv.weight_len(), 2);
             let b = lcg(c_out, 3);

@@ -19,8 +19,18 @@ use crate::CoreError;
 
 /// The two encoder convolutions of a shape.
 pub(crate) fn convs(shape: &VaeShape) -> (Conv1d, Conv1d) {
-    let c1 = Conv1d { t_in: shape.w, c_in: shape.s, c_out: shape.c1, k: shape.k1 };
-    let c2 = Conv1d { t_in: shape.t1(), c_in: shape.c1, c_out: shape.c2, k: shape.k2 };
+    let c1 = Conv1d {
+        t_in: shape.w,
+        c_in: shape.s,
+        c_out: shape.c1,
+        k: shape.k1,
+    };
+    let c2 = Conv1d {
+        t_in: shape.t1(),
+        c_in: shape.c1,
+        c_out: shape.c2,
+        k: shape.k2,
+    };
     (c1, c2)
 }
 
@@ -73,18 +83,44 @@ impl VaeEncoder {
     }
 
     /// Latent mean `P_t` of one normalised window (`W*S` floats, row-major time x channel).
-    pub fn encode(&mut self, params: &VaeParams, window: &[f32], mu_out: &mut [f32]) -> Result<(), CoreError> {
+    pub fn encode(
+        &mut self,
+        params: &VaeParams,
+        window: &[f32],
+        mu_out: &mut [f32],
+    ) -> Result<(), CoreError> {
         let sh = self.shape;
         if params.shape() != sh {
-            return Err(CoreError::Shape { what: "VaeEncoder params", expected: sh.window_len(), got: params.shape().window_len() });
+            return Err(CoreError::Shape {
+                what: "VaeEncoder params",
+                expected: sh.window_len(),
+                got: params.shape().window_len(),
+            });
         }
         if window.len() != sh.window_len() {
-            return Err(CoreError::Shape { what: "VaeEncoder window", expected: sh.window_len(), got: window.len() });
+            return Err(CoreError::Shape {
+                what: "VaeEncoder window",
+                expected: sh.window_len(),
+                got: window.len(),
+            });
         }
         if mu_out.len() != sh.latent {
-            return Err(CoreError::Shape { what: "VaeEncoder mu_out", expected: sh.latent, got: mu_out.len() });
+            return Err(CoreError::Shape {
+                what: "VaeEncoder mu_out",
+                expected: sh.latent,
+                got: mu_out.len(),
+            });
         }
-        forward_window(&sh, params, window, &mut self.y1, &mut self.y2, &mut self.h, mu_out, None);
+        forward_window(
+            &sh,
+            params,
+            window,
+            &mut self.y1,
+            &mut self.y2,
+            &mut self.h,
+            mu_out,
+            None,
+        );
         Ok(())
     }
 }

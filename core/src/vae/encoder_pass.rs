@@ -54,7 +54,13 @@ impl EncoderPass {
     /// Forward of windows `0..n` of `xs` (back to back, `W*S` each).
     pub fn forward(&mut self, p: &VaeParams, xs: &[f32], n: usize) {
         let sh = self.shape;
-        let (wl, n1, n2, c2, l) = (sh.window_len(), sh.t1() * sh.c1, sh.t2() * sh.c2, sh.c2, sh.latent);
+        let (wl, n1, n2, c2, l) = (
+            sh.window_len(),
+            sh.t1() * sh.c1,
+            sh.t2() * sh.c2,
+            sh.c2,
+            sh.latent,
+        );
         for i in 0..n {
             forward_window(
                 &sh,
@@ -75,7 +81,13 @@ impl EncoderPass {
         let sh = self.shape;
         let (conv1, conv2) = convs(&sh);
         let layout = ParamLayout::new(&sh);
-        let (wl, n1, n2, c2, t2) = (sh.window_len(), sh.t1() * sh.c1, sh.t2() * sh.c2, sh.c2, sh.t2());
+        let (wl, n1, n2, c2, t2) = (
+            sh.window_len(),
+            sh.t1() * sh.c1,
+            sh.t2() * sh.c2,
+            sh.c2,
+            sh.t2(),
+        );
         self.grad.fill(0.0);
         let (g1, g2) = self.grad.split_at_mut(layout.range(Tensor::Conv2W).start);
         let (g1w, g1b) = g1.split_at_mut(layout.range(Tensor::Conv1W).len());

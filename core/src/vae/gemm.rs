@@ -47,7 +47,19 @@ pub fn gemm_nn(
     #[cfg(target_arch = "x86_64")]
     if n.is_multiple_of(16) && avx512::available() {
         // SAFETY: bounds asserted above; AVX-512F detected at run time.
-        unsafe { avx512::nn(m, n, k, a.as_ptr(), lda, b.as_ptr(), c.as_mut_ptr(), ldc, accumulate) };
+        unsafe {
+            avx512::nn(
+                m,
+                n,
+                k,
+                a.as_ptr(),
+                lda,
+                b.as_ptr(),
+                c.as_mut_ptr(),
+                ldc,
+                accumulate,
+            )
+        };
         return;
     }
     portable::nn(m, n, k, a, lda, b, c, ldc, accumulate);
@@ -77,7 +89,19 @@ pub fn gemm_tn(
     #[cfg(target_arch = "x86_64")]
     if n.is_multiple_of(16) && avx512::available() {
         // SAFETY: bounds asserted above; AVX-512F detected at run time.
-        unsafe { avx512::tn(t, k, n, a.as_ptr(), lda, d.as_ptr(), ldd, c.as_mut_ptr(), ldc) };
+        unsafe {
+            avx512::tn(
+                t,
+                k,
+                n,
+                a.as_ptr(),
+                lda,
+                d.as_ptr(),
+                ldd,
+                c.as_mut_ptr(),
+                ldc,
+            )
+        };
         return;
     }
     portable::tn(t, k, n, a, lda, d, ldd, c, ldc);
@@ -338,12 +362,20 @@ mod tests {
     use super::*;
 
     fn data(len: usize, seed: u32) -> Vec<f32> {
-        (0..len).map(|i| (((i as u32).wrapping_mul(2654435761) ^ seed) % 1000) as f32 / 500.0 - 1.0).collect()
+        (0..len)
+            .map(|i| (((i as u32).wrapping_mul(2654435761) ^ seed) % 1000) as f32 / 500.0 - 1.0)
+            .collect()
     }
 
     #[test]
     fn vae_gemm_nn_matches_f64_reference() {
-        for &(m, n, k, lda) in &[(13, 64, 300, 310), (7, 48, 5, 9), (990, 64, 363, 33), (1, 16, 1, 1), (5, 24, 17, 17)] {
+        for &(m, n, k, lda) in &[
+            (13, 64, 300, 310),
+            (7, 48, 5, 9),
+            (990, 64, 363, 33),
+            (1, 16, 1, 1),
+            (5, 24, 17, 17),
+        ] {
             let a = data((m - 1) * lda + k, 1);
             let b = data(k * n, 2);
             for acc in [false, true] {
@@ -359,7 +391,10 @@ mod tests {
                             s += a[i * lda + p] as f64 * b[p * n + j] as f64;
                         }
                         let tol = 1e-4 * (k as f64).sqrt().max(1.0);
-                        assert!((c[i * n + j] as f64 - s).abs() < tol, "nn {m}x{n}x{k} ({i},{j})");
+                        assert!(
+                            (c[i * n + j] as f64 - s).abs() < tol,
+                            "nn {m}x{n}x{k} ({i},{j})"
+                        );
                         assert!((cp[i * n + j] as f64 - s).abs() < tol, "portable nn");
                     }
                 }
@@ -369,7 +404,13 @@ mod tests {
 
     #[test]
     fn vae_gemm_tn_matches_f64_reference() {
-        for &(t, k, n, lda) in &[(200, 19, 64, 33), (984, 448, 64, 64), (3, 7, 32, 7), (1, 1, 16, 1), (9, 6, 40, 6)] {
+        for &(t, k, n, lda) in &[
+            (200, 19, 64, 33),
+            (984, 448, 64, 64),
+            (3, 7, 32, 7),
+            (1, 1, 16, 1),
+            (9, 6, 40, 6),
+        ] {
             let a = data((t - 1) * lda + k, 4);
             let d = data(t * n, 5);
             let c0 = data(k * n, 6);
@@ -384,7 +425,10 @@ mod tests {
                         s += a[tt * lda + p] as f64 * d[tt * n + j] as f64;
                     }
                     let tol = 1e-4 * (t as f64).sqrt().max(1.0);
-                    assert!((c[p * n + j] as f64 - s).abs() < tol, "tn {t}x{k}x{n} ({p},{j})");
+                    assert!(
+                        (c[p * n + j] as f64 - s).abs() < tol,
+                        "tn {t}x{k}x{n} ({p},{j})"
+                    );
                     assert!((cp[p * n + j] as f64 - s).abs() < tol, "portable tn");
                 }
             }

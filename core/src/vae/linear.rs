@@ -15,7 +15,14 @@ pub fn forward(w: &[f32], b: &[f32], x: &[f32], y: &mut [f32]) {
 }
 
 /// `dW += dy x^T`, `db += dy`, and `dx = W^T dy` if asked (overwritten).
-pub fn backward(w: &[f32], x: &[f32], dy: &[f32], dw: &mut [f32], db: &mut [f32], dx: Option<&mut [f32]>) {
+pub fn backward(
+    w: &[f32],
+    x: &[f32],
+    dy: &[f32],
+    dw: &mut [f32],
+    db: &mut [f32],
+    dx: Option<&mut [f32]>,
+) {
     let n_in = x.len();
     for (o, g) in dy.iter().enumerate() {
         db[o] += g;
@@ -41,11 +48,19 @@ mod tests {
     #[test]
     fn vae_linear_gradients_match_finite_differences() {
         let (n_in, n_out) = (7, 5);
-        let (w, b, x, r) = (lcg(n_in * n_out, 1), lcg(n_out, 2), lcg(n_in, 3), lcg(n_out, 4));
+        let (w, b, x, r) = (
+            lcg(n_in * n_out, 1),
+            lcg(n_out, 2),
+            lcg(n_in, 3),
+            lcg(n_out, 4),
+        );
         let loss = |w: &[f32], b: &[f32], x: &[f32]| {
             let mut y = vec![0.0; n_out];
             forward(w, b, x, &mut y);
-            y.iter().zip(&r).map(|(a, b)| *a as f64 * *b as f64).sum::<f64>()
+            y.iter()
+                .zip(&r)
+                .map(|(a, b)| *a as f64 * *b as f64)
+                .sum::<f64>()
         };
         let (mut dw, mut db, mut dx) = (vec![0.0; w.len()], vec![0.0; n_out], vec![0.0; n_in]);
         backward(&w, &x, &r, &mut dw, &mut db, Some(&mut dx));

@@ -39,7 +39,14 @@ pub fn mse(pred: &[f32], target: &[f32], scale: f32, dpred: &mut [f32]) -> f32 {
 
 /// Masked MSE between `mu` and the stored latent `target` (rows of `l`), mean over the
 /// masked elements; 0 when no row is masked (INC).
-pub fn inc(mu: &[f32], target: &[f32], mask: &[bool], l: usize, scale: f32, dmu: &mut [f32]) -> f32 {
+pub fn inc(
+    mu: &[f32],
+    target: &[f32],
+    mask: &[bool],
+    l: usize,
+    scale: f32,
+    dmu: &mut [f32],
+) -> f32 {
     let count = mask.iter().filter(|m| **m).count() * l;
     if count == 0 {
         return 0.0;
@@ -86,12 +93,25 @@ const VAR_EPS: f32 = 1e-4;
 
 impl Vicreg {
     pub fn new(capacity: usize, l: usize) -> Self {
-        Self { l, centred: vec![0.0; capacity * l], mean: vec![0.0; l], cov: vec![0.0; l * l] }
+        Self {
+            l,
+            centred: vec![0.0; capacity * l],
+            mean: vec![0.0; l],
+            cov: vec![0.0; l * l],
+        }
     }
 
     /// Loss of anchors `a` vs positives `b` (`n` rows of `l` each, `n >= 2`); adds
     /// `scale * grad` to `da`, `db`.
-    pub fn loss(&mut self, a: &[f32], b: &[f32], w: VicWeights, scale: f32, da: &mut [f32], db: &mut [f32]) -> VicTerms {
+    pub fn loss(
+        &mut self,
+        a: &[f32],
+        b: &[f32],
+        w: VicWeights,
+        scale: f32,
+        da: &mut [f32],
+        db: &mut [f32],
+    ) -> VicTerms {
         let l = self.l;
         let nl = a.len();
         let n = nl / l;
@@ -118,7 +138,14 @@ impl Vicreg {
     }
 
     /// Variance hinge and covariance penalty of one branch; adds their gradients.
-    fn branch(&mut self, x: &[f32], n: usize, w: VicWeights, scale: f32, dx: &mut [f32]) -> (f32, f32) {
+    fn branch(
+        &mut self,
+        x: &[f32],
+        n: usize,
+        w: VicWeights,
+        scale: f32,
+        dx: &mut [f32],
+    ) -> (f32, f32) {
         let l = self.l;
         let xc = &mut self.centred[..n * l];
         self.mean.fill(0.0);
@@ -199,8 +226,12 @@ mod tests {
         assert!(v > 0.0);
         let mut s1 = vec![0.0; 12];
         let mut s2 = vec![0.0; 12];
-        check_grad("kl dmu", &mu, &dmu, |m| kl(m, &lv, 4, 0.0, &mut s1, &mut s2) as f64);
-        check_grad("kl dlv", &lv, &dlv, |x| kl(&mu, x, 4, 0.0, &mut s1, &mut s2) as f64);
+        check_grad("kl dmu", &mu, &dmu, |m| {
+            kl(m, &lv, 4, 0.0, &mut s1, &mut s2) as f64
+        });
+        check_grad("kl dlv", &lv, &dlv, |x| {
+            kl(&mu, x, 4, 0.0, &mut s1, &mut s2) as f64
+        });
         // KL is zero at the prior.
         assert!(kl(&[0.0; 4], &[0.0; 4], 4, 0.0, &mut s1, &mut s2).abs() < 1e-7);
     }
@@ -223,7 +254,11 @@ mod tests {
     #[test]
     fn vae_vicreg_gradients_match_finite_differences() {
         let (n, l) = (6, 4);
-        let w = VicWeights { lambda: 25.0, mu: 25.0, nu: 1.0 };
+        let w = VicWeights {
+            lambda: 25.0,
+            mu: 25.0,
+            nu: 1.0,
+        };
         // Small spread so the variance hinge is active in every dim, plus correlated dims.
         let mut a: Vec<f32> = lcg(n * l, 1).iter().map(|v| 0.3 * v).collect();
         let b: Vec<f32> = lcg(n * l, 2).iter().map(|v| 0.3 * v).collect();
@@ -236,16 +271,36 @@ mod tests {
         assert!(terms.variance > 0.0 && terms.covariance > 0.0 && terms.invariance > 0.0);
         let (mut s1, mut s2) = (vec![0.0; n * l], vec![0.0; n * l]);
         let mut v2 = Vicreg::new(n, l);
-        check_grad("vic da", &a, &da, |a| v2.loss(a, &b, w, 0.0, &mut s1, &mut s2).total as f64);
-        check_grad("vic db", &b, &db, |b| v2.loss(&a, b, w, 0.0, &mut s1, &mut s2).total as f64);
+        check_grad("vic da", &a, &da, |a| {
+            v2.loss(a, &b, w, 0.0, &mut s1, &mut s2).total as f64
+        });
+        check_grad("vic db", &b, &db, |b| {
+            v2.loss(&a, b, w, 0.0, &mut s1, &mut s2).total as f64
+        });
         // Each term alone, so a wrong term cannot hide behind a right one.
         for (name, w) in [
-            ("vic var", VicWeights { lambda: 0.0, mu: 1.0, nu: 0.0 }),
-            ("vic cov", VicWeights { lambda: 0.0, mu: 0.0, nu: 1.0 }),
+            (
+                "vic var",
+                VicWeights {
+                    lambda: 0.0,
+                    mu: 1.0,
+                    nu: 0.0,
+                },
+            ),
+            (
+                "vic cov",
+                VicWeights {
+                    lambda: 0.0,
+                    mu: 0.0,
+                    nu: 1.0,
+                },
+            ),
         ] {
             let (mut da, mut db) = (vec![0.0; n * l], vec![0.0; n * l]);
             vic.loss(&a, &b, w, 1.0, &mut da, &mut db);
-            check_grad(name, &a, &da, |a| v2.loss(a, &b, w, 0.0, &mut s1, &mut s2).total as f64);
+            check_grad(name, &a, &da, |a| {
+                v2.loss(a, &b, w, 0.0, &mut s1, &mut s2).total as f64
+            });
         }
     }
 }

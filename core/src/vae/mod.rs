@@ -60,8 +60,8 @@ pub mod linear;
 pub mod losses;
 pub mod params;
 pub mod pool;
-mod shard;
 pub mod shape;
+mod shard;
 pub mod trainer;
 
 pub use adam::Adam;

@@ -137,14 +137,21 @@ impl VaeParams {
 
     /// All zeros (gradient accumulators, tests).
     pub fn zeros(shape: VaeShape) -> Self {
-        Self { data: vec![0.0; ParamLayout::new(&shape).len()], shape }
+        Self {
+            data: vec![0.0; ParamLayout::new(&shape).len()],
+            shape,
+        }
     }
 
     /// Rebuild from a flat vector (checkpoint load).
     pub fn from_vec(shape: VaeShape, data: Vec<f32>) -> Result<Self, CoreError> {
         let expected = ParamLayout::new(&shape).len();
         if data.len() != expected {
-            return Err(CoreError::Shape { what: "VaeParams data", expected, got: data.len() });
+            return Err(CoreError::Shape {
+                what: "VaeParams data",
+                expected,
+                got: data.len(),
+            });
         }
         Ok(Self { shape, data })
     }

@@ -34,7 +34,15 @@ impl VaeShape {
         k1: usize,
         k2: usize,
     ) -> Result<Self, CoreError> {
-        let shape = Self { w, s, latent, c1, c2, k1, k2 };
+        let shape = Self {
+            w,
+            s,
+            latent,
+            c1,
+            c2,
+            k1,
+            k2,
+        };
         shape.check()?;
         Ok(shape)
     }
@@ -55,12 +63,28 @@ impl VaeShape {
 
     /// The paper's Spot shape (W = 100, S = 129).
     pub fn paper_spot() -> Self {
-        Self { w: 100, s: 129, latent: 16, c1: 64, c2: 64, k1: 11, k2: 7 }
+        Self {
+            w: 100,
+            s: 129,
+            latent: 16,
+            c1: 64,
+            c2: 64,
+            k1: 11,
+            k2: 7,
+        }
     }
 
     /// The paper's Husky shape (W = 1000, S = 33).
     pub fn paper_husky() -> Self {
-        Self { w: 1000, s: 33, latent: 16, c1: 64, c2: 64, k1: 11, k2: 7 }
+        Self {
+            w: 1000,
+            s: 33,
+            latent: 16,
+            c1: 64,
+            c2: 64,
+            k1: 11,
+            k2: 7,
+        }
     }
 
     fn check(&self) -> Result<(), CoreError> {

@@ -46,7 +46,10 @@ impl ShardRunner {
     /// `threads >= 2` spawns the helper thread.
     pub fn new(threads: usize) -> Self {
         if threads < 2 {
-            return Self { shared: None, handle: None };
+            return Self {
+                shared: None,
+                handle: None,
+            };
         }
         let shared = Arc::new(Shared::default());
         let s = Arc::clone(&shared);
@@ -55,9 +58,15 @@ impl ShardRunner {
             .spawn(move || helper(&s))
             .ok();
         match handle {
-            Some(h) => Self { shared: Some(shared), handle: Some(h) },
+            Some(h) => Self {
+                shared: Some(shared),
+                handle: Some(h),
+            },
             // No thread available: run serially, same results.
-            None => Self { shared: None, handle: None },
+            None => Self {
+                shared: None,
+                handle: None,
+            },
         }
     }
 
@@ -149,7 +158,9 @@ impl Drop for ShardRunner {
 
 impl core::fmt::Debug for ShardRunner {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("ShardRunner").field("threads", &self.threads()).finish()
+        f.debug_struct("ShardRunner")
+            .field("threads", &self.threads())
+            .finish()
     }
 }
 

@@ -10,10 +10,14 @@ use super::{paper_spec, Adam, TrainBatch, VaeEncoder, VaeParams, VaeShape, VaeTr
 
 /// Deterministic values in [-1, 1).
 pub fn lcg(n: usize, seed: u64) -> Vec<f32> {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (0..n)
         .map(|_| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
         })
         .collect()
@@ -37,7 +41,10 @@ pub fn check_grad(name: &str, x: &[f32], analytic: &[f32], mut f: impl FnMut(&[f
         let fd = (up - down) / (2.0 * h as f64);
         let an = analytic[i] as f64;
         let tol = 1e-2 * fd.abs().max(an.abs()) + 1e-3 * scale;
-        assert!((fd - an).abs() <= tol, "{name}[{i}]: finite difference {fd} vs analytic {an}");
+        assert!(
+            (fd - an).abs() <= tol,
+            "{name}[{i}]: finite difference {fd} vs analytic {an}"
+        );
     }
 }
 
@@ -72,7 +79,10 @@ pub fn two_cluster_batch(shape: VaeShape, n: usize, seed: u64) -> TrainBatch {
 
 fn loss_at(trainer: &mut VaeTrainer, p: &VaeParams, batch: &TrainBatch, rng: &ChaCha8Rng) -> f64 {
     let spec = paper_spec();
-    trainer.gradient(p, batch, &spec, &mut rng.clone()).unwrap().total as f64
+    trainer
+        .gradient(p, batch, &spec, &mut rng.clone())
+        .unwrap()
+        .total as f64
 }
 
 #[test]
@@ -83,8 +93,13 @@ fn vae_full_step_gradient_matches_finite_differences() {
     let params = VaeParams::init(shape, 5);
     let rng = ChaCha8Rng::seed_from_u64(9);
     let mut trainer = VaeTrainer::new(shape, 6).unwrap();
-    let report = trainer.gradient(&params, &batch, &paper_spec(), &mut rng.clone()).unwrap();
-    assert!(report.kl > 0.0 && report.rec > 0.0 && report.vic > 0.0 && report.inc > 0.0, "{report:?}");
+    let report = trainer
+        .gradient(&params, &batch, &paper_spec(), &mut rng.clone())
+        .unwrap();
+    assert!(
+        report.kl > 0.0 && report.rec > 0.0 && report.vic > 0.0 && report.inc > 0.0,
+        "{report:?}"
+    );
     let grad = trainer.grad().to_vec();
     let layout = ParamLayout::new(&shape);
     let mut checker = VaeTrainer::new(shape, 6).unwrap();
@@ -92,8 +107,15 @@ fn vae_full_step_gradient_matches_finite_differences() {
         // Directional derivative along a fixed +-1 direction restricted to this tensor, plus
         // a handful of single entries.
         let r = layout.range(t);
-        let dir: Vec<f32> = lcg(r.len(), t as u64 + 100).iter().map(|v| v.signum()).collect();
-        let analytic: f64 = grad[r.clone()].iter().zip(&dir).map(|(g, d)| (*g * *d) as f64).sum();
+        let dir: Vec<f32> = lcg(r.len(), t as u64 + 100)
+            .iter()
+            .map(|v| v.signum())
+            .collect();
+        let analytic: f64 = grad[r.clone()]
+            .iter()
+            .zip(&dir)
+            .map(|(g, d)| (*g * *d) as f64)
+            .sum();
         let h = 1e-3f32;
         let mut p = params.clone();
         for (v, d) in p.tensor_mut(t).iter_mut().zip(&dir) {
@@ -107,7 +129,10 @@ fn vae_full_step_gradient_matches_finite_differences() {
         let down = loss_at(&mut checker, &p, &batch, &rng);
         let fd = (up - down) / (2.0 * h as f64);
         let tol = 2e-2 * fd.abs().max(analytic.abs()) + 2e-2;
-        assert!((fd - analytic).abs() <= tol, "{t:?}: directional fd {fd} vs analytic {analytic}");
+        assert!(
+            (fd - analytic).abs() <= tol,
+            "{t:?}: directional fd {fd} vs analytic {analytic}"
+        );
     }
 }
 
@@ -122,7 +147,8 @@ fn vae_step_is_deterministic_and_thread_count_independent() {
         let mut tr = VaeTrainer::with_threads(shape, 8, threads).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         for _ in 0..3 {
-            tr.step(&mut p, &mut adam, &batch, 1e-3, &spec, &mut rng).unwrap();
+            tr.step(&mut p, &mut adam, &batch, 1e-3, &spec, &mut rng)
+                .unwrap();
         }
         (p, adam)
     };
@@ -146,12 +172,19 @@ fn vae_learns_two_clusters() {
     let mut adam = Adam::new(&p);
     let mut tr = VaeTrainer::with_threads(shape, 32, 2).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    let first = tr.step(&mut p, &mut adam, &batch, 2e-3, &spec, &mut rng).unwrap();
+    let first = tr
+        .step(&mut p, &mut adam, &batch, 2e-3, &spec, &mut rng)
+        .unwrap();
     let mut last = first;
     for _ in 0..150 {
-        last = tr.step(&mut p, &mut adam, &batch, 2e-3, &spec, &mut rng).unwrap();
+        last = tr
+            .step(&mut p, &mut adam, &batch, 2e-3, &spec, &mut rng)
+            .unwrap();
     }
-    assert!(last.total < 0.85 * first.total, "first {first:?} last {last:?}");
+    assert!(
+        last.total < 0.85 * first.total,
+        "first {first:?} last {last:?}"
+    );
     assert!(last.rec < first.rec, "first {first:?} last {last:?}");
     // The two clusters end up apart in latent space: mean distance between clusters exceeds
     // the mean distance within them.
@@ -160,11 +193,18 @@ fn vae_learns_two_clusters() {
     let mus: Vec<Vec<f32>> = (0..32)
         .map(|i| {
             let mut mu = vec![0.0; shape.latent];
-            enc.encode(&p, &batch.anchors[i * wl..(i + 1) * wl], &mut mu).unwrap();
+            enc.encode(&p, &batch.anchors[i * wl..(i + 1) * wl], &mut mu)
+                .unwrap();
             mu
         })
         .collect();
-    let dist = |a: &[f32], b: &[f32]| a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f32>().sqrt();
+    let dist = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f32>()
+            .sqrt()
+    };
     let (mut within, mut between, mut nw, mut nb) = (0.0, 0.0, 0, 0);
     for i in 0..32 {
         for j in i + 1..32 {
@@ -189,9 +229,11 @@ fn vae_encoder_matches_trainer_forward() {
     let p = VaeParams::init(shape, 2);
     let mut enc = VaeEncoder::new(shape);
     let mut mu = vec![0.0; shape.latent];
-    enc.encode(&p, &batch.anchors[..shape.window_len()], &mut mu).unwrap();
+    enc.encode(&p, &batch.anchors[..shape.window_len()], &mut mu)
+        .unwrap();
     let mut tr = VaeTrainer::new(shape, 2).unwrap();
-    tr.gradient(&p, &batch, &paper_spec(), &mut ChaCha8Rng::seed_from_u64(0)).unwrap();
+    tr.gradient(&p, &batch, &paper_spec(), &mut ChaCha8Rng::seed_from_u64(0))
+        .unwrap();
     assert_eq!(&tr.shards_mu(0)[..shape.latent], &mu[..]);
     assert!(enc.encode(&p, &[0.0; 3], &mut mu).is_err());
 }

@@ -62,7 +62,12 @@ pub struct VaeTrainer {
 }
 
 /// Split `v` into the two adjacent ranges of a weight and its bias.
-fn weight_bias<'a>(v: &'a mut [f32], layout: &ParamLayout, w: Tensor, b: Tensor) -> (&'a mut [f32], &'a mut [f32]) {
+fn weight_bias<'a>(
+    v: &'a mut [f32],
+    layout: &ParamLayout,
+    w: Tensor,
+    b: Tensor,
+) -> (&'a mut [f32], &'a mut [f32]) {
     let (rw, rb) = (layout.range(w), layout.range(b));
     debug_assert_eq!(rw.end, rb.start);
     v[rw.start..rb.end].split_at_mut(rw.len())
@@ -75,9 +80,17 @@ impl VaeTrainer {
     }
 
     /// `threads >= 2` runs the two shards on two threads (one helper thread spawned here).
-    pub fn with_threads(shape: VaeShape, capacity: usize, threads: usize) -> Result<Self, CoreError> {
+    pub fn with_threads(
+        shape: VaeShape,
+        capacity: usize,
+        threads: usize,
+    ) -> Result<Self, CoreError> {
         if capacity < 2 {
-            return Err(CoreError::NotEnoughData { what: "VaeTrainer capacity (VICReg)", have: capacity, need: 2 });
+            return Err(CoreError::NotEnoughData {
+                what: "VaeTrainer capacity (VICReg)",
+                have: capacity,
+                need: 2,
+            });
         }
         let layout = ParamLayout::new(&shape);
         let (_, conv2) = convs(&shape);
@@ -86,7 +99,10 @@ impl VaeTrainer {
             shape,
             capacity,
             layout,
-            shards: [EncoderPass::new(shape, capacity), EncoderPass::new(shape, capacity)],
+            shards: [
+                EncoderPass::new(shape, capacity),
+                EncoderPass::new(shape, capacity),
+            ],
             runner: ShardRunner::new(threads),
             grad: vec![0.0; layout.len()],
             w2_flip: vec![0.0; conv2.weight_len()],
@@ -136,7 +152,9 @@ impl VaeTrainer {
     ) -> Result<LossReport, CoreError> {
         let report = self.gradient(params, batch, spec, rng)?;
         if !report.total.is_finite() || !self.grad.iter().all(|g| g.is_finite()) {
-            return Err(CoreError::NonFinite { what: "VAE training loss" });
+            return Err(CoreError::NonFinite {
+                what: "VAE training loss",
+            });
         }
         adam.update(params, &self.grad, lr)?;
         Ok(report)
@@ -153,17 +171,26 @@ impl VaeTrainer {
         let sh = self.shape;
         let n = batch.len;
         if params.shape() != sh || batch.shape() != sh {
-            return Err(CoreError::Shape { what: "VaeTrainer params/batch shape", expected: sh.window_len(), got: batch.shape().window_len() });
+            return Err(CoreError::Shape {
+                what: "VaeTrainer params/batch shape",
+                expected: sh.window_len(),
+                got: batch.shape().window_len(),
+            });
         }
         if n < 2 || n > self.capacity || n > batch.capacity() {
-            return Err(CoreError::NotEnoughData { what: "VaeTrainer batch (2..=capacity pairs)", have: n, need: 2 });
+            return Err(CoreError::NotEnoughData {
+                what: "VaeTrainer batch (2..=capacity pairs)",
+                have: n,
+                need: 2,
+            });
         }
         let wl = sh.window_len();
         let (xa, xb) = (&batch.anchors[..n * wl], &batch.positives[..n * wl]);
 
         // Phase 1: encoder forward.
         let [s0, s1] = &mut self.shards;
-        self.runner.join(|| s0.forward(params, xa, n), || s1.forward(params, xb, n));
+        self.runner
+            .join(|| s0.forward(params, xa, n), || s1.forward(params, xb, n));
 
         // Phase 2: losses, decoder, heads.
         let report = self.serial_phase(params, batch, spec, rng);
@@ -173,7 +200,10 @@ impl VaeTrainer {
         conv2.flip_weights(params.tensor(Tensor::Conv2W), &mut self.w2_flip);
         let [s0, s1] = &mut self.shards;
         let w2_flip = &self.w2_flip;
-        self.runner.join(|| s0.backward(xa, w2_flip, n), || s1.backward(xb, w2_flip, n));
+        self.runner.join(
+            || s0.backward(xa, w2_flip, n),
+            || s1.backward(xb, w2_flip, n),
+        );
         let conv = self.layout.conv_range();
         for ((g, a), b) in self.grad[conv].iter_mut().zip(&s0.grad).zip(&s1.grad) {
             *g = a + b;
@@ -181,7 +211,13 @@ impl VaeTrainer {
         Ok(report)
     }
 
-    fn serial_phase(&mut self, params: &VaeParams, batch: &TrainBatch, spec: &VaeSpec, rng: &mut ChaCha8Rng) -> LossReport {
+    fn serial_phase(
+        &mut self,
+        params: &VaeParams,
+        batch: &TrainBatch,
+        spec: &VaeSpec,
+        rng: &mut ChaCha8Rng,
+    ) -> LossReport {
         let sh = self.shape;
         let (n, l, s, c2, wl) = (batch.len, sh.latent, sh.s, sh.c2, sh.window_len());
         let (wa, wb, wg) = (spec.alpha, spec.beta, spec.gamma);
@@ -198,36 +234,92 @@ impl VaeTrainer {
         let mut kl = 0.0;
         for sd in [&mut *s0, &mut *s1] {
             let (mu, lv) = (&sd.mu[..n * l], &sd.lv[..n * l]);
-            kl += 0.5 * losses::kl(mu, lv, l, 0.5 * wa, &mut sd.dmu[..n * l], &mut sd.dlv[..n * l]);
+            kl += 0.5
+                * losses::kl(
+                    mu,
+                    lv,
+                    l,
+                    0.5 * wa,
+                    &mut sd.dmu[..n * l],
+                    &mut sd.dlv[..n * l],
+                );
         }
-        let vw = VicWeights { lambda: spec.vic_lambda, mu: spec.vic_mu, nu: spec.vic_nu };
-        let vic = self.vic.loss(&s0.mu[..n * l], &s1.mu[..n * l], vw, wg, &mut s0.dmu[..n * l], &mut s1.dmu[..n * l]);
-        let inc = losses::inc(&s0.mu[..n * l], &batch.inc_target[..n * l], &batch.inc_mask[..n], l, wi, &mut s0.dmu[..n * l]);
+        let vw = VicWeights {
+            lambda: spec.vic_lambda,
+            mu: spec.vic_mu,
+            nu: spec.vic_nu,
+        };
+        let vic = self.vic.loss(
+            &s0.mu[..n * l],
+            &s1.mu[..n * l],
+            vw,
+            wg,
+            &mut s0.dmu[..n * l],
+            &mut s1.dmu[..n * l],
+        );
+        let inc = losses::inc(
+            &s0.mu[..n * l],
+            &batch.inc_target[..n * l],
+            &batch.inc_mask[..n],
+            l,
+            wi,
+            &mut s0.dmu[..n * l],
+        );
 
         // Decoder + REC per window, then the heads.
         let lay = self.layout;
         let d = &mut self.dec;
         let mut rec = 0.0f32;
         let rec_scale = wb / (2 * n) as f32;
-        for (shard, (sd, xs)) in [(&mut *s0, &batch.anchors), (&mut *s1, &batch.positives)].into_iter().enumerate() {
+        for (shard, (sd, xs)) in [(&mut *s0, &batch.anchors), (&mut *s1, &batch.positives)]
+            .into_iter()
+            .enumerate()
+        {
             for i in 0..n {
                 let eps = &self.eps[(shard * n + i) * l..(shard * n + i + 1) * l];
                 let (mu, lv) = (&sd.mu[i * l..(i + 1) * l], &sd.lv[i * l..(i + 1) * l]);
                 for j in 0..l {
                     d.z[j] = mu[j] + eps[j] * (0.5 * lv[j]).exp();
                 }
-                linear::forward(params.tensor(Tensor::Dec1W), params.tensor(Tensor::Dec1B), &d.z, &mut d.hid);
+                linear::forward(
+                    params.tensor(Tensor::Dec1W),
+                    params.tensor(Tensor::Dec1B),
+                    &d.z,
+                    &mut d.hid,
+                );
                 super::conv1d::relu_inplace(&mut d.hid);
-                linear::forward(params.tensor(Tensor::Dec2W), params.tensor(Tensor::Dec2B), &d.hid, &mut d.out);
+                linear::forward(
+                    params.tensor(Tensor::Dec2W),
+                    params.tensor(Tensor::Dec2B),
+                    &d.hid,
+                    &mut d.out,
+                );
                 let last_row = &xs[i * wl + (sh.w - 1) * s..(i + 1) * wl];
                 d.dout.fill(0.0);
                 rec += losses::mse(&d.out, last_row, rec_scale, &mut d.dout) / (2 * n) as f32;
                 let (gw, gb) = weight_bias(&mut self.grad, &lay, Tensor::Dec2W, Tensor::Dec2B);
-                linear::backward(params.tensor(Tensor::Dec2W), &d.hid, &d.dout, gw, gb, Some(&mut d.dhid));
+                linear::backward(
+                    params.tensor(Tensor::Dec2W),
+                    &d.hid,
+                    &d.dout,
+                    gw,
+                    gb,
+                    Some(&mut d.dhid),
+                );
                 super::conv1d::relu_backward(&d.hid, &mut d.dhid);
                 let (gw, gb) = weight_bias(&mut self.grad, &lay, Tensor::Dec1W, Tensor::Dec1B);
-                linear::backward(params.tensor(Tensor::Dec1W), &d.z, &d.dhid, gw, gb, Some(&mut d.dz));
-                let (dmu, dlv) = (&mut sd.dmu[i * l..(i + 1) * l], &mut sd.dlv[i * l..(i + 1) * l]);
+                linear::backward(
+                    params.tensor(Tensor::Dec1W),
+                    &d.z,
+                    &d.dhid,
+                    gw,
+                    gb,
+                    Some(&mut d.dz),
+                );
+                let (dmu, dlv) = (
+                    &mut sd.dmu[i * l..(i + 1) * l],
+                    &mut sd.dlv[i * l..(i + 1) * l],
+                );
                 for j in 0..l {
                     dmu[j] += d.dz[j];
                     dlv[j] += d.dz[j] * eps[j] * 0.5 * (0.5 * lv[j]).exp();
@@ -236,15 +328,35 @@ impl VaeTrainer {
                 let h = &sd.h[i * c2..(i + 1) * c2];
                 let dh = &mut sd.dh[i * c2..(i + 1) * c2];
                 let (gw, gb) = weight_bias(&mut self.grad, &lay, Tensor::MuW, Tensor::MuB);
-                linear::backward(params.tensor(Tensor::MuW), h, &sd.dmu[i * l..(i + 1) * l], gw, gb, Some(dh));
+                linear::backward(
+                    params.tensor(Tensor::MuW),
+                    h,
+                    &sd.dmu[i * l..(i + 1) * l],
+                    gw,
+                    gb,
+                    Some(dh),
+                );
                 let (gw, gb) = weight_bias(&mut self.grad, &lay, Tensor::LogvarW, Tensor::LogvarB);
-                linear::backward(params.tensor(Tensor::LogvarW), h, &sd.dlv[i * l..(i + 1) * l], gw, gb, Some(&mut d.dh_lv));
+                linear::backward(
+                    params.tensor(Tensor::LogvarW),
+                    h,
+                    &sd.dlv[i * l..(i + 1) * l],
+                    gw,
+                    gb,
+                    Some(&mut d.dh_lv),
+                );
                 for (a, b) in dh.iter_mut().zip(&d.dh_lv) {
                     *a += b;
                 }
             }
         }
-        LossReport { total: wa * kl + wb * rec + wg * vic.total + wi * inc, kl, rec, vic: vic.total, inc }
+        LossReport {
+            total: wa * kl + wb * rec + wg * vic.total + wi * inc,
+            kl,
+            rec,
+            vic: vic.total,
+            inc,
+        }
     }
 }
 

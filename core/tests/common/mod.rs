@@ -10,29 +10,17 @@ use cotrate_core::profile::{
 pub const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data");
 
 fn channel(name: &str, topic: &str, rate_hz: f64) -> ChannelSpec {
-    ChannelSpec { name: name.into(), topic: topic.into(), field: name.into(), rate_hz }
+    ChannelSpec {
+        name: name.into(),
+        topic: topic.into(),
+        field: name.into(),
+        rate_hz,
+    }
 }
 
 fn vae() -> VaeSpec {
-    VaeSpec {
-        latent: 16,
-        channels: [64, 64],
-        kernels: [11, 7],
-        alpha: 16.0,
-        beta: 16.0,
-        gamma: 3.0,
-        vic_h_s: 1.6,
-        vic_lambda: 25.0,
-        vic_mu: 25.0,
-        vic_nu: 1.0,
-        batch: 128,
-        base_epochs: 13,
-        online_epochs: 1,
-        base_lr: 1.6e-3,
-        online_lr: 1.6e-5,
-        replay_bytes: 400_000_000,
-        replay_old_fraction: 0.2,
-    }
+    // The paper's hyper-parameters with Husky learning rates, as husky-borealtc.toml has them.
+    cotrate_core::vae::paper_spec()
 }
 
 fn schedule() -> ScheduleSpec {
@@ -47,13 +35,24 @@ fn schedule() -> ScheduleSpec {
 
 /// `profiles/husky-borealtc.toml`, field for field.
 pub fn husky_borealtc() -> Profile {
-    let mut channels: Vec<ChannelSpec> =
-        ["wx", "wy", "wz", "ax", "ay", "az"].iter().map(|n| channel(n, "imu", 100.0)).collect();
-    channels.extend(["curL", "curR", "velL", "velR"].iter().map(|n| channel(n, "pro", 6.5)));
+    let mut channels: Vec<ChannelSpec> = ["wx", "wy", "wz", "ax", "ay", "az"]
+        .iter()
+        .map(|n| channel(n, "imu", 100.0))
+        .collect();
+    channels.extend(
+        ["curL", "curR", "velL", "velR"]
+            .iter()
+            .map(|n| channel(n, "pro", 6.5)),
+    );
     let p = Profile {
         name: "husky-borealtc".into(),
         description: "Husky A200, BorealTC CSV runs".into(),
-        window: WindowSpec { base_rate_hz: 100.0, rows: 1000, stride: 50, hold_limit_s: 1.0 },
+        window: WindowSpec {
+            base_rate_hz: 100.0,
+            rows: 1000,
+            stride: 50,
+            hold_limit_s: 1.0,
+        },
         vae: vae(),
         trailing_min_s: 10.0,
         sources: SourcesSpec {
@@ -81,7 +80,12 @@ pub fn wvn_twist() -> Profile {
     let p = Profile {
         name: "wvn-twist".into(),
         description: "ANYmal commanded vs measured twist (WVN golden input)".into(),
-        window: WindowSpec { base_rate_hz: 100.0, rows: 100, stride: 10, hold_limit_s: 0.5 },
+        window: WindowSpec {
+            base_rate_hz: 100.0,
+            rows: 100,
+            stride: 10,
+            hold_limit_s: 0.5,
+        },
         vae: vae(),
         trailing_min_s: 2.5,
         sources: SourcesSpec {
@@ -109,7 +113,11 @@ pub fn read_csv(path: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     let names = header.split(',').map(|s| s.trim().to_string()).collect();
     let rows = lines
         .filter(|l| !l.trim().is_empty())
-        .map(|l| l.split(',').map(|x| x.trim().parse::<f64>().expect("number")).collect())
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.trim().parse::<f64>().expect("number"))
+                .collect()
+        })
         .collect();
     (names, rows)
 }

@@ -13,7 +13,10 @@ use clap::{Parser, Subcommand};
 use cotrate_backbone::{BenchBackboneArgs, FeaturesArgs};
 
 #[derive(Parser)]
-#[command(name = "cotrate", about = "COTRATE backbone commands (example stand-in)")]
+#[command(
+    name = "cotrate",
+    about = "COTRATE backbone commands (example stand-in)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -118,27 +118,38 @@ impl Backbone {
             .select_output_outlets(&[first])
             .map_err(|e| BackboneError::tract("selecting the output", e))?;
 
-        let mut typed = model.into_typed().map_err(|e| BackboneError::tract("typing the model", e))?;
+        let mut typed = model
+            .into_typed()
+            .map_err(|e| BackboneError::tract("typing the model", e))?;
         let dim = check_output(&typed, height, width, options.register_tokens)?;
 
-        typed.declutter().map_err(|e| BackboneError::tract("decluttering", e))?;
+        typed
+            .declutter()
+            .map_err(|e| BackboneError::tract("decluttering", e))?;
         if options.transformers {
             apply_transform(&mut typed, "transformers_detect_all")?;
         }
         if options.f16 {
             apply_transform(&mut typed, "f32_to_f16")?;
         }
-        typed.optimize().map_err(|e| BackboneError::tract("optimising", e))?;
+        typed
+            .optimize()
+            .map_err(|e| BackboneError::tract("optimising", e))?;
         let input_dt = typed
             .input_fact(0)
             .map_err(|e| BackboneError::tract("reading the input fact", e))?
             .datum_type;
 
-        let run_options = RunOptions { executor, ..RunOptions::default() };
+        let run_options = RunOptions {
+            executor,
+            ..RunOptions::default()
+        };
         let plan = typed
             .into_runnable_with_options(&run_options)
             .map_err(|e| BackboneError::tract("planning", e))?;
-        let state = plan.spawn().map_err(|e| BackboneError::tract("spawning the run state", e))?;
+        let state = plan
+            .spawn()
+            .map_err(|e| BackboneError::tract("spawning the run state", e))?;
         Ok(Backbone {
             plan,
             state,
@@ -200,10 +211,19 @@ impl Backbone {
 
     /// Runs the model on a raw NCHW input (`input_len()` values, already normalised) and
     /// writes the raw tokens [1, N, D] (`tokens_len()` values) into `tokens`.
-    pub fn run_tokens(&mut self, pixel_values: &[f32], tokens: &mut [f32]) -> Result<(), BackboneError> {
+    pub fn run_tokens(
+        &mut self,
+        pixel_values: &[f32],
+        tokens: &mut [f32],
+    ) -> Result<(), BackboneError> {
         check_len("pixel_values", self.input_len(), pixel_values.len())?;
         check_len("token output buffer", self.tokens_len(), tokens.len())?;
-        let out = run(&mut self.state, self.input_dt, [1, 3, self.height, self.width], pixel_values)?;
+        let out = run(
+            &mut self.state,
+            self.input_dt,
+            [1, 3, self.height, self.width],
+            pixel_values,
+        )?;
         copy_f32(&out, 0, tokens)
     }
 
@@ -218,15 +238,31 @@ impl Backbone {
         features: &mut [f32],
     ) -> Result<(), BackboneError> {
         check_len("patch feature buffer", self.features_len(), features.len())?;
-        rgb8_to_nchw(width, height, rgb, self.height, self.width, &mut self.pixels)?;
-        let out = run(&mut self.state, self.input_dt, [1, 3, self.height, self.width], &self.pixels)?;
+        rgb8_to_nchw(
+            width,
+            height,
+            rgb,
+            self.height,
+            self.width,
+            &mut self.pixels,
+        )?;
+        let out = run(
+            &mut self.state,
+            self.input_dt,
+            [1, 3, self.height, self.width],
+            &self.pixels,
+        )?;
         // Tokens are [1, prefix + gh*gw, D] with the patches row-major, so dropping the
         // prefix leaves exactly the [gh, gw, D] grid.
         copy_f32(&out, self.prefix_tokens() * self.dim, features)
     }
 
     /// [`Backbone::features_rgb8`] on an `image` crate RGB buffer.
-    pub fn features_image(&mut self, image: &image::RgbImage, features: &mut [f32]) -> Result<(), BackboneError> {
+    pub fn features_image(
+        &mut self,
+        image: &image::RgbImage,
+        features: &mut [f32],
+    ) -> Result<(), BackboneError> {
         let (w, h) = image.dimensions();
         self.features_rgb8(w as usize, h as usize, image.as_raw(), features)
     }
@@ -252,9 +288,15 @@ pub fn set_tract_isa(spec: &str) -> Result<(), BackboneError> {
 
 fn parse_onnx(path: &Path) -> Result<InferenceModel, BackboneError> {
     let onnx = tract_onnx::onnx();
-    let not_onnx = |reason: String| BackboneError::NotOnnx { path: path.to_path_buf(), reason };
+    let not_onnx = |reason: String| BackboneError::NotOnnx {
+        path: path.to_path_buf(),
+        reason,
+    };
     if let Err(source) = std::fs::metadata(path) {
-        return Err(BackboneError::Io { path: path.to_path_buf(), source });
+        return Err(BackboneError::Io {
+            path: path.to_path_buf(),
+            source,
+        });
     }
     let proto = onnx
         .proto_model_for_path(path)
@@ -268,7 +310,8 @@ fn parse_onnx(path: &Path) -> Result<InferenceModel, BackboneError> {
             proto.ir_version, graph_nodes
         )));
     }
-    onnx.model_for_proto_model(&proto).map_err(|e| not_onnx(format!("{e:#}")))
+    onnx.model_for_proto_model(&proto)
+        .map_err(|e| not_onnx(format!("{e:#}")))
 }
 
 /// Drops every shape the file declares past the input. Exporters write intermediate and
@@ -292,12 +335,19 @@ fn forget_intermediate_facts(model: &mut InferenceModel) -> Result<(), BackboneE
 }
 
 /// Checks rank, batch, channels and type of input 0; returns the (H, W) to type it with.
-fn check_input(model: &InferenceModel, asked: Option<(usize, usize)>) -> Result<(usize, usize), BackboneError> {
-    let fact = model.input_fact(0).map_err(|e| BackboneError::tract("reading the input fact", e))?;
+fn check_input(
+    model: &InferenceModel,
+    asked: Option<(usize, usize)>,
+) -> Result<(usize, usize), BackboneError> {
+    let fact = model
+        .input_fact(0)
+        .map_err(|e| BackboneError::tract("reading the input fact", e))?;
     let shape_txt = format!("{:?}", fact.shape);
     if let Some(dt) = fact.datum_type.concretize() {
         if dt != f32::datum_type() {
-            return Err(BackboneError::WrongInputType { datum_type: format!("{dt:?}") });
+            return Err(BackboneError::WrongInputType {
+                datum_type: format!("{dt:?}"),
+            });
         }
     }
     let rank = fact.shape.rank().concretize();
@@ -310,7 +360,11 @@ fn check_input(model: &InferenceModel, asked: Option<(usize, usize)>) -> Result<
     let dims: Vec<Option<usize>> = fact
         .shape
         .dims()
-        .map(|d| d.concretize().and_then(|d| d.as_i64()).and_then(|d| usize::try_from(d).ok()))
+        .map(|d| {
+            d.concretize()
+                .and_then(|d| d.as_i64())
+                .and_then(|d| usize::try_from(d).ok())
+        })
         .collect();
     if dims[0].is_some_and(|b| b != 1) || dims[1].is_some_and(|c| c != 3) {
         return Err(BackboneError::WrongInputShape { shape: shape_txt });
@@ -331,14 +385,25 @@ fn check_input(model: &InferenceModel, asked: Option<(usize, usize)>) -> Result<
         }
     };
     if height == 0 || width == 0 || height % PATCH_SIZE != 0 || width % PATCH_SIZE != 0 {
-        return Err(BackboneError::SizeNotMultipleOfPatch { height, width, patch: PATCH_SIZE });
+        return Err(BackboneError::SizeNotMultipleOfPatch {
+            height,
+            width,
+            patch: PATCH_SIZE,
+        });
     }
     Ok((height, width))
 }
 
 /// Checks output 0 is [1, 1 + R + (H/16)(W/16), D] with concrete dims; returns D.
-fn check_output(model: &TypedModel, height: usize, width: usize, registers: usize) -> Result<usize, BackboneError> {
-    let fact = model.output_fact(0).map_err(|e| BackboneError::tract("reading the output fact", e))?;
+fn check_output(
+    model: &TypedModel,
+    height: usize,
+    width: usize,
+    registers: usize,
+) -> Result<usize, BackboneError> {
+    let fact = model
+        .output_fact(0)
+        .map_err(|e| BackboneError::tract("reading the output fact", e))?;
     let shape_txt = format!("{:?}", fact.shape);
     if fact.rank() != 3 {
         return Err(BackboneError::WrongOutputRank { shape: shape_txt });
@@ -373,12 +438,18 @@ fn apply_transform(model: &mut TypedModel, name: &'static str) -> Result<(), Bac
             stage: "looking up a transform",
             reason: format!("tract has no transform named {name}"),
         })?;
-    transform.transform(model).map_err(|e| BackboneError::tract("applying a transform", e))?;
-    model.declutter().map_err(|e| BackboneError::tract("decluttering after a transform", e))
+    transform
+        .transform(model)
+        .map_err(|e| BackboneError::tract("applying a transform", e))?;
+    model
+        .declutter()
+        .map_err(|e| BackboneError::tract("decluttering after a transform", e))
 }
 
 #[cfg(feature = "multithread")]
-fn executor_for(threads: usize) -> Result<Option<tract_linalg::multithread::Executor>, BackboneError> {
+fn executor_for(
+    threads: usize,
+) -> Result<Option<tract_linalg::multithread::Executor>, BackboneError> {
     Ok(match threads {
         0 | 1 => None,
         n => Some(tract_linalg::multithread::Executor::multithread(n)),
@@ -386,7 +457,9 @@ fn executor_for(threads: usize) -> Result<Option<tract_linalg::multithread::Exec
 }
 
 #[cfg(not(feature = "multithread"))]
-fn executor_for(threads: usize) -> Result<Option<tract_onnx::prelude::multithread::Executor>, BackboneError> {
+fn executor_for(
+    threads: usize,
+) -> Result<Option<tract_onnx::prelude::multithread::Executor>, BackboneError> {
     match threads {
         0 | 1 => Ok(None),
         threads => Err(BackboneError::ThreadsUnsupported { threads }),
@@ -397,7 +470,11 @@ fn check_len(what: &'static str, expected: usize, found: usize) -> Result<(), Ba
     if expected == found {
         Ok(())
     } else {
-        Err(BackboneError::ShapeMismatch { what, expected: vec![expected], found: vec![found] })
+        Err(BackboneError::ShapeMismatch {
+            what,
+            expected: vec![expected],
+            found: vec![found],
+        })
     }
 }
 
@@ -408,7 +485,8 @@ fn run(
     shape: [usize; 4],
     pixels: &[f32],
 ) -> Result<TValue, BackboneError> {
-    let mut input = Tensor::from_shape(&shape, pixels).map_err(|e| BackboneError::tract("building the input", e))?;
+    let mut input = Tensor::from_shape(&shape, pixels)
+        .map_err(|e| BackboneError::tract("building the input", e))?;
     if input_dt != f32::datum_type() {
         input = input
             .cast_to_dt(input_dt)
@@ -425,13 +503,21 @@ fn run(
 fn copy_f32(out: &TValue, offset: usize, dst: &mut [f32]) -> Result<(), BackboneError> {
     let end = offset + dst.len();
     if out.datum_type() == f32::datum_type() {
-        let view = out.try_as_plain_ram().map_err(|e| BackboneError::tract("reading the output", e))?;
-        let src = view.as_slice::<f32>().map_err(|e| BackboneError::tract("reading the output", e))?;
+        let view = out
+            .try_as_plain_ram()
+            .map_err(|e| BackboneError::tract("reading the output", e))?;
+        let src = view
+            .as_slice::<f32>()
+            .map_err(|e| BackboneError::tract("reading the output", e))?;
         check_len("model output", end, src.len())?;
         dst.copy_from_slice(&src[offset..end]);
     } else {
-        let view = out.try_as_plain_ram().map_err(|e| BackboneError::tract("reading the output", e))?;
-        let src = view.as_slice::<f16>().map_err(|e| BackboneError::tract("reading the f16 output", e))?;
+        let view = out
+            .try_as_plain_ram()
+            .map_err(|e| BackboneError::tract("reading the output", e))?;
+        let src = view
+            .as_slice::<f16>()
+            .map_err(|e| BackboneError::tract("reading the f16 output", e))?;
         check_len("model output", end, src.len())?;
         for (d, s) in dst.iter_mut().zip(&src[offset..end]) {
             *d = s.to_f32();

@@ -25,7 +25,12 @@ pub struct FeaturesArgs {
     #[arg(long, value_name = "FILE")]
     pub model: PathBuf,
     /// Raw NCHW float32 input [1, 3, H, W]; the raw output [1, N, D] is written.
-    #[arg(long, value_name = "IN.npy", conflicts_with = "image", required_unless_present = "image")]
+    #[arg(
+        long,
+        value_name = "IN.npy",
+        conflicts_with = "image",
+        required_unless_present = "image"
+    )]
     pub input_npy: Option<PathBuf>,
     /// Image file (PNG); the patch grid [H/16, W/16, D] is written.
     #[arg(long, value_name = "FILE")]
@@ -116,13 +121,27 @@ pub fn run_features(args: &FeaturesArgs) -> anyhow::Result<()> {
             let size = (array.shape[2], array.shape[3]);
             let mut backbone = Backbone::load(
                 &args.model,
-                &BackboneOptions { input_size: Some(size), ..options },
+                &BackboneOptions {
+                    input_size: Some(size),
+                    ..options
+                },
             )?;
             let mut tokens = vec![0.0; backbone.tokens_len()];
             backbone.run_tokens(&array.data, &mut tokens)?;
             let shape = vec![1, backbone.token_count(), backbone.dim()];
-            println!("{}: tokens {:?} -> {}", input.display(), shape, args.out.display());
-            write_npy(&args.out, &NpyArray { shape, data: tokens })?;
+            println!(
+                "{}: tokens {:?} -> {}",
+                input.display(),
+                shape,
+                args.out.display()
+            );
+            write_npy(
+                &args.out,
+                &NpyArray {
+                    shape,
+                    data: tokens,
+                },
+            )?;
         }
         (None, Some(image_path)) => {
             let size = (args.size, args.width.unwrap_or(args.size));
@@ -134,7 +153,10 @@ pub fn run_features(args: &FeaturesArgs) -> anyhow::Result<()> {
                 .to_rgb8();
             let mut backbone = Backbone::load(
                 &args.model,
-                &BackboneOptions { input_size: Some(size), ..options },
+                &BackboneOptions {
+                    input_size: Some(size),
+                    ..options
+                },
             )?;
             let mut features = vec![0.0; backbone.features_len()];
             backbone.features_image(&image, &mut features)?;
@@ -148,7 +170,13 @@ pub fn run_features(args: &FeaturesArgs) -> anyhow::Result<()> {
                 shape,
                 args.out.display()
             );
-            write_npy(&args.out, &NpyArray { shape, data: features })?;
+            write_npy(
+                &args.out,
+                &NpyArray {
+                    shape,
+                    data: features,
+                },
+            )?;
         }
         _ => anyhow::bail!("give exactly one of --input-npy or --image"),
     }
@@ -207,7 +235,10 @@ pub fn bench_backbone(args: &BenchBackboneArgs) -> anyhow::Result<BenchResult> {
     if args.profile {
         let ops = backbone.profile_ops(&input, args.runs)?;
         let total: f64 = ops.iter().map(|o| o.ms_per_run).sum();
-        println!("profile ({} runs, node by node): {total:.2} ms per run", args.runs);
+        println!(
+            "profile ({} runs, node by node): {total:.2} ms per run",
+            args.runs
+        );
         for op in &ops {
             println!(
                 "  {:<28} {:>4} calls {:>9.2} ms {:>5.1}%",
@@ -220,8 +251,17 @@ pub fn bench_backbone(args: &BenchBackboneArgs) -> anyhow::Result<BenchResult> {
     }
     times.sort_by(f64::total_cmp);
     let n = times.len();
-    let median_ms = if n % 2 == 1 { times[n / 2] } else { 0.5 * (times[n / 2 - 1] + times[n / 2]) };
-    Ok(BenchResult { median_ms, min_ms: times[0], runs: n, threads: args.threads.max(1) })
+    let median_ms = if n % 2 == 1 {
+        times[n / 2]
+    } else {
+        0.5 * (times[n / 2 - 1] + times[n / 2])
+    };
+    Ok(BenchResult {
+        median_ms,
+        min_ms: times[0],
+        runs: n,
+        threads: args.threads.max(1),
+    })
 }
 
 /// Runs `cotrate bench backbone`: prints the result and writes it as JSON.

@@ -40,7 +40,9 @@ pub enum BackboneError {
     },
 
     /// The model's input is not `pixel_values` of rank 4 (NCHW).
-    #[error("backbone input must be rank 4 [1, 3, H, W] (NCHW), found rank {rank} with shape {shape}")]
+    #[error(
+        "backbone input must be rank 4 [1, 3, H, W] (NCHW), found rank {rank} with shape {shape}"
+    )]
     WrongInputRank {
         /// Rank found.
         rank: usize,
@@ -175,6 +177,9 @@ impl BackboneError {
         // tract's errors are anyhow errors; `{:#}` prints the whole context chain on one
         // line ("a: b: c"), which is what tells a user which node broke, without the
         // backtrace `{:?}` adds.
-        BackboneError::Tract { stage, reason: format!("{err:#}") }
+        BackboneError::Tract {
+            stage,
+            reason: format!("{err:#}"),
+        }
     }
 }

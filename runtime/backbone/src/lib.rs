@@ -29,6 +29,8 @@ pub mod preprocess;
 pub mod profile;
 
 pub use backbone::{set_tract_isa, Backbone, BackboneOptions, DEFAULT_REGISTER_TOKENS, PATCH_SIZE};
-pub use cli::{bench_backbone, run_bench_backbone, run_features, BenchBackboneArgs, BenchResult, FeaturesArgs};
+pub use cli::{
+    bench_backbone, run_bench_backbone, run_features, BenchBackboneArgs, BenchResult, FeaturesArgs,
+};
 pub use error::BackboneError;
 pub use profile::OpProfile;

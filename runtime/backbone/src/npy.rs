@@ -32,9 +32,14 @@ pub struct NpyArray {
 
 /// Reads a `.npy` file holding a little-endian float32 C-order array.
 pub fn read_npy(path: &Path) -> Result<NpyArray, BackboneError> {
-    let bytes = std::fs::read(path)
-        .map_err(|source| BackboneError::Io { path: path.to_path_buf(), source })?;
-    parse_npy(&bytes).map_err(|reason| BackboneError::Npy { path: path.to_path_buf(), reason })
+    let bytes = std::fs::read(path).map_err(|source| BackboneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    parse_npy(&bytes).map_err(|reason| BackboneError::Npy {
+        path: path.to_path_buf(),
+        reason,
+    })
 }
 
 /// Parses the bytes of a `.npy` file; the error is a human-readable reason.
@@ -49,7 +54,10 @@ pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
             if bytes.len() < 12 {
                 return Err("truncated header length".into());
             }
-            (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12)
+            (
+                u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+                12,
+            )
         }
         v => return Err(format!("unsupported format version {v}")),
     };
@@ -63,11 +71,15 @@ pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
     let descr = dict_value(header, "descr")?;
     let descr = descr.trim_matches(|c| c == '\'' || c == '"');
     if descr != "<f4" {
-        return Err(format!("dtype {descr} is not little-endian float32 ('<f4')"));
+        return Err(format!(
+            "dtype {descr} is not little-endian float32 ('<f4')"
+        ));
     }
     let fortran = dict_value(header, "fortran_order")?;
     if fortran != "False" {
-        return Err(format!("fortran_order is {fortran}; only C order is supported"));
+        return Err(format!(
+            "fortran_order is {fortran}; only C order is supported"
+        ));
     }
     let shape = parse_shape(dict_value(header, "shape")?)?;
 
@@ -76,7 +88,9 @@ pub fn parse_npy(bytes: &[u8]) -> Result<NpyArray, String> {
         .try_fold(1usize, |acc, &d| acc.checked_mul(d))
         .ok_or_else(|| "shape volume overflows".to_string())?;
     let payload = &bytes[data_start..];
-    let needed = count.checked_mul(4).ok_or_else(|| "shape volume overflows".to_string())?;
+    let needed = count
+        .checked_mul(4)
+        .ok_or_else(|| "shape volume overflows".to_string())?;
     if payload.len() != needed {
         return Err(format!(
             "shape {shape:?} needs {needed} data bytes, file has {}",
@@ -96,20 +110,30 @@ pub fn write_npy(path: &Path, array: &NpyArray) -> Result<(), BackboneError> {
         path: path.to_path_buf(),
         reason,
     })?;
-    std::fs::write(path, bytes).map_err(|source| BackboneError::Io { path: path.to_path_buf(), source })
+    std::fs::write(path, bytes).map_err(|source| BackboneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Encodes a float32 array of `shape` as `.npy` bytes.
 pub fn encode_npy(shape: &[usize], data: &[f32]) -> Result<Vec<u8>, String> {
     let count: usize = shape.iter().product();
     if count != data.len() {
-        return Err(format!("shape {shape:?} has {count} values, data has {}", data.len()));
+        return Err(format!(
+            "shape {shape:?} has {count} values, data has {}",
+            data.len()
+        ));
     }
     let shape_txt = match shape.len() {
         1 => format!("({},)", shape[0]),
         _ => format!(
             "({})",
-            shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     };
     let mut header = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': {shape_txt}, }}");
@@ -160,7 +184,11 @@ fn parse_shape(txt: &str) -> Result<Vec<usize>, String> {
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| s.trim_end_matches('L').parse::<usize>().map_err(|_| format!("bad dimension {s:?}")))
+        .map(|s| {
+            s.trim_end_matches('L')
+                .parse::<usize>()
+                .map_err(|_| format!("bad dimension {s:?}"))
+        })
         .collect()
 }
 
@@ -174,7 +202,10 @@ mod tests {
             let n: usize = shape.iter().product();
             let data: Vec<f32> = (0..n).map(|i| i as f32 * 0.5 - 1.0).collect();
             let bytes = encode_npy(&shape, &data).unwrap();
-            assert_eq!((10 + u16::from_le_bytes([bytes[8], bytes[9]]) as usize) % 64, 0);
+            assert_eq!(
+                (10 + u16::from_le_bytes([bytes[8], bytes[9]]) as usize) % 64,
+                0
+            );
             let back = parse_npy(&bytes).unwrap();
             assert_eq!(back.shape, shape);
             assert_eq!(back.data, data);
@@ -189,7 +220,9 @@ mod tests {
         f8[at + 2] = b'8';
         assert!(parse_npy(&f8).unwrap_err().contains("float32"));
         bytes.pop();
-        assert!(parse_npy(&bytes).unwrap_err().contains("needs 8 data bytes"));
+        assert!(parse_npy(&bytes)
+            .unwrap_err()
+            .contains("needs 8 data bytes"));
         assert!(parse_npy(b"not an npy file").is_err());
     }
 }

@@ -35,7 +35,12 @@ pub fn rgb8_to_nchw(
 ) -> Result<(), BackboneError> {
     let expected = 3 * width * height;
     if width == 0 || height == 0 || rgb.len() != expected {
-        return Err(BackboneError::BadImage { width, height, expected, found: rgb.len() });
+        return Err(BackboneError::BadImage {
+            width,
+            height,
+            expected,
+            found: rgb.len(),
+        });
     }
     let plane = out_h * out_w;
     if out.len() != 3 * plane {
@@ -109,7 +114,10 @@ mod tests {
         let rgb = [0, 0, 0, 255, 255, 255];
         let mut out = vec![0.0; 3 * 4];
         rgb8_to_nchw(2, 1, &rgb, 1, 4, &mut out).unwrap();
-        let raw: Vec<f32> = out[..4].iter().map(|v| v * IMAGENET_STD[0] + IMAGENET_MEAN[0]).collect();
+        let raw: Vec<f32> = out[..4]
+            .iter()
+            .map(|v| v * IMAGENET_STD[0] + IMAGENET_MEAN[0])
+            .collect();
         for (got, want) in raw.iter().zip([0.0, 0.25, 0.75, 1.0]) {
             assert!((got - want).abs() < 1e-5, "{raw:?}");
         }
@@ -120,7 +128,11 @@ mod tests {
         let mut out = vec![0.0; 3 * 4];
         assert!(matches!(
             rgb8_to_nchw(2, 1, &[0; 5], 2, 2, &mut out),
-            Err(BackboneError::BadImage { expected: 6, found: 5, .. })
+            Err(BackboneError::BadImage {
+                expected: 6,
+                found: 5,
+                ..
+            })
         ));
         assert!(matches!(
             rgb8_to_nchw(2, 1, &[0; 6], 4, 4, &mut out),

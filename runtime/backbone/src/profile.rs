@@ -25,7 +25,11 @@ pub struct OpProfile {
 impl Backbone {
     /// Runs `runs` inferences on `pixel_values` (`input_len()` values) node by node and
     /// returns the time per operator kind, largest first.
-    pub fn profile_ops(&mut self, pixel_values: &[f32], runs: usize) -> Result<Vec<OpProfile>, BackboneError> {
+    pub fn profile_ops(
+        &mut self,
+        pixel_values: &[f32],
+        runs: usize,
+    ) -> Result<Vec<OpProfile>, BackboneError> {
         if pixel_values.len() != self.input_len() {
             return Err(BackboneError::ShapeMismatch {
                 what: "pixel_values",

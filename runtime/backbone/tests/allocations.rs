@@ -41,26 +41,43 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn one_inference_allocates_a_fixed_bounded_amount() {
-    let options = BackboneOptions { input_size: Some((224, 224)), ..Default::default() };
+    let options = BackboneOptions {
+        input_size: Some((224, 224)),
+        ..Default::default()
+    };
     let mut backbone = Backbone::load(&common::tiny_model(), &options).unwrap();
     let nodes = backbone.plan().model().nodes().len();
-    let image = image::open(common::wvn_images_dir().join("mpi_outdoor_raw.png")).unwrap().to_rgb8();
+    let image = image::open(common::wvn_images_dir().join("mpi_outdoor_raw.png"))
+        .unwrap()
+        .to_rgb8();
     let mut features = vec![0.0; backbone.features_len()];
     for _ in 0..2 {
         backbone.features_image(&image, &mut features).unwrap();
     }
     let mut counts = Vec::new();
     for _ in 0..5 {
-        let (a0, b0) = (ALLOCS.load(Ordering::Relaxed), BYTES.load(Ordering::Relaxed));
+        let (a0, b0) = (
+            ALLOCS.load(Ordering::Relaxed),
+            BYTES.load(Ordering::Relaxed),
+        );
         backbone.features_image(&image, &mut features).unwrap();
-        counts.push((ALLOCS.load(Ordering::Relaxed) - a0, BYTES.load(Ordering::Relaxed) - b0));
+        counts.push((
+            ALLOCS.load(Ordering::Relaxed) - a0,
+            BYTES.load(Ordering::Relaxed) - b0,
+        ));
     }
     println!(
         "tiny model 224x224, {nodes} plan nodes: allocations per inference {:?} (count, bytes)",
         counts
     );
     let (allocs, _) = counts[0];
-    assert!(counts.iter().all(|&c| c == counts[0]), "allocations vary between calls: {counts:?}");
+    assert!(
+        counts.iter().all(|&c| c == counts[0]),
+        "allocations vary between calls: {counts:?}"
+    );
     // Bounded by the graph: the input tensor plus a few per node.
-    assert!(allocs > 0 && allocs <= 4 * nodes + 8, "{allocs} allocations for {nodes} nodes");
+    assert!(
+        allocs > 0 && allocs <= 4 * nodes + 8,
+        "{allocs} allocations for {nodes} nodes"
+    );
 }

@@ -7,7 +7,10 @@ mod common;
 use cotrate_backbone::{Backbone, BackboneError, BackboneOptions};
 
 fn load(path: &std::path::Path, size: Option<(usize, usize)>) -> BackboneError {
-    let options = BackboneOptions { input_size: size, ..Default::default() };
+    let options = BackboneOptions {
+        input_size: size,
+        ..Default::default()
+    };
     let err = Backbone::load(path, &options).expect_err("a contract-breaking model must not load");
     println!("{}: {err}", path.display());
     err
@@ -15,16 +18,30 @@ fn load(path: &std::path::Path, size: Option<(usize, usize)>) -> BackboneError {
 
 #[test]
 fn wrong_input_rank_is_reported() {
-    let err = load(&common::models_dir().join("bad/wrong_input_rank.onnx"), Some((224, 224)));
-    assert!(matches!(err, BackboneError::WrongInputRank { rank: 3, .. }), "{err:?}");
+    let err = load(
+        &common::models_dir().join("bad/wrong_input_rank.onnx"),
+        Some((224, 224)),
+    );
+    assert!(
+        matches!(err, BackboneError::WrongInputRank { rank: 3, .. }),
+        "{err:?}"
+    );
     assert!(err.to_string().contains("rank 4"));
 }
 
 #[test]
 fn missing_prefix_tokens_is_a_wrong_output_shape() {
-    let err = load(&common::models_dir().join("bad/no_prefix_tokens.onnx"), Some((64, 96)));
+    let err = load(
+        &common::models_dir().join("bad/no_prefix_tokens.onnx"),
+        Some((64, 96)),
+    );
     match err {
-        BackboneError::WrongOutputShape { expected_tokens, patches, shape, .. } => {
+        BackboneError::WrongOutputShape {
+            expected_tokens,
+            patches,
+            shape,
+            ..
+        } => {
             assert_eq!((expected_tokens, patches), (29, 24));
             assert!(shape.contains("24"), "{shape}");
         }
@@ -34,8 +51,14 @@ fn missing_prefix_tokens_is_a_wrong_output_shape() {
 
 #[test]
 fn rank_two_output_is_reported() {
-    let err = load(&common::models_dir().join("bad/pooled_output.onnx"), Some((224, 224)));
-    assert!(matches!(err, BackboneError::WrongOutputRank { .. }), "{err:?}");
+    let err = load(
+        &common::models_dir().join("bad/pooled_output.onnx"),
+        Some((224, 224)),
+    );
+    assert!(
+        matches!(err, BackboneError::WrongOutputRank { .. }),
+        "{err:?}"
+    );
 }
 
 #[test]
@@ -53,7 +76,11 @@ fn non_onnx_files_are_reported() {
 
     for path in [&text, &png, &truncated, &empty] {
         let err = load(path, Some((224, 224)));
-        assert!(matches!(err, BackboneError::NotOnnx { .. }), "{}: {err:?}", path.display());
+        assert!(
+            matches!(err, BackboneError::NotOnnx { .. }),
+            "{}: {err:?}",
+            path.display()
+        );
         assert!(err.to_string().contains("is not a loadable ONNX model"));
     }
     let missing = load(&dir.join("does_not_exist.onnx"), Some((224, 224)));
@@ -66,18 +93,44 @@ fn bad_sizes_are_reported() {
     let err = load(&common::tiny_model(), None);
     assert!(matches!(err, BackboneError::InputSize { .. }), "{err:?}");
     let err = load(&common::tiny_model(), Some((224, 200)));
-    assert!(matches!(err, BackboneError::SizeNotMultipleOfPatch { width: 200, .. }), "{err:?}");
+    assert!(
+        matches!(
+            err,
+            BackboneError::SizeNotMultipleOfPatch { width: 200, .. }
+        ),
+        "{err:?}"
+    );
 }
 
 #[test]
 fn wrong_buffers_are_reported() {
-    let options = BackboneOptions { input_size: Some((64, 64)), ..Default::default() };
+    let options = BackboneOptions {
+        input_size: Some((64, 64)),
+        ..Default::default()
+    };
     let mut backbone = Backbone::load(&common::tiny_model(), &options).unwrap();
     let mut short = vec![0.0; backbone.features_len() - 1];
     let rgb = vec![0u8; 3 * 10 * 10];
-    let err = backbone.features_rgb8(10, 10, &rgb, &mut short).unwrap_err();
-    assert!(matches!(err, BackboneError::ShapeMismatch { .. }), "{err:?}");
+    let err = backbone
+        .features_rgb8(10, 10, &rgb, &mut short)
+        .unwrap_err();
+    assert!(
+        matches!(err, BackboneError::ShapeMismatch { .. }),
+        "{err:?}"
+    );
     let mut features = vec![0.0; backbone.features_len()];
-    let err = backbone.features_rgb8(10, 11, &rgb, &mut features).unwrap_err();
-    assert!(matches!(err, BackboneError::BadImage { expected: 330, found: 300, .. }), "{err:?}");
+    let err = backbone
+        .features_rgb8(10, 11, &rgb, &mut features)
+        .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            BackboneError::BadImage {
+                expected: 330,
+                found: 300,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
 }

@@ -12,7 +12,10 @@ fn avx2_kernels_match_the_reference() {
     set_tract_isa("-avx512f").unwrap();
     let input = read_npy(&common::models_dir().join("tiny_dinov3_ref_input.npy")).unwrap();
     let reference = read_npy(&common::models_dir().join("tiny_dinov3_ref_output.npy")).unwrap();
-    let options = BackboneOptions { input_size: Some((64, 96)), ..Default::default() };
+    let options = BackboneOptions {
+        input_size: Some((64, 96)),
+        ..Default::default()
+    };
     let mut backbone = Backbone::load(&common::tiny_model(), &options).unwrap();
     let mut tokens = vec![0.0; backbone.tokens_len()];
     backbone.run_tokens(&input.data, &mut tokens).unwrap();

@@ -7,13 +7,20 @@ mod common;
 use cotrate_backbone::npy::read_npy;
 use cotrate_backbone::{run_features, Backbone, BackboneOptions, FeaturesArgs};
 
-const FRAMES: [&str; 3] = ["bahnhofstrasse_raw.png", "mountain_bike_trail_raw.png", "mpi_outdoor_raw.png"];
+const FRAMES: [&str; 3] = [
+    "bahnhofstrasse_raw.png",
+    "mountain_bike_trail_raw.png",
+    "mpi_outdoor_raw.png",
+];
 
 #[test]
 fn three_real_frames_give_contract_shaped_patch_grids() {
     let dir = std::env::temp_dir().join(format!("cotrate_backbone_frames_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let options = BackboneOptions { input_size: Some((224, 224)), ..Default::default() };
+    let options = BackboneOptions {
+        input_size: Some((224, 224)),
+        ..Default::default()
+    };
     let mut direct = Backbone::load(&common::tiny_model(), &options).unwrap();
     let mut grids = Vec::new();
     for frame in FRAMES {
@@ -36,7 +43,9 @@ fn three_real_frames_give_contract_shaped_patch_grids() {
         assert!(grid.data.iter().all(|v| v.is_finite()), "{frame}");
 
         // The library path gives the same numbers as the command.
-        let image = image::open(common::wvn_images_dir().join(frame)).unwrap().to_rgb8();
+        let image = image::open(common::wvn_images_dir().join(frame))
+            .unwrap()
+            .to_rgb8();
         assert_eq!(image.dimensions(), (299, 224));
         let mut features = vec![0.0; direct.features_len()];
         direct.features_image(&image, &mut features).unwrap();
@@ -55,7 +64,12 @@ fn three_real_frames_give_contract_shaped_patch_grids() {
     for i in 0..3 {
         for j in i + 1..3 {
             let (max_abs, _) = common::diff(&grids[i], &grids[j]);
-            assert!(max_abs > 1e-2, "{} and {} gave the same features", FRAMES[i], FRAMES[j]);
+            assert!(
+                max_abs > 1e-2,
+                "{} and {} gave the same features",
+                FRAMES[i],
+                FRAMES[j]
+            );
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();

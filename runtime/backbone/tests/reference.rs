@@ -12,17 +12,31 @@ fn tract_matches_onnxruntime_reference_on_tiny_model() {
     let input = read_npy(&common::models_dir().join("tiny_dinov3_ref_input.npy")).unwrap();
     let reference = read_npy(&common::models_dir().join("tiny_dinov3_ref_output.npy")).unwrap();
     let (h, w) = (input.shape[2], input.shape[3]);
-    assert_eq!((h, w), (64, 96), "reference is non-square so H/W order is checked");
+    assert_eq!(
+        (h, w),
+        (64, 96),
+        "reference is non-square so H/W order is checked"
+    );
 
     for transformers in [false, true] {
-        let options = BackboneOptions { input_size: Some((h, w)), transformers, ..Default::default() };
+        let options = BackboneOptions {
+            input_size: Some((h, w)),
+            transformers,
+            ..Default::default()
+        };
         let mut backbone = Backbone::load(&common::tiny_model(), &options).unwrap();
-        assert_eq!(vec![1, backbone.token_count(), backbone.dim()], reference.shape);
+        assert_eq!(
+            vec![1, backbone.token_count(), backbone.dim()],
+            reference.shape
+        );
         let mut tokens = vec![0.0; backbone.tokens_len()];
         backbone.run_tokens(&input.data, &mut tokens).unwrap();
         let (max_abs, rel_l2) = common::diff(&tokens, &reference.data);
         println!("tiny model {h}x{w}, transformers={transformers}: max abs {max_abs:.3e}, relL2 {rel_l2:.3e}");
-        assert!(rel_l2 < 1e-5, "relL2 {rel_l2:.3e} >= 1e-5 (max abs {max_abs:.3e})");
+        assert!(
+            rel_l2 < 1e-5,
+            "relL2 {rel_l2:.3e} >= 1e-5 (max abs {max_abs:.3e})"
+        );
 
         // The reused state gives the same answer on a second call.
         let mut again = vec![0.0; backbone.tokens_len()];
@@ -35,7 +49,11 @@ fn tract_matches_onnxruntime_reference_on_tiny_model() {
 fn f16_variant_stays_close_to_reference() {
     let input = read_npy(&common::models_dir().join("tiny_dinov3_ref_input.npy")).unwrap();
     let reference = read_npy(&common::models_dir().join("tiny_dinov3_ref_output.npy")).unwrap();
-    let options = BackboneOptions { input_size: Some((64, 96)), f16: true, ..Default::default() };
+    let options = BackboneOptions {
+        input_size: Some((64, 96)),
+        f16: true,
+        ..Default::default()
+    };
     let mut backbone = Backbone::load(&common::tiny_model(), &options).unwrap();
     let mut tokens = vec![0.0; backbone.tokens_len()];
     backbone.run_tokens(&input.data, &mut tokens).unwrap();
