@@ -469,6 +469,8 @@ impl Executive {
         // Swap contents, not boxes: the filled set travels in the recycled box.
         fresh.clear();
         std::mem::swap(&mut self.st.collecting, &mut *fresh);
+        // The frozen statistics travel once, with the base job (warm-up, before the
+        // zero-allocation steady state).
         let norm = (phase == Phase::Base).then(|| Box::new(self.st.norm.clone()));
         let id = self.st.next_job_id;
         self.st.next_job_id += 1;

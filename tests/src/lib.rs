@@ -12,3 +12,24 @@ pub fn data_dir() -> PathBuf {
 pub fn jackal_log() -> PathBuf {
     data_dir().join("ros2_jackal/jackal_imu_odom.mcap")
 }
+
+/// The top-level keys of the `score-eval` JSON, sorted (the contract other tools read).
+pub const SCORE_EVAL_KEYS: [&str; 7] = [
+    "average_range",
+    "pairwise_overlap",
+    "pearson_effort",
+    "source",
+    "stability",
+    "steps",
+    "terrains",
+];
+
+/// The sorted top-level keys of a JSON object.
+pub fn sorted_keys(v: &serde_json::Value) -> Vec<String> {
+    let mut keys: Vec<String> = v
+        .as_object()
+        .map(|o| o.keys().cloned().collect())
+        .unwrap_or_default();
+    keys.sort();
+    keys
+}

@@ -34,19 +34,9 @@ fn torque_baseline_json_contract_and_effort() {
     let runs = prepared(&profile);
     let report = evaluate(&profile, &runs, &cfg(SourceKind::Torque), &mut |_, _| {}).unwrap();
     let v = serde_json::to_value(&report).unwrap();
-    let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
-    keys.sort();
     assert_eq!(
-        keys,
-        [
-            "average_range",
-            "pairwise_overlap",
-            "pearson_effort",
-            "source",
-            "stability",
-            "steps",
-            "terrains"
-        ]
+        cotrate_tests::sorted_keys(&v),
+        cotrate_tests::SCORE_EVAL_KEYS
     );
     assert_eq!(v["source"], "torque");
     // effort = mean (|curL| + |curR|) / 2 over the terrain's pro samples (checked by hand).

@@ -107,19 +107,9 @@ fn check_robot(robot: Robot, profile_name: &str) {
     for source in [SourceKind::Vae, SourceKind::Torque] {
         let report = evaluate(&profile, &runs, &cfg(&log, source), &mut |_, _| {}).unwrap();
         let v = serde_json::to_value(&report).unwrap();
-        let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
-        keys.sort();
         assert_eq!(
-            keys,
-            [
-                "average_range",
-                "pairwise_overlap",
-                "pearson_effort",
-                "source",
-                "stability",
-                "steps",
-                "terrains"
-            ]
+            cotrate_tests::sorted_keys(&v),
+            cotrate_tests::SCORE_EVAL_KEYS
         );
         assert_eq!(v["source"], source.name());
         let terrains = v["terrains"].as_object().unwrap();
