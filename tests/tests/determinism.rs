@@ -47,3 +47,29 @@ fn different_seed_different_digest() {
         "the digest must depend on the learned weights"
     );
 }
+
+/// Live mode never waits for the trainer: with every job made 8 s late, a replay (which runs
+/// far faster than real time) finishes without adopting the late weights. Deterministic mode
+/// waits for and adopts every job (`slow_trainer_same_digest`).
+#[test]
+fn live_mode_never_waits_for_a_late_trainer() {
+    use cotrate::executive::Mode;
+    let profile = load_profile("jackal").unwrap();
+    let live = RunOptions {
+        exec: ExecutiveConfig {
+            mode: Mode::Live,
+            trainer: TrainerOptions {
+                artificial_delay: Duration::from_secs(8),
+            },
+            ..ExecutiveConfig::default()
+        },
+        ..RunOptions::default()
+    };
+    let r = run_log(&profile, &jackal_log(), &live, &mut |_| {}).unwrap();
+    assert_eq!(r.counters.messages_read, 6121);
+    assert_eq!(r.counters.weight_adoptions, 0, "{:?}", r.counters);
+    assert_eq!(
+        r.counters.windows_scored, 0,
+        "no weights adopted yet, so no scores"
+    );
+}
