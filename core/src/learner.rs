@@ -270,74 +270,70 @@ impl VaeLearner {
     }
 
     fn compute_reference(&mut self, set: &WindowSet) -> Result<(), CoreError> {
-        self.ref_sum.fill(0.0);
-        let mut count = 0usize;
-        for i in 0..set.len() {
-            if !set.meta(i).reference {
-                continue;
-            }
-            let mut mu = std::mem::take(&mut self.mu);
-            let r = self.encode(set.window(i), &mut mu);
-            for (acc, &m) in self.ref_sum.iter_mut().zip(&mu) {
-                *acc += m as f64;
-            }
-            self.mu = mu;
-            r?;
-            count += 1;
-        }
-        if count > 0 {
-            let r = self
-                .ref_sum
-                .iter()
-                .map(|&x| (x / count as f64) as f32)
-                .collect();
-            self.state.reference = Some(r);
-        }
-        Ok(())
+        let windows = (0..set.len())
+            .filter(|&i| set.meta(i).reference)
+            .map(|i| set.window(i));
+        self.mean_reference(windows)
     }
 
     /// Set `P_A` from explicit reference windows (e.g. a named terrain in score-eval).
     pub fn set_reference_from(&mut self, windows: &[&[f32]]) -> Result<(), CoreError> {
+        self.mean_reference(windows.iter().copied())
+    }
+
+    /// `P_A` = mean latent of `windows` under the current weights (kept if there are none).
+    fn mean_reference<'w>(
+        &mut self,
+        windows: impl Iterator<Item = &'w [f32]>,
+    ) -> Result<(), CoreError> {
         self.ref_sum.fill(0.0);
-        let mut mu = std::mem::take(&mut self.mu);
+        let mut n = 0usize;
         for w in windows {
-            if let Err(e) = self.encode(w, &mut mu) {
-                self.mu = mu;
-                return Err(e);
-            }
-            for (acc, &m) in self.ref_sum.iter_mut().zip(&mu) {
+            self.encode_mu(w)?;
+            for (acc, &m) in self.ref_sum.iter_mut().zip(&self.mu) {
                 *acc += m as f64;
             }
+            n += 1;
         }
-        self.mu = mu;
-        if !windows.is_empty() {
-            let n = windows.len() as f64;
-            self.state.reference = Some(self.ref_sum.iter().map(|&x| (x / n) as f32).collect());
+        if n > 0 {
+            let mean = self
+                .ref_sum
+                .iter()
+                .map(|&x| (x / n as f64) as f32)
+                .collect();
+            self.state.reference = Some(mean);
         }
         Ok(())
     }
 
+    /// Encode a raw window into the learner's own latent buffer `self.mu`.
+    fn encode_mu(&mut self, raw_window: &[f32]) -> Result<(), CoreError> {
+        normalize_window(
+            &self.state.norm,
+            self.shape.s,
+            raw_window,
+            &mut self.norm_scratch,
+        );
+        self.encoder
+            .encode(&self.state.params, &self.norm_scratch, &mut self.mu)
+    }
+
     fn store_learned(&mut self, set: &WindowSet) -> Result<usize, CoreError> {
         let mut rejected = 0;
-        let mut mu = std::mem::take(&mut self.mu);
         for i in 0..set.len() {
             let m = set.meta(i);
-            match self
-                .state
-                .replay
-                .offer(set.window(i), m.t_end, m.segment, &mut self.state.rng)
-            {
+            let offered =
+                self.state
+                    .replay
+                    .offer(set.window(i), m.t_end, m.segment, &mut self.state.rng);
+            match offered {
                 Some(slot) => {
-                    if let Err(e) = self.encode(set.window(i), &mut mu) {
-                        self.mu = mu;
-                        return Err(e);
-                    }
-                    self.state.replay.set_latent(slot, &mu);
+                    self.encode_mu(set.window(i))?;
+                    self.state.replay.set_latent(slot, &self.mu);
                 }
                 None => rejected += 1,
             }
         }
-        self.mu = mu;
         Ok(rejected)
     }
 }

@@ -49,18 +49,8 @@ pub fn vae_step(
     let mut params = VaeParams::init(shape, seed);
     let mut adam = Adam::new(&params);
     let mut trainer = VaeTrainer::with_threads(shape, n, threads)?;
-    for _ in 0..warmup {
-        trainer.step(
-            &mut params,
-            &mut adam,
-            &batch,
-            spec.online_lr,
-            spec,
-            &mut rng,
-        )?;
-    }
     let mut ms = Vec::with_capacity(runs.max(1));
-    for _ in 0..runs.max(1) {
+    for i in 0..warmup + runs.max(1) {
         let t = Instant::now();
         trainer.step(
             &mut params,
@@ -70,7 +60,9 @@ pub fn vae_step(
             spec,
             &mut rng,
         )?;
-        ms.push(t.elapsed().as_secs_f64() * 1e3);
+        if i >= warmup {
+            ms.push(t.elapsed().as_secs_f64() * 1e3);
+        }
     }
     ms.sort_by(f64::total_cmp);
     Ok(BenchReport {

@@ -161,11 +161,10 @@ pub struct ExecState {
     in_flight: Option<InFlight>,
 }
 
-/// A finished job kept across a checkpoint (its adoption cycle is still ahead).
+/// A finished job kept across a checkpoint; it is adopted at the due cycle of the
+/// restored `in_flight` entry.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct ReadyResult {
-    id: u64,
-    due: u64,
     params: VaeParams,
     reference: Option<Vec<f32>>,
     steps: u64,
@@ -495,8 +494,9 @@ impl Executive {
             return Ok(());
         };
         if let Some(r) = self.restored_ready.take() {
-            if self.st.cycle >= r.due {
-                self.adopt_params(r.params, r.reference.as_deref(), r.steps);
+            if self.st.cycle >= job.due {
+                self.st.weights = r.params;
+                self.adopted(r.reference.as_deref(), r.steps);
                 self.st.in_flight = None;
             } else {
                 self.restored_ready = Some(r);
@@ -530,16 +530,12 @@ impl Executive {
         std::mem::swap(&mut self.st.weights, &mut *r.params);
         self.spare_weights = Some(r.params);
         self.spare_sets.push(r.set);
-        if let Some(reference) = &r.reference {
-            self.st.reference.copy_from_slice(reference);
-            self.st.scoring = true;
-        }
-        self.st.counters.train_steps += r.report.steps;
-        self.st.counters.weight_adoptions += 1;
+        self.adopted(r.reference.as_deref(), r.report.steps);
     }
 
-    fn adopt_params(&mut self, params: VaeParams, reference: Option<&[f32]>, steps: u64) {
-        self.st.weights = params;
+    /// Bookkeeping of an adoption: a new reference latent (after base training) turns
+    /// scoring on.
+    fn adopted(&mut self, reference: Option<&[f32]>, steps: u64) {
         if let Some(reference) = reference {
             self.st.reference.copy_from_slice(reference);
             self.st.scoring = true;
@@ -555,9 +551,7 @@ impl Executive {
             self.ready = Some(self.trainer.wait_result(job.id)?);
         }
         let ready = match (&self.ready, &self.restored_ready, self.st.in_flight) {
-            (Some(r), _, Some(job)) => Some(ReadyResult {
-                id: r.id,
-                due: job.due,
+            (Some(r), _, Some(_)) => Some(ReadyResult {
                 params: (*r.params).clone(),
                 reference: r.reference.clone(),
                 steps: r.report.steps,
