@@ -66,3 +66,46 @@ fn effort_follows_resistance_for_both_robots() {
         assert!((effort.iter().cloned().fold(0.0, f64::max) - 1.0).abs() < 1e-12);
     }
 }
+
+#[test]
+fn a_ten_minute_continual_log_gives_every_terrain_its_block() {
+    // 600 s: 300 s of asphalt, then 10 blocks of 30 s. The robot leaves each field's loop
+    // early enough to reach the crossing by the block's deadline, so transits do not eat
+    // the later blocks (they used to leave the last terrain ~3 s).
+    use cotrate_adapters::labelled_log::read_labelled_log;
+    use cotrate_adapters::sim::LidarConfig;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("continual.mcap");
+    let cfg = SimConfig {
+        robot: Robot::Husky,
+        scenario: Scenario::Continual,
+        seconds: 600.0,
+        seed: 5,
+        camera_hz: 0.1,
+        camera_size: (16, 16),
+        lidar: LidarConfig {
+            rings: 1,
+            columns: 8,
+            hz: 0.1,
+            ..LidarConfig::default()
+        },
+    };
+    simulate(&cfg, &path, &mut |_| {}).unwrap();
+    let log = read_labelled_log(&path, &load_profile("husky-sim").unwrap()).unwrap();
+    assert_eq!(log.visit_order.len(), 11, "{:?}", log.visit_order);
+    assert_eq!(log.runs.len(), 11, "one contiguous block per terrain");
+    let imu = 0; // first profile channel: /imu/data at 100 Hz
+    let span = |k: usize| {
+        let s = &log.runs[k].streams[imu];
+        s.last().unwrap().0 - s[0].0
+    };
+    assert!((span(0) - 300.0).abs() < 10.0, "reference {:.1} s", span(0));
+    for k in 1..11 {
+        let d = span(k);
+        assert!(
+            (18.0..45.0).contains(&d),
+            "{}: block of {d:.1} s, nominal 30 s",
+            log.runs[k].terrain
+        );
+    }
+}

@@ -1,8 +1,9 @@
 //! `score-eval --log`: the score-eval protocol on a simulated continual log, labels, visit
 //! order and effort taken from the log's ground truth (`/gt/terrain_id`, `/gt/effort_table`).
 //!
-//! The logs are short (240 s: the asphalt reference, then 5-6 terrains of 14-27 s each) with a tiny camera and LiDAR so that the simulation stays quick
-//! in debug builds; the VAE protocol runs shortened (2 base epochs, short sparse windows). The
+//! The logs are short (240 s: the 120 s asphalt reference, then the first 5-6 further
+//! terrains: a 26 m field takes ~20 s to cross, longer than the 12 s blocks of so short a
+//! log) with a tiny camera and LiDAR so that the simulation stays quick in debug builds; the VAE protocol runs shortened (2 base epochs, short sparse windows). The
 //! score quality on full 10-minute logs is measured with the release binary (see the issue
 //! note), not here.
 

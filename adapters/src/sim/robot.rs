@@ -168,7 +168,16 @@ impl Controller {
                 };
                 self.entered = true;
             }
-            if leg.looped && t >= leg.until_s && self.leg + 1 < self.legs.len() {
+            // Leave a loop early enough to reach the next transit's first waypoint by the
+            // block's deadline, so late blocks are not eaten by the transits before them.
+            let eta = match self.legs.get(self.leg + 1) {
+                Some(next) if !next.looped && !next.waypoints.is_empty() => {
+                    let a = next.waypoints[0];
+                    ((a[0] - x).powi(2) + (a[1] - y).powi(2)).sqrt() / self.v_nominal.max(0.1)
+                }
+                _ => 0.0,
+            };
+            if leg.looped && t + eta >= leg.until_s && self.leg + 1 < self.legs.len() {
                 self.leg += 1;
                 self.entered = false;
                 continue;

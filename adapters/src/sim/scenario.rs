@@ -23,7 +23,8 @@ use super::Scenario;
 #[derive(Debug, Clone, PartialEq)]
 pub struct Leg {
     pub waypoints: Vec<[f64; 2]>,
-    /// Cycle through the waypoints until `until_s`; otherwise end at the last waypoint.
+    /// Cycle through the waypoints until `until_s` (leaving early enough to reach the next
+    /// transit leg's first waypoint by then); otherwise end at the last waypoint.
     pub looped: bool,
     pub until_s: f64,
 }
