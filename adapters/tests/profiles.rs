@@ -107,6 +107,37 @@ fn invalid_values_are_rejected() {
 }
 
 #[test]
+fn score_metric_defaults_to_cosine_and_is_validated() {
+    use cotrate_core::profile::ScoreMetric;
+    assert_eq!(
+        load_profile("jackal").unwrap().score.metric,
+        ScoreMetric::Cosine
+    );
+    for name in ["spot-sim", "husky-sim"] {
+        let p = load_profile(name).unwrap();
+        assert_eq!(p.score.metric, ScoreMetric::Distance, "{name}");
+        assert_eq!(p.score.scale, 3.0, "{name}");
+    }
+    let sim = bundled_profile_text("spot-sim").unwrap();
+    let text = sim.replace("scale = 3.0", "scale = 0.0");
+    assert!(matches!(
+        parse_profile_str(&text, "bad"),
+        Err(AdapterError::ProfileInvalid {
+            source: CoreError::InvalidProfile {
+                field: "score.scale",
+                ..
+            },
+            ..
+        })
+    ));
+    let text = sim.replace("metric = \"distance\"", "metric = \"euclid\"");
+    assert!(matches!(
+        parse_profile_str(&text, "bad"),
+        Err(AdapterError::ProfileParse { .. })
+    ));
+}
+
+#[test]
 fn unknown_profile_lists_the_bundled_ones() {
     let err = load_profile("anymal").unwrap_err();
     assert_eq!(

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::normalize::RunningNorm;
 use crate::profile::{Profile, VaeSpec};
 use crate::replay::SensorReplay;
+use crate::score::ReferenceLatent;
 use crate::vae::{Adam, LossReport, TrainBatch, VaeEncoder, VaeParams, VaeShape, VaeTrainer};
 use crate::window_set::WindowSet;
 use crate::CoreError;
@@ -67,7 +68,7 @@ pub struct LearnerState {
     pub params: VaeParams,
     pub adam: Adam,
     pub norm: RunningNorm,
-    pub reference: Option<Vec<f32>>,
+    pub reference: Option<ReferenceLatent>,
     pub replay: SensorReplay,
     pub rng: ChaCha8Rng,
     pub steps: u64,
@@ -84,7 +85,7 @@ pub struct VaeLearner {
     order: Vec<u32>,
     norm_scratch: Vec<f32>,
     mu: Vec<f32>,
-    ref_sum: Vec<f64>,
+    ref_acc: ReferenceLatent,
 }
 
 impl VaeLearner {
@@ -121,7 +122,7 @@ impl VaeLearner {
             order: Vec::with_capacity(max_job_windows),
             norm_scratch: vec![0.0; window_len],
             mu: vec![0.0; shape.latent],
-            ref_sum: vec![0.0; shape.latent],
+            ref_acc: ReferenceLatent::new(shape.latent),
             shape,
             spec,
             state,
@@ -145,8 +146,9 @@ impl VaeLearner {
         &self.state.params
     }
 
-    pub fn reference(&self) -> Option<&[f32]> {
-        self.state.reference.as_deref()
+    /// `P_A` and its spread, once a reference was set.
+    pub fn reference(&self) -> Option<&ReferenceLatent> {
+        self.state.reference.as_ref()
     }
 
     /// Set the (frozen) channel normalisation used for every window from now on.
@@ -281,27 +283,19 @@ impl VaeLearner {
         self.mean_reference(windows.iter().copied())
     }
 
-    /// `P_A` = mean latent of `windows` under the current weights (kept if there are none).
+    /// `P_A` = mean latent of `windows` under the current weights, with their spread (kept
+    /// if there are none).
     fn mean_reference<'w>(
         &mut self,
         windows: impl Iterator<Item = &'w [f32]>,
     ) -> Result<(), CoreError> {
-        self.ref_sum.fill(0.0);
-        let mut n = 0usize;
+        self.ref_acc.clear();
         for w in windows {
             self.encode_mu(w)?;
-            for (acc, &m) in self.ref_sum.iter_mut().zip(&self.mu) {
-                *acc += m as f64;
-            }
-            n += 1;
+            self.ref_acc.push(&self.mu);
         }
-        if n > 0 {
-            let mean = self
-                .ref_sum
-                .iter()
-                .map(|&x| (x / n as f64) as f32)
-                .collect();
-            self.state.reference = Some(mean);
+        if self.ref_acc.count() > 0 {
+            self.state.reference = Some(self.ref_acc.clone());
         }
         Ok(())
     }

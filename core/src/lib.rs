@@ -14,7 +14,7 @@
 //! | [`normalize`] | channel normalisation | [`normalize::RunningNorm`] |
 //! | [`vae`] | score VAE, losses KL/REC/VIC/INC | [`vae::VaeEncoder`], [`vae::VaeTrainer`], [`vae::VaeParams`] |
 //! | [`replay`] | full sensor replay, 20:80 old:new | [`replay::SensorReplay`] |
-//! | [`score`] | `T_S = cos(P_A, P_t)`, trailing minimum | [`score::ReferenceLatent`], [`score::TrailingMin`], [`score::CostCalibration`] |
+//! | [`score`] | `T_S = cos(P_A, P_t)` (or a kernel on `|P_t - P_A|`), trailing minimum | [`score::ReferenceLatent`], [`score::TrailingMin`], [`score::CostCalibration`] |
 //! | [`baselines`] | vibration, traction (WVN), raw torque | [`baselines::VibrationSource`], [`baselines::TractionSource`], [`baselines::TorqueSource`] behind [`source::ScoreSource`] |
 //! | [`window_set`] | the new data of one training job | [`window_set::WindowSet`] |
 //! | [`learner`] | base training, online learning with replay and `L_INC` | [`learner::VaeLearner`] |

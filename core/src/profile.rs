@@ -115,6 +115,42 @@ pub struct ScheduleSpec {
     pub adopt_delay_cycles: u64,
 }
 
+/// How a latent `P_t` is compared with the reference `P_A` (see `score`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScoreMetric {
+    /// The paper's Eq. 2: `(cos(P_A, P_t) + 1) / 2`.
+    #[default]
+    Cosine,
+    /// Gaussian kernel on the latent distance, `exp(-|P_t - P_A|^2 / (2 (scale * spread)^2))`,
+    /// `spread` = RMS distance of the reference windows to `P_A`.
+    Distance,
+}
+
+/// The score stage's settings (`[score]`, optional: default cosine).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScoreSpec {
+    #[serde(default)]
+    pub metric: ScoreMetric,
+    /// Distance metric: kernel bandwidth in reference spreads.
+    #[serde(default = "default_score_scale")]
+    pub scale: f64,
+}
+
+fn default_score_scale() -> f64 {
+    3.0
+}
+
+impl Default for ScoreSpec {
+    fn default() -> Self {
+        ScoreSpec {
+            metric: ScoreMetric::Cosine,
+            scale: default_score_scale(),
+        }
+    }
+}
+
 /// A robot profile.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -133,6 +169,9 @@ pub struct Profile {
     /// in its logs (e.g. a recording driven at different speeds per terrain).
     #[serde(default)]
     pub vae_channels: Option<Vec<String>>,
+    /// Latent score metric (default: the paper's cosine).
+    #[serde(default)]
+    pub score: ScoreSpec,
 }
 
 impl Profile {
@@ -234,6 +273,9 @@ impl Profile {
         }
         if !(self.trailing_min_s.is_finite() && self.trailing_min_s >= 0.0) {
             return Err(bad("trailing_min_s", "must be finite and >= 0"));
+        }
+        if !(self.score.scale.is_finite() && self.score.scale > 0.0) {
+            return Err(bad("score.scale", "must be finite and > 0"));
         }
         let s = &self.schedule;
         if !(s.reference_end_s > s.reference_start_s) {

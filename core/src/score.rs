@@ -3,8 +3,15 @@
 //! cosine mapped to `[0, 1]`, then the minimum over a trailing window of 2.5 s (Spot) / 10 s
 //! (Husky)).
 //!
-//! * [`ReferenceLatent`]: the mean latent `P_A` over the reference terrain's windows.
-//! * [`cosine_score`]: `(cos(P_A, P_t) + 1) / 2`.
+//! * [`ReferenceLatent`]: the mean latent `P_A` over the reference terrain's windows and
+//!   their spread; scores a latent with the profile's metric.
+//! * [`cosine_score`]: `(cos(P_A, P_t) + 1) / 2` (the paper's Eq. 2, profile default).
+//! * [`distance_score`]: `exp(-|P_t - P_A|^2 / (2 b^2))`, `b` = `score.scale` reference
+//!   spreads (profiles opt in with `[score] metric = "distance"`). Why: the KL term centres
+//!   the latent of the base data on the origin, and when the reference terrain is most of
+//!   that data (the 5-minute reference drive) `P_A` lies near the origin, so the cosine
+//!   only tells which side of it a window falls on: every other terrain scores ~0
+//!   (BENCHMARKS.md, "Score metric").
 //! * [`TrailingMin`]: minimum over the last `window_s` seconds, time passed in, fixed
 //!   capacity, O(1) amortised, allocation-free.
 //! * [`CostCalibration`]: maps a baseline source's cost (vibration power, traction error,
@@ -17,6 +24,7 @@
 //! reference.push(&[1.0, 0.0]);
 //! reference.push(&[1.0, 0.2]);
 //! assert_eq!(reference.mean().unwrap(), &[1.0, 0.1]);
+//! assert!((reference.spread() - 0.1).abs() < 1e-6); // both windows 0.1 from P_A
 //! assert!((cosine_score(&[1.0, 0.0], &[-1.0, 0.0])).abs() < 1e-6);
 //! let mut tmin = TrailingMin::new(1.0, 8).unwrap();
 //! assert_eq!(tmin.push(0.0, 0.5), 0.5);
@@ -27,7 +35,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::fixed_deque::FixedDeque;
-use crate::profile::Profile;
+use crate::profile::{Profile, ScoreMetric, ScoreSpec};
 use crate::CoreError;
 
 /// `(cos(p_a, p_t) + 1) / 2` in [0, 1], accumulated in f64. A zero vector has no direction:
@@ -51,12 +59,31 @@ pub fn cosine_score(p_a: &[f32], p_t: &[f32]) -> f32 {
     ((cos + 1.0) / 2.0) as f32
 }
 
-/// Mean latent `P_A` of the reference terrain, accumulated window by window.
+/// `exp(-|p_t - p_a|^2 / (2 bandwidth^2))` in [0, 1]: 1 at the reference, 0.61 one
+/// bandwidth away, accumulated in f64. A bandwidth <= 0 is floored at 1e-6. NaN inputs give
+/// NaN.
+pub fn distance_score(p_a: &[f32], bandwidth: f32, p_t: &[f32]) -> f32 {
+    debug_assert_eq!(p_a.len(), p_t.len());
+    let d2: f64 = p_a
+        .iter()
+        .zip(p_t)
+        .map(|(&a, &t)| (f64::from(t) - f64::from(a)).powi(2))
+        .sum();
+    let bw = f64::from(bandwidth).max(1e-6);
+    (-d2 / (2.0 * bw * bw)).exp() as f32
+}
+
+/// The reference terrain in latent space: `P_A`, the mean latent over its windows, and
+/// their spread (RMS distance to `P_A`), accumulated window by window. It scores a latent
+/// with the profile's [`ScoreSpec`]: the paper's cosine, or the distance kernel whose
+/// bandwidth is `scale` spreads.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ReferenceLatent {
     sum: Vec<f64>,
+    sum_sq: f64,
     count: u64,
     mean: Vec<f32>,
+    spread: f32,
 }
 
 impl ReferenceLatent {
@@ -64,15 +91,18 @@ impl ReferenceLatent {
     pub fn new(latent: usize) -> Self {
         Self {
             sum: vec![0.0; latent],
+            sum_sq: 0.0,
             count: 0,
             mean: vec![0.0; latent],
+            spread: 0.0,
         }
     }
 
-    /// A reference with a given mean (e.g. restored or commanded at runtime), count 1.
-    pub fn from_mean(mean: &[f32]) -> Self {
+    /// A reference with a given mean and spread (e.g. commanded at runtime), count 1.
+    pub fn from_mean(mean: &[f32], spread: f32) -> Self {
         let mut r = Self::new(mean.len());
         r.push(mean);
+        r.spread = spread.max(0.0);
         r
     }
 
@@ -98,18 +128,36 @@ impl ReferenceLatent {
         }
         self.count += 1;
         let n = self.count as f64;
+        let mut mean_sq = 0.0f64;
         for ((s, m), &x) in self.sum.iter_mut().zip(&mut self.mean).zip(latent) {
-            *s += f64::from(x);
-            *m = (*s / n) as f32;
+            let x = f64::from(x);
+            *s += x;
+            self.sum_sq += x * x;
+            let mean = *s / n;
+            mean_sq += mean * mean;
+            *m = mean as f32;
         }
+        // E|z - m|^2 = E|z|^2 - |m|^2.
+        self.spread = (self.sum_sq / n - mean_sq).max(0.0).sqrt() as f32;
         true
+    }
+
+    /// Copy `other` into `self` without allocating (same latent size, panics otherwise).
+    pub fn copy_from(&mut self, other: &ReferenceLatent) {
+        self.sum.copy_from_slice(&other.sum);
+        self.mean.copy_from_slice(&other.mean);
+        self.sum_sq = other.sum_sq;
+        self.count = other.count;
+        self.spread = other.spread;
     }
 
     /// Forget all windows (a new reference terrain).
     pub fn clear(&mut self) {
         self.sum.iter_mut().for_each(|s| *s = 0.0);
         self.mean.iter_mut().for_each(|m| *m = 0.0);
+        self.sum_sq = 0.0;
         self.count = 0;
+        self.spread = 0.0;
     }
 
     /// `P_A`, once at least one window was added.
@@ -117,9 +165,18 @@ impl ReferenceLatent {
         (self.count > 0).then_some(self.mean.as_slice())
     }
 
+    /// RMS distance of the reference windows' latents to `P_A` (0 before any window).
+    pub fn spread(&self) -> f32 {
+        self.spread
+    }
+
     /// `T_S` of latent `p_t` (before the trailing minimum), once the reference is set.
-    pub fn score(&self, p_t: &[f32]) -> Option<f32> {
-        self.mean().map(|p_a| cosine_score(p_a, p_t))
+    pub fn score(&self, spec: &ScoreSpec, p_t: &[f32]) -> Option<f32> {
+        let p_a = self.mean()?;
+        Some(match spec.metric {
+            ScoreMetric::Cosine => cosine_score(p_a, p_t),
+            ScoreMetric::Distance => distance_score(p_a, spec.scale as f32 * self.spread, p_t),
+        })
     }
 }
 

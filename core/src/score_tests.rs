@@ -3,7 +3,8 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{cosine_score, CostCalibration, ReferenceLatent, TrailingMin};
+use super::{cosine_score, distance_score, CostCalibration, ReferenceLatent, TrailingMin};
+use crate::profile::{ScoreMetric, ScoreSpec};
 
 #[test]
 fn cosine_score_maps_to_unit_interval() {
@@ -18,9 +19,22 @@ fn cosine_score_maps_to_unit_interval() {
 }
 
 #[test]
+fn distance_score_is_a_gaussian_kernel() {
+    assert_eq!(distance_score(&[1.0, 2.0], 1.0, &[1.0, 2.0]), 1.0);
+    let s = distance_score(&[0.0, 0.0], 2.0, &[3.0, 4.0]); // d = 5, b = 2
+    assert!((s - (-25.0f32 / 8.0).exp()).abs() < 1e-7, "{s}");
+    // Monotone in the distance, and a zero bandwidth is floored, not a division by zero.
+    assert!(distance_score(&[0.0], 1.0, &[0.5]) > distance_score(&[0.0], 1.0, &[1.0]));
+    assert_eq!(distance_score(&[0.0], 0.0, &[0.0]), 1.0);
+    assert_eq!(distance_score(&[0.0], 0.0, &[1.0]), 0.0);
+    assert!(distance_score(&[f32::NAN], 1.0, &[0.0]).is_nan());
+}
+
+#[test]
 fn reference_latent_is_the_mean_of_pushed_latents() {
     let mut r = ReferenceLatent::new(3);
-    assert!(r.mean().is_none() && r.score(&[1.0, 0.0, 0.0]).is_none());
+    let cosine = ScoreSpec::default();
+    assert!(r.mean().is_none() && r.score(&cosine, &[1.0, 0.0, 0.0]).is_none());
     let latents = [[1.0, 2.0, 3.0], [3.0, 2.0, 1.0], [2.0, 5.0, -1.0]];
     for l in &latents {
         assert!(r.push(l));
@@ -28,13 +42,27 @@ fn reference_latent_is_the_mean_of_pushed_latents() {
     assert!(!r.push(&[f32::NAN, 0.0, 0.0]));
     assert_eq!(r.count(), 3);
     assert_eq!(r.mean().unwrap(), &[2.0, 3.0, 1.0]);
-    assert!((r.score(&[4.0, 6.0, 2.0]).unwrap() - 1.0).abs() < 1e-7);
-    assert_eq!(
-        ReferenceLatent::from_mean(&[2.0, 3.0, 1.0]).mean(),
-        r.mean()
-    );
+    assert!((r.score(&cosine, &[4.0, 6.0, 2.0]).unwrap() - 1.0).abs() < 1e-7);
+    // Spread: RMS distance to the mean, sqrt((6 + 2 + 8) / 3).
+    let spread = (16.0f32 / 3.0).sqrt();
+    assert!((r.spread() - spread).abs() < 1e-5, "{}", r.spread());
+    let distance = ScoreSpec {
+        metric: ScoreMetric::Distance,
+        scale: 2.0,
+    };
+    assert_eq!(r.score(&distance, &[2.0, 3.0, 1.0]), Some(1.0));
+    // One bandwidth (2 spreads) away: exp(-1/2).
+    let b = 2.0 * spread;
+    let s = r.score(&distance, &[2.0 + b, 3.0, 1.0]).unwrap();
+    assert!((s - (-0.5f32).exp()).abs() < 1e-6, "{s}");
+    let fixed = ReferenceLatent::from_mean(&[2.0, 3.0, 1.0], 0.5);
+    assert_eq!(fixed.mean(), r.mean());
+    assert_eq!(fixed.spread(), 0.5);
+    let mut copy = ReferenceLatent::new(3);
+    copy.copy_from(&r);
+    assert_eq!(copy, r);
     r.clear();
-    assert!(r.mean().is_none());
+    assert!(r.mean().is_none() && r.spread() == 0.0);
 }
 
 #[test]

@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use cotrate_core::baselines::{TorqueSource, TractionSource, VibrationSource};
 use cotrate_core::normalize::RunningNorm;
+use cotrate_core::profile::{ScoreMetric, ScoreSpec};
 use cotrate_core::score::{CostCalibration, ReferenceLatent, TrailingMin};
 use cotrate_core::source::ScoreSource;
 use cotrate_core::sync::ChannelSync;
@@ -94,6 +95,14 @@ fn signal_path_allocates_nothing_after_new() {
         Box::new(TorqueSource::new(&profile).unwrap()),
     ];
     let mut reference = ReferenceLatent::new(profile.vae.latent);
+    // Both score metrics (allocated here, outside the measured loop).
+    let metrics = [
+        ScoreSpec::default(),
+        ScoreSpec {
+            metric: ScoreMetric::Distance,
+            scale: 3.0,
+        },
+    ];
     let calibration = CostCalibration::from_parts(1.0, 0.5);
     let mut row = vec![0.0f32; s];
     let mut normalised = vec![0.0f32; s];
@@ -125,7 +134,9 @@ fn signal_path_allocates_nothing_after_new() {
                     norm.apply_in_place(&mut window[..s]);
                     latent.copy_from_slice(&window[..profile.vae.latent.min(window.len())]);
                     reference.push(&latent);
-                    checksum += f64::from(reference.score(&latent).unwrap_or(0.0));
+                    for spec in &metrics {
+                        checksum += f64::from(reference.score(spec, &latent).unwrap_or(0.0));
+                    }
                     checksum += f64::from(ring.window_valid() as u8);
                 }
             }

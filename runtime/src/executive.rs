@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use cotrate_core::learner::{normalize_window, LearnerState, Phase};
 use cotrate_core::normalize::RunningNorm;
 use cotrate_core::profile::Profile;
-use cotrate_core::score::{cosine_score, TrailingMin};
+use cotrate_core::score::{ReferenceLatent, TrailingMin};
 use cotrate_core::sync::ChannelSync;
 use cotrate_core::vae::{VaeEncoder, VaeParams, VaeShape};
 use cotrate_core::window::WindowRing;
@@ -145,7 +145,7 @@ pub struct ExecState {
     tmin: TrailingMin,
     collecting: WindowSet,
     weights: VaeParams,
-    reference: Vec<f32>,
+    reference: ReferenceLatent,
     scoring: bool,
     counters: Counters,
     digest: Digest,
@@ -166,7 +166,7 @@ pub struct ExecState {
 #[derive(Clone, Serialize, Deserialize)]
 pub struct ReadyResult {
     params: VaeParams,
-    reference: Option<Vec<f32>>,
+    reference: Option<ReferenceLatent>,
     steps: u64,
 }
 
@@ -233,7 +233,7 @@ impl Executive {
             tmin: TrailingMin::new(profile.trailing_min_s, trailing_cap)?,
             collecting: WindowSet::new(wl, job_cap),
             weights: VaeParams::init(shape, cfg.seed),
-            reference: vec![0.0; shape.latent],
+            reference: ReferenceLatent::new(shape.latent),
             scoring: false,
             counters: Counters::default(),
             digest: Digest::default(),
@@ -422,7 +422,11 @@ impl Executive {
                 st.counters.windows_invalid += 1;
                 return;
             }
-            let raw = cosine_score(&st.reference, &self.mu);
+            // Scoring is on only once a reference was adopted; NaN otherwise.
+            let raw = st
+                .reference
+                .score(&self.profile.score, &self.mu)
+                .unwrap_or(f32::NAN);
             let score = st.tmin.push(t, raw);
             st.counters.windows_scored += 1;
             st.digest.f64(t);
@@ -496,7 +500,7 @@ impl Executive {
         if let Some(r) = self.restored_ready.take() {
             if self.st.cycle >= job.due {
                 self.st.weights = r.params;
-                self.adopted(r.reference.as_deref(), r.steps);
+                self.adopted(r.reference.as_ref(), r.steps);
                 self.st.in_flight = None;
             } else {
                 self.restored_ready = Some(r);
@@ -530,14 +534,14 @@ impl Executive {
         std::mem::swap(&mut self.st.weights, &mut *r.params);
         self.spare_weights = Some(r.params);
         self.spare_sets.push(r.set);
-        self.adopted(r.reference.as_deref(), r.report.steps);
+        self.adopted(r.reference.as_ref(), r.report.steps);
     }
 
     /// Bookkeeping of an adoption: a new reference latent (after base training) turns
     /// scoring on.
-    fn adopted(&mut self, reference: Option<&[f32]>, steps: u64) {
+    fn adopted(&mut self, reference: Option<&ReferenceLatent>, steps: u64) {
         if let Some(reference) = reference {
-            self.st.reference.copy_from_slice(reference);
+            self.st.reference.copy_from(reference);
             self.st.scoring = true;
         }
         self.st.counters.train_steps += steps;

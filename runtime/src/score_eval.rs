@@ -15,7 +15,7 @@ use cotrate_core::learner::{Phase, VaeLearner};
 use cotrate_core::metrics;
 use cotrate_core::normalize::RunningNorm;
 use cotrate_core::profile::Profile;
-use cotrate_core::score::{cosine_score, CostCalibration, TrailingMin};
+use cotrate_core::score::{CostCalibration, TrailingMin};
 use cotrate_core::source::ScoreSource;
 use cotrate_core::sync::sync_streams;
 use cotrate_core::window::WindowRing;
@@ -330,10 +330,9 @@ fn score_all(
     in_order: &[usize],
 ) -> Result<RunScores, RuntimeError> {
     let latent = learner.shape().latent;
-    let reference = learner
-        .reference()
-        .map(|r| r.to_vec())
-        .unwrap_or_else(|| vec![1.0; latent]);
+    let reference = learner.reference().cloned().ok_or(RuntimeError::Eval {
+        reason: "no reference latent: the reference terrain has no windows".into(),
+    })?;
     let mut mu = vec![0.0; latent];
     let mut out = Vec::with_capacity(in_order.len());
     for &i in in_order {
@@ -342,7 +341,8 @@ fn score_all(
         let mut scores = Vec::with_capacity(r.windows.len());
         for k in 0..r.windows.len() {
             learner.encode(r.windows.window(k), &mut mu)?;
-            scores.push(tmin.push(r.windows.meta(k).t_end, cosine_score(&reference, &mu)));
+            let raw = reference.score(&profile.score, &mu).unwrap_or(f32::NAN);
+            scores.push(tmin.push(r.windows.meta(k).t_end, raw));
         }
         out.push(scores);
     }

@@ -15,6 +15,7 @@ use crossbeam_channel::{bounded, Receiver, Sender};
 use cotrate_core::learner::{JobReport, LearnerState, Phase, VaeLearner};
 use cotrate_core::normalize::RunningNorm;
 use cotrate_core::profile::Profile;
+use cotrate_core::score::ReferenceLatent;
 use cotrate_core::vae::VaeParams;
 use cotrate_core::window_set::WindowSet;
 
@@ -37,7 +38,7 @@ pub struct TrainResult {
     pub id: u64,
     pub cycle: u64,
     pub params: Box<VaeParams>,
-    pub reference: Option<Vec<f32>>,
+    pub reference: Option<ReferenceLatent>,
     pub set: Box<WindowSet>,
     pub norm: Option<Box<RunningNorm>>,
     pub report: JobReport,
@@ -197,7 +198,7 @@ fn trainer_loop(
                     id: job.id,
                     cycle: job.cycle,
                     params: job.out,
-                    reference: learner.reference().map(|r| r.to_vec()),
+                    reference: learner.reference().cloned(),
                     set: job.set,
                     norm: job.norm,
                     report,

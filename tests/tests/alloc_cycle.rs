@@ -52,9 +52,18 @@ fn armed<R>(f: impl FnOnce() -> R) -> R {
 
 #[test]
 fn executive_cycle_allocates_nothing_after_warmup() {
-    let profile = load_profile("jackal").unwrap();
-    let mut log = McapLog::open(&jackal_log(), &profile).unwrap();
-    let mut exec = Executive::new(&profile, ExecutiveConfig::default()).unwrap();
+    // Both score metrics: the paper's cosine (jackal's default) and the latent distance.
+    let cosine = load_profile("jackal").unwrap();
+    let mut distance = cosine.clone();
+    distance.score.metric = cotrate_core::profile::ScoreMetric::Distance;
+    for profile in [cosine, distance] {
+        cycles_allocate_nothing(&profile);
+    }
+}
+
+fn cycles_allocate_nothing(profile: &cotrate_core::profile::Profile) {
+    let mut log = McapLog::open(&jackal_log(), profile).unwrap();
+    let mut exec = Executive::new(profile, ExecutiveConfig::default()).unwrap();
     let mut values = Vec::with_capacity(64);
     let mut scores = Vec::with_capacity(100_000);
     let mut t_start = None;

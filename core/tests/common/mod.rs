@@ -69,6 +69,7 @@ pub fn husky_borealtc() -> Profile {
         schedule: schedule(),
         channels,
         vae_channels: None,
+        score: Default::default(),
     };
     p.validate().expect("husky-borealtc profile");
     p
@@ -100,6 +101,7 @@ pub fn wvn_twist() -> Profile {
         schedule: schedule(),
         channels: names.iter().map(|n| channel(n, "twist", 400.0)).collect(),
         vae_channels: None,
+        score: Default::default(),
     };
     p.validate().expect("wvn-twist profile");
     p
