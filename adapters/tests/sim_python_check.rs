@@ -1,0 +1,82 @@
+//! A simulated log decoded independently of our reader (issue 3, "must show" 3): the PyPI
+//! `mcap` + `mcap-ros2-support` packages parse the ros2msg schemas stored in the file and
+//! decode every CDR payload (`adapters/tests/python/check_sim_mcap.py`). Needs python3 with
+//! `requirements-test.txt` installed (`.ci/run` installs it); set `COTRATE_SKIP_PYTHON=1` to
+//! skip on a machine without them.
+
+use std::path::Path;
+use std::process::Command;
+
+use cotrate_adapters::sim::{simulate, LidarConfig, Robot, Scenario, SimConfig};
+
+fn python_ready() -> bool {
+    if std::env::var_os("COTRATE_SKIP_PYTHON").is_some() {
+        eprintln!("COTRATE_SKIP_PYTHON set: skipping the independent decoder check");
+        return false;
+    }
+    let ok = Command::new("python3")
+        .args(["-c", "import mcap, mcap_ros2.decoder"])
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(
+        ok,
+        "python3 with `mcap` and `mcap-ros2-support` is needed: \
+         python3 -m pip install -r requirements-test.txt (or set COTRATE_SKIP_PYTHON=1)"
+    );
+    true
+}
+
+fn check(robot: Robot, scenario: Scenario) {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("sim.mcap");
+    let cfg = SimConfig {
+        robot,
+        scenario,
+        seconds: 6.0,
+        seed: 11,
+        camera_hz: 1.0,
+        camera_size: (32, 24),
+        lidar: LidarConfig {
+            rings: 4,
+            columns: 32,
+            ..LidarConfig::default()
+        },
+    };
+    let summary = simulate(&cfg, &log, &mut |_| {}).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_sim_mcap.py");
+    let json = dir.path().join("check.json");
+    let out = Command::new("python3")
+        .arg(&script)
+        .arg(&log)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert!(
+        out.status.success(),
+        "python check failed: {}\n{}",
+        v["errors"],
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Every message we wrote was decoded by the independent decoder, topic by topic.
+    assert_eq!(v["decoded_messages"].as_u64(), Some(summary.messages));
+    for (topic, n) in &summary.topics {
+        assert_eq!(
+            v["topics"][topic]["messages"].as_u64(),
+            Some(*n),
+            "{topic}: messages decoded by mcap_ros2"
+        );
+    }
+    assert_eq!(v["effort"].as_object().map(|e| e.len()), Some(11));
+    assert!(v["label_pixels"].as_object().is_some_and(|l| !l.is_empty()));
+}
+
+#[test]
+fn python_mcap_ros2_decodes_every_message_of_a_sim_log() {
+    if !python_ready() {
+        return;
+    }
+    check(Robot::Spot, Scenario::Continual);
+    check(Robot::Husky, Scenario::E3);
+}
