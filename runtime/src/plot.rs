@@ -97,7 +97,7 @@ pub fn score_distributions(
     Ok(())
 }
 
-/// Score over time of one replay.
+/// Score over time of one replay, time axis from the first score.
 pub fn score_timeline(path: &Path, title: &str, scores: &[[f64; 2]]) -> Result<(), RuntimeError> {
     let root = BitMapBackend::new(path, (1000, 400)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
@@ -111,17 +111,18 @@ pub fn score_timeline(path: &Path, title: &str, scores: &[[f64; 2]]) -> Result<(
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(t0..t1, 0.0f64..1.0)
+        .build_cartesian_2d(0.0..t1 - t0, 0.0f64..1.0)
         .map_err(|e| plot_err(path, e))?;
+    let x_desc = format!("seconds after the first score (log time {t0:.2} s)");
     chart
         .configure_mesh()
-        .x_desc("log time [s]")
+        .x_desc(x_desc)
         .y_desc("score")
         .draw()
         .map_err(|e| plot_err(path, e))?;
     chart
         .draw_series(LineSeries::new(
-            scores.iter().map(|p| (p[0], p[1])),
+            scores.iter().map(|p| (p[0] - t0, p[1])),
             PALETTE[0].stroke_width(2),
         ))
         .map_err(|e| plot_err(path, e))?;
