@@ -65,6 +65,9 @@ pub fn min_visit_s(profile: &Profile) -> f64 {
         .max(profile.sources.vibration_window_s)
 }
 
+/// Longest time a terrain label stays valid after it was published (labels come at 10 Hz).
+const LABEL_GAP_NS: u64 = 500_000_000;
+
 /// Longest record the ground-truth pass accepts (bounds memory on a damaged length field).
 const RECORD_LIMIT: usize = 1 << 30;
 
@@ -79,8 +82,8 @@ pub struct LabelledLog {
     pub effort: BTreeMap<String, f64>,
     /// The effort table's robot name (`spot`, `husky`).
     pub robot: String,
-    /// Profile channel samples with no terrain label (before the first label, or on an
-    /// obstacle / unknown id).
+    /// Profile channel samples with no terrain label (before the first label, more than
+    /// 0.5 s after the last one, e.g. past a cut, or on an obstacle / unknown id).
     pub unlabelled: usize,
 }
 
@@ -117,7 +120,33 @@ struct GroundTruth {
 
 /// Read `path` for `profile`'s channels and cut it into labelled terrain blocks.
 pub fn read_labelled_log(path: &Path, profile: &Profile) -> Result<LabelledLog, AdapterError> {
-    let gt = read_ground_truth(path)?;
+    let file = File::open(path).map_err(|source| AdapterError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let gt = read_ground_truth(file, path)?;
+    let log = McapLog::open(path, profile)?;
+    labelled(gt, log, path, profile)
+}
+
+/// [`read_labelled_log`] of an in-memory log (tests, fuzzing); errors name it `<memory>`.
+pub fn labelled_log_from_bytes(
+    bytes: &[u8],
+    profile: &Profile,
+) -> Result<LabelledLog, AdapterError> {
+    let path = Path::new("<memory>");
+    let gt = read_ground_truth(std::io::Cursor::new(bytes), path)?;
+    let log = McapLog::from_bytes(bytes, profile)?;
+    labelled(gt, log, path, profile)
+}
+
+/// Cut the decoded log into the ground truth's terrain blocks.
+fn labelled(
+    gt: GroundTruth,
+    mut log: McapLog,
+    path: &Path,
+    profile: &Profile,
+) -> Result<LabelledLog, AdapterError> {
     let bad = |topic: &str, reason: String| AdapterError::BadGroundTruth {
         path: path.to_path_buf(),
         topic: topic.to_string(),
@@ -186,10 +215,16 @@ pub fn read_labelled_log(path: &Path, profile: &Profile) -> Result<LabelledLog, 
         }));
     }
 
-    let mut log = McapLog::open(path, profile)?;
     let mut unlabelled = 0usize;
     let mut out = Vec::with_capacity(s);
     while let Some((_, stamp_ns)) = log.next_stamped(&mut out) {
+        // Only samples with a label at most LABEL_GAP_NS before them are labelled: past the
+        // end of a cut log, or in a damaged stretch, the terrain under the robot is unknown.
+        let l = gt.labels.partition_point(|&(ns, _)| ns <= stamp_ns);
+        if l == 0 || stamp_ns - gt.labels[l - 1].0 > LABEL_GAP_NS {
+            unlabelled += out.len();
+            continue;
+        }
         // Latest block starting at or before the sample.
         let b = blocks.partition_point(|&(start, _)| start <= stamp_ns);
         let run = if b == 0 { None } else { runs[b - 1].as_mut() };
@@ -233,7 +268,7 @@ pub fn read_labelled_log(path: &Path, profile: &Profile) -> Result<LabelledLog, 
 }
 
 /// Stream the file once for `/gt/terrain_id` and the first `/gt/effort_table`.
-fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
+fn read_ground_truth(mut src: impl Read, path: &Path) -> Result<GroundTruth, AdapterError> {
     let io = |source| AdapterError::Io {
         path: path.to_path_buf(),
         source,
@@ -247,7 +282,6 @@ fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
         topic: topic.to_string(),
         reason,
     };
-    let mut file = File::open(path).map_err(io)?;
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default().with_record_length_limit(RECORD_LIMIT),
     );
@@ -257,9 +291,16 @@ fn read_ground_truth(path: &Path) -> Result<GroundTruth, AdapterError> {
     let mut labels: Vec<(u64, u8)> = Vec::new();
     let mut table: Option<EffortTableMsg> = None;
     while let Some(event) = reader.next_event() {
-        match event.map_err(mcap_err)? {
+        let event = match event {
+            Ok(e) => e,
+            // A cut or damaged file: keep the ground truth read so far (the sample reader
+            // keeps its own intact prefix and counts the damage); nothing read: an error.
+            Err(_) if table.is_some() || !labels.is_empty() => break,
+            Err(e) => return Err(mcap_err(e)),
+        };
+        match event {
             LinearReadEvent::ReadRequest(need) => {
-                let n = file.read(reader.insert(need)).map_err(io)?;
+                let n = src.read(reader.insert(need)).map_err(io)?;
                 reader.notify_read(n);
             }
             LinearReadEvent::Record { opcode, data } => match opcode {

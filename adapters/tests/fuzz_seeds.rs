@@ -61,6 +61,13 @@ fn write_fuzz_seeds() {
     )
     .unwrap();
 
+    // labelled_log: 1 s of simulated Husky, profile topics + ground truth only.
+    std::fs::write(
+        dir("labelled_log").join("husky_1s.mcap"),
+        common::small_labelled_log(cotrate_adapters::sim::Robot::Husky, 1.0),
+    )
+    .unwrap();
+
     // cdr_decode: the first real Imu and Odometry payloads, and written ones of the other types.
     let cdr = dir("cdr_decode");
     let mut seen = [false; 2];

@@ -16,3 +16,53 @@ pub fn jackal_bytes() -> Vec<u8> {
 pub fn borealtc() -> PathBuf {
     PathBuf::from(BOREALTC)
 }
+
+/// A small labelled simulated log: `seconds` of `robot` on the continual course with only the
+/// profile topics and the `/gt/terrain_id` + `/gt/effort_table` ground truth (camera, LiDAR,
+/// tf and the large world grids left out), re-written with 4 KiB zstd chunks.
+pub fn small_labelled_log(robot: cotrate_adapters::sim::Robot, seconds: f64) -> Vec<u8> {
+    use cotrate_adapters::sim::{simulate, LidarConfig, Scenario, SimConfig};
+    const LEFT_OUT: [&str; 9] = [
+        "/camera/image_raw",
+        "/camera/camera_info",
+        "/gt/terrain_label",
+        "/lidar/points",
+        "/tf",
+        "/tf_static",
+        "/gt/terrain_grid",
+        "/gt/heightfield",
+        "/gt/goals",
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sim.mcap");
+    let cfg = SimConfig {
+        robot,
+        scenario: Scenario::Continual,
+        seconds,
+        seed: 1,
+        camera_hz: 0.5,
+        camera_size: (16, 16),
+        lidar: LidarConfig {
+            rings: 1,
+            columns: 8,
+            hz: 0.5,
+            ..LidarConfig::default()
+        },
+    };
+    simulate(&cfg, &path, &mut |_| {}).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(4096))
+        .create(std::io::Cursor::new(Vec::new()))
+        .unwrap();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if !LEFT_OUT.contains(&m.channel.topic.as_str()) {
+            w.write(&m).unwrap();
+        }
+    }
+    w.finish().unwrap();
+    w.into_inner().into_inner()
+}
