@@ -133,7 +133,7 @@ impl RunningNorm {
     pub fn apply_in_place(&self, window: &mut [f32]) {
         let s = self.shift.len();
         assert!(
-            s > 0 && window.len() % s == 0,
+            s > 0 && window.len().is_multiple_of(s),
             "RunningNorm::apply_in_place: length"
         );
         for row in window.chunks_exact_mut(s) {

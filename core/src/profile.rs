@@ -278,7 +278,7 @@ impl Profile {
             return Err(bad("score.scale", "must be finite and > 0"));
         }
         let s = &self.schedule;
-        if !(s.reference_end_s > s.reference_start_s) {
+        if !(s.reference_end_s.is_finite() && s.reference_end_s > s.reference_start_s) {
             return Err(bad(
                 "schedule.reference_end_s",
                 "must be after reference_start_s",
@@ -329,7 +329,7 @@ impl Profile {
                 for c in [left, right, gyro_z] {
                     self.channel_index(c)?;
                 }
-                if !(*track_m > 0.0) {
+                if !(track_m.is_finite() && *track_m > 0.0) {
                     return Err(bad("sources.traction.track_m", "must be > 0"));
                 }
             }

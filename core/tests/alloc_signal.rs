@@ -129,7 +129,7 @@ fn signal_path_allocates_nothing_after_new() {
                         checksum += i as f64;
                     }
                 }
-                if ring.is_full() && ring.pushed() % profile.window.stride as u64 == 0 {
+                if ring.is_full() && ring.pushed().is_multiple_of(profile.window.stride as u64) {
                     ring.copy_window(&mut window);
                     norm.apply_in_place(&mut window[..s]);
                     latent.copy_from_slice(&window[..profile.vae.latent.min(window.len())]);

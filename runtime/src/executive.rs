@@ -194,6 +194,8 @@ pub struct Executive {
     /// Result received in live mode or early in deterministic mode, waiting for its cycle.
     ready: Option<TrainResult>,
     restored_ready: Option<ReadyResult>,
+    // Boxed: the trainer's jobs own `Box<WindowSet>`s, handed back and forth without copying.
+    #[allow(clippy::vec_box)]
     spare_sets: Vec<Box<WindowSet>>,
     spare_weights: Option<Box<VaeParams>>,
     input: Box<Deque<Sample, INPUT_CAPACITY>>,
@@ -355,7 +357,11 @@ impl Executive {
         // Proprio rate group (every cycle): the grid rows that became available, at most
         // MAX_ROWS_PER_CYCLE so a burst (a gap closing, a bogus far-future stamp) is spread
         // over the next cycles instead of overrunning this one.
-        if self.st.cycle % RATE_GROUPS[0].period_cycles(self.profile.window.base_rate_hz) == 0 {
+        if self
+            .st
+            .cycle
+            .is_multiple_of(RATE_GROUPS[0].period_cycles(self.profile.window.base_rate_hz))
+        {
             let mut n = 0;
             while n < MAX_ROWS_PER_CYCLE {
                 let Some(meta) = self.st.sync.pop_row(&mut self.row) else {
@@ -366,7 +372,11 @@ impl Executive {
             }
         }
         // Learning rate group: adoption at a cycle boundary, then the training schedule.
-        if self.st.cycle % RATE_GROUPS[1].period_cycles(self.profile.window.base_rate_hz) == 0 {
+        if self
+            .st
+            .cycle
+            .is_multiple_of(RATE_GROUPS[1].period_cycles(self.profile.window.base_rate_hz))
+        {
             self.adopt_due()?;
             self.schedule(now)?;
         }
@@ -453,11 +463,14 @@ impl Executive {
                 self.st.stage = Stage::Online;
                 self.st.next_online_t = rel + online_period_s;
             }
-            Stage::Online if rel >= self.st.next_online_t && self.st.collecting.len() >= 2 => {
-                if self.st.in_flight.is_none() && self.ready.is_none() {
-                    self.submit(Phase::Online)?;
-                    self.st.next_online_t = rel + online_period_s;
-                }
+            Stage::Online
+                if rel >= self.st.next_online_t
+                    && self.st.collecting.len() >= 2
+                    && self.st.in_flight.is_none()
+                    && self.ready.is_none() =>
+            {
+                self.submit(Phase::Online)?;
+                self.st.next_online_t = rel + online_period_s;
             }
             _ => {}
         }

@@ -70,7 +70,7 @@ pub fn run_log(
     let mut stopped_early = false;
     while let Some((_, t_ns)) = reader.next_stamped(&mut values) {
         seen += 1;
-        if seen % 1024 == 0 {
+        if seen.is_multiple_of(1024) {
             progress(seen as f64 / total);
         }
         if seen <= skip {

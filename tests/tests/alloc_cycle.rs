@@ -62,7 +62,7 @@ fn executive_cycle_allocates_nothing_after_warmup() {
 }
 
 fn cycles_allocate_nothing(profile: &cotrate_core::profile::Profile) {
-    let mut log = McapLog::open(&jackal_log(), profile).unwrap();
+    let mut log = McapLog::open(jackal_log(), profile).unwrap();
     let mut exec = Executive::new(profile, ExecutiveConfig::default()).unwrap();
     let mut values = Vec::with_capacity(64);
     let mut scores = Vec::with_capacity(100_000);

@@ -165,7 +165,11 @@ impl VibrationSource {
             return f32::NAN;
         }
         let norm = 1.0 / (self.fs * self.window_power);
-        let nyquist = if n % 2 == 0 { n / 2 } else { usize::MAX };
+        let nyquist = if n.is_multiple_of(2) {
+            n / 2
+        } else {
+            usize::MAX
+        };
         let mut power = 0.0f64;
         for (k, (p, x)) in self.psd.iter_mut().zip(&self.spectrum).enumerate() {
             let two_sided = if k == 0 || k == nyquist { 1.0 } else { 2.0 };
