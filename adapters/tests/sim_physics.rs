@@ -73,23 +73,9 @@ fn a_ten_minute_continual_log_gives_every_terrain_its_block() {
     // early enough to reach the crossing by the block's deadline, so transits do not eat
     // the later blocks (they used to leave the last terrain ~3 s).
     use cotrate_adapters::labelled_log::read_labelled_log;
-    use cotrate_adapters::sim::LidarConfig;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("continual.mcap");
-    let cfg = SimConfig {
-        robot: Robot::Husky,
-        scenario: Scenario::Continual,
-        seconds: 600.0,
-        seed: 5,
-        camera_hz: 0.1,
-        camera_size: (16, 16),
-        lidar: LidarConfig {
-            rings: 1,
-            columns: 8,
-            hz: 0.1,
-            ..LidarConfig::default()
-        },
-    };
+    let cfg = SimConfig::proprio_only(Robot::Husky, Scenario::Continual, 600.0, 5, 0.1);
     simulate(&cfg, &path, &mut |_| {}).unwrap();
     let log = read_labelled_log(&path, &load_profile("husky-sim").unwrap()).unwrap();
     assert_eq!(log.visit_order.len(), 11, "{:?}", log.visit_order);

@@ -12,27 +12,14 @@ use std::path::Path;
 use cotrate::score_eval::{evaluate, prepare_run, EvalConfig, PreparedRun, SourceKind};
 use cotrate_adapters::labelled_log::{read_labelled_log, LabelledLog, EFFORT_TABLE_TOPIC};
 use cotrate_adapters::profile::load_profile;
-use cotrate_adapters::sim::{simulate, LidarConfig, Robot, Scenario, SimConfig, SimSummary};
+use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig, SimSummary};
 use cotrate_adapters::AdapterError;
 use cotrate_core::profile::Profile;
 
 const SECONDS: f64 = 240.0;
 
 fn short_log(robot: Robot, out: &Path) -> SimSummary {
-    let cfg = SimConfig {
-        robot,
-        scenario: Scenario::Continual,
-        seconds: SECONDS,
-        seed: 3,
-        camera_hz: 0.2,
-        camera_size: (16, 16),
-        lidar: LidarConfig {
-            rings: 1,
-            columns: 8,
-            hz: 0.5,
-            ..LidarConfig::default()
-        },
-    };
+    let cfg = SimConfig::proprio_only(robot, Scenario::Continual, SECONDS, 3, 0.2);
     simulate(&cfg, out, &mut |_| {}).unwrap()
 }
 
@@ -157,20 +144,7 @@ fn a_log_of_the_other_robot_or_without_ground_truth_is_a_clear_error() {
     // A Spot log read with the Husky profile: its topics are missing, named in the error.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("spot.mcap");
-    let cfg = SimConfig {
-        robot: Robot::Spot,
-        scenario: Scenario::Continual,
-        seconds: 2.0,
-        seed: 0,
-        camera_hz: 0.5,
-        camera_size: (16, 16),
-        lidar: LidarConfig {
-            rings: 1,
-            columns: 8,
-            hz: 1.0,
-            ..LidarConfig::default()
-        },
-    };
+    let cfg = SimConfig::proprio_only(Robot::Spot, Scenario::Continual, 2.0, 0, 0.5);
     simulate(&cfg, &path, &mut |_| {}).unwrap();
     let e = read_labelled_log(&path, &load_profile("husky-sim").unwrap()).unwrap_err();
     assert!(matches!(e, AdapterError::MissingTopic { .. }), "{e}");

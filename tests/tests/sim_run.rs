@@ -9,27 +9,14 @@ use cotrate::replay::{run_log, RunOptions};
 use cotrate::trainer::TrainerOptions;
 use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
-use cotrate_adapters::sim::{simulate, LidarConfig, Robot, Scenario, SimConfig};
+use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig};
 use cotrate_core::profile::ScoreMetric;
 
 #[test]
 fn sim_log_through_the_executive_with_the_distance_metric() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("husky.mcap");
-    let cfg = SimConfig {
-        robot: Robot::Husky,
-        scenario: Scenario::Continual,
-        seconds: 180.0,
-        seed: 2,
-        camera_hz: 0.1,
-        camera_size: (16, 16),
-        lidar: LidarConfig {
-            rings: 1,
-            columns: 8,
-            hz: 0.1,
-            ..LidarConfig::default()
-        },
-    };
+    let cfg = SimConfig::proprio_only(Robot::Husky, Scenario::Continual, 180.0, 2, 0.1);
     simulate(&cfg, &path, &mut |_| {}).unwrap();
     // Shortened for a debug build: 1 s windows, base training on the first 60 s with the
     // first 50 s (asphalt) as reference, online jobs every 20 s, 3 base epochs.

@@ -179,6 +179,32 @@ impl Default for SimConfig {
 }
 
 impl SimConfig {
+    /// A log with the smallest camera (16 x 16 at `sensor_hz`) and LiDAR (1 x 8 at
+    /// `sensor_hz`): every proprioceptive topic and the ground truth at full rate, for tests
+    /// and quick experiments that do not look at images.
+    pub fn proprio_only(
+        robot: Robot,
+        scenario: Scenario,
+        seconds: f64,
+        seed: u64,
+        sensor_hz: f64,
+    ) -> Self {
+        Self {
+            robot,
+            scenario,
+            seconds,
+            seed,
+            camera_hz: sensor_hz,
+            camera_size: (16, 16),
+            lidar: LidarConfig {
+                rings: 1,
+                columns: 8,
+                hz: sensor_hz,
+                ..LidarConfig::default()
+            },
+        }
+    }
+
     /// Check every value once; the simulation itself then trusts the config.
     pub fn validate(&self) -> Result<(), SimError> {
         fn bad(field: &'static str, reason: &str) -> SimError {

@@ -21,7 +21,7 @@ pub fn borealtc() -> PathBuf {
 /// profile topics and the `/gt/terrain_id` + `/gt/effort_table` ground truth (camera, LiDAR,
 /// tf and the large world grids left out), re-written with 4 KiB zstd chunks.
 pub fn small_labelled_log(robot: cotrate_adapters::sim::Robot, seconds: f64) -> Vec<u8> {
-    use cotrate_adapters::sim::{simulate, LidarConfig, Scenario, SimConfig};
+    use cotrate_adapters::sim::{simulate, Scenario, SimConfig};
     const LEFT_OUT: [&str; 9] = [
         "/camera/image_raw",
         "/camera/camera_info",
@@ -35,20 +35,7 @@ pub fn small_labelled_log(robot: cotrate_adapters::sim::Robot, seconds: f64) -> 
     ];
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("sim.mcap");
-    let cfg = SimConfig {
-        robot,
-        scenario: Scenario::Continual,
-        seconds,
-        seed: 1,
-        camera_hz: 0.5,
-        camera_size: (16, 16),
-        lidar: LidarConfig {
-            rings: 1,
-            columns: 8,
-            hz: 0.5,
-            ..LidarConfig::default()
-        },
-    };
+    let cfg = SimConfig::proprio_only(robot, Scenario::Continual, seconds, 1, 0.5);
     simulate(&cfg, &path, &mut |_| {}).unwrap();
     let bytes = std::fs::read(&path).unwrap();
     let mut w = mcap::WriteOptions::new()
