@@ -295,7 +295,11 @@ impl VaeLearner {
             self.ref_acc.push(&self.mu);
         }
         if self.ref_acc.count() > 0 {
-            self.state.reference = Some(self.ref_acc.clone());
+            // In place after the first time (no allocation on later reference updates).
+            match &mut self.state.reference {
+                Some(r) => r.copy_from(&self.ref_acc),
+                None => self.state.reference = Some(self.ref_acc.clone()),
+            }
         }
         Ok(())
     }
