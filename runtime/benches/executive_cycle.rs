@@ -1,7 +1,8 @@
 //! Guards the cost of one executive cycle in steady state (after base training, scoring on):
 //! draining one base period of samples into the sync stage, the window ring, VAE encoding of
-//! the due window, cosine score, trailing minimum and output. Regressions here eat into the
-//! realtime budget of the proprio rate group (20 ms at the Jackal's 50 Hz).
+//! the due window, the latent score (the profile's metric), trailing minimum and output.
+//! Regressions here eat into the realtime budget of the proprio rate group (20 ms at the
+//! Jackal's 50 Hz).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
