@@ -30,8 +30,11 @@ fn bench(c: &mut Criterion) {
             profile.window.rows as f64 / profile.window.base_rate_hz + 4.0;
         profile.schedule.reference_end_s = profile.schedule.base_train_s;
         profile.vae.base_epochs = 1;
-        // No online jobs while measuring: the bench times the cycle, not the trainer.
-        profile.schedule.online_period_s = 3600.0;
+        // No online jobs while measuring: the bench times the cycle, not the trainer. (With
+        // 3600 s, criterion's many iterations passed an hour of log time, and the
+        // deterministic adoption then waited for a job of the whole hour: a 10x outlier
+        // mode.)
+        profile.schedule.online_period_s = 1.0e9;
         let s = profile.s();
         let dt = 1.0 / profile.window.base_rate_hz;
         let mut exec = Executive::new(&profile, ExecutiveConfig::default()).expect("executive");
