@@ -130,6 +130,34 @@ fn score_metric_defaults_to_cosine_and_is_validated() {
             ..
         })
     ));
+    // Sensor geometry is validated too.
+    let text = sim.replace(
+        "rotation = [0.0, 0.0, 0.0, 1.0]",
+        "rotation = [0.0, 0.0, 0.0, 2.0]",
+    );
+    assert_ne!(text, sim);
+    assert!(matches!(
+        parse_profile_str(&text, "bad"),
+        Err(AdapterError::ProfileInvalid {
+            source: CoreError::InvalidProfile {
+                field: "lidar.rotation",
+                ..
+            },
+            ..
+        })
+    ));
+    let text = sim.replace("fx = 160.0", "fx = -1.0");
+    assert!(matches!(
+        parse_profile_str(&text, "bad"),
+        Err(AdapterError::ProfileInvalid {
+            source: CoreError::InvalidProfile {
+                field: "camera.fx",
+                ..
+            },
+            ..
+        })
+    ));
+    assert!(load_profile("jackal").unwrap().camera.is_none());
     let text = sim.replace("metric = \"distance\"", "metric = \"euclid\"");
     assert!(matches!(
         parse_profile_str(&text, "bad"),

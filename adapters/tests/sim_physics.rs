@@ -95,3 +95,56 @@ fn a_ten_minute_continual_log_gives_every_terrain_its_block() {
         );
     }
 }
+
+#[test]
+fn sim_profiles_carry_the_simulators_camera_and_lidar_geometry() {
+    use cotrate_adapters::sim::record::{camera_model, lidar_mount};
+    for (robot, name) in [(Robot::Spot, "spot-sim"), (Robot::Husky, "husky-sim")] {
+        let profile = load_profile(name).unwrap();
+        let cam = profile.camera.as_ref().expect("camera in the sim profile");
+        let lidar = profile.lidar.as_ref().expect("lidar in the sim profile");
+        assert_eq!(cam.image_topic, "/camera/image_raw");
+        assert_eq!(lidar.topic, "/lidar/points");
+        assert_eq!(lidar.translation, lidar_mount(robot));
+        // Sizes of the profile's 4:3 aspect (the simulator keeps square pixels and the 90 deg
+        // horizontal field of view, so another aspect is a crop, not a resize).
+        for size in [(320, 240), (640, 480), (160, 120)] {
+            let sim = camera_model(robot, size);
+            let spec = cam.scaled_to(size.0, size.1);
+            for (a, b) in [
+                (spec.fx, sim.fx),
+                (spec.fy, sim.fy),
+                (spec.cx, sim.cx),
+                (spec.cy, sim.cy),
+            ] {
+                assert!((a - b).abs() < 1e-9, "{name} {size:?}: {a} vs {b}");
+            }
+            assert_eq!(spec.translation, sim.mount);
+            let q = sim.base_from_optical_quat();
+            let dot: f64 = q.iter().zip(&spec.rotation).map(|(a, b)| a * b).sum();
+            assert!((dot.abs() - 1.0).abs() < 1e-9, "{name}: rotation {q:?}");
+            // Ground points ahead: the profile's pinhole projection is the simulator's.
+            let r = sim.base_from_optical();
+            for (x, y) in [(1.5, 0.0), (2.0, 0.4), (3.0, -0.8), (6.0, 1.0)] {
+                let d = [x - sim.mount[0], y - sim.mount[1], -0.3 - sim.mount[2]];
+                // optical = R^T d (R's columns are the optical axes in base_link).
+                let c: Vec<f64> = (0..3)
+                    .map(|j| r[0][j] * d[0] + r[1][j] * d[1] + r[2][j] * d[2])
+                    .collect();
+                let want = [sim.fx * c[0] / c[2] + sim.cx, sim.fy * c[1] / c[2] + sim.cy];
+                let got = spec.project_base([x, y, -0.3]);
+                match got {
+                    Some([u, v]) => assert!(
+                        (u - want[0]).abs() < 1e-6 && (v - want[1]).abs() < 1e-6,
+                        "{name} ({x}, {y}): {u}, {v} vs {want:?}"
+                    ),
+                    None => assert!(
+                        !(0.0..f64::from(size.0)).contains(&want[0])
+                            || !(0.0..f64::from(size.1)).contains(&want[1]),
+                        "{name} ({x}, {y}): in view at {want:?} but not projected"
+                    ),
+                }
+            }
+        }
+    }
+}

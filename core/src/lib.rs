@@ -18,9 +18,11 @@
 //! | [`baselines`] | vibration, traction (WVN), raw torque | [`baselines::VibrationSource`], [`baselines::TractionSource`], [`baselines::TorqueSource`] behind [`source::ScoreSource`] |
 //! | [`window_set`] | the new data of one training job | [`window_set::WindowSet`] |
 //! | [`learner`] | base training, online learning with replay and `L_INC` | [`learner::VaeLearner`] |
+//! | [`camera`] | pinhole footprint projection, LiDAR-to-camera transform | [`camera::CameraSpec`], [`camera::LidarSpec`] (profile sensor geometry) |
 //! | [`metrics`] | score-quality metrics: pairwise overlap, average range, stability, Pearson | offline functions |
 
 pub mod baselines;
+pub mod camera;
 pub mod error;
 pub mod learner;
 pub mod metrics;

@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::camera::{CameraSpec, LidarSpec};
 use crate::CoreError;
 
 /// One proprioceptive or inertial scalar channel.
@@ -172,6 +173,12 @@ pub struct Profile {
     /// Latent score metric (default: the paper's cosine).
     #[serde(default)]
     pub score: ScoreSpec,
+    /// Forward camera: topics, intrinsics, extrinsics (optional: proprioception-only robots).
+    #[serde(default)]
+    pub camera: Option<CameraSpec>,
+    /// LiDAR: topic and extrinsics (optional).
+    #[serde(default)]
+    pub lidar: Option<LidarSpec>,
 }
 
 impl Profile {
@@ -276,6 +283,14 @@ impl Profile {
         }
         if !(self.score.scale.is_finite() && self.score.scale > 0.0) {
             return Err(bad("score.scale", "must be finite and > 0"));
+        }
+        let sensor_problem = self
+            .camera
+            .as_ref()
+            .and_then(CameraSpec::problem)
+            .or_else(|| self.lidar.as_ref().and_then(LidarSpec::problem));
+        if let Some((field, reason)) = sensor_problem {
+            return Err(bad(field, reason));
         }
         let s = &self.schedule;
         if !(s.reference_end_s.is_finite() && s.reference_end_s > s.reference_start_s) {

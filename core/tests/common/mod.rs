@@ -70,6 +70,8 @@ pub fn husky_borealtc() -> Profile {
         channels,
         vae_channels: None,
         score: Default::default(),
+        camera: None,
+        lidar: None,
     };
     p.validate().expect("husky-borealtc profile");
     p
@@ -102,6 +104,8 @@ pub fn wvn_twist() -> Profile {
         channels: names.iter().map(|n| channel(n, "twist", 400.0)).collect(),
         vae_channels: None,
         score: Default::default(),
+        camera: None,
+        lidar: None,
     };
     p.validate().expect("wvn-twist profile");
     p
