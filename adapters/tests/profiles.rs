@@ -58,6 +58,19 @@ fn unknown_field_is_rejected_with_its_line() {
     ));
 }
 
+/// The field named by the validation error of `base` with `from` replaced by `to`.
+fn invalid_field(base: &str, from: &str, to: &str) -> &'static str {
+    let text = base.replace(from, to);
+    assert_ne!(text, base, "`{from}` is not in the profile");
+    match parse_profile_str(&text, "bad") {
+        Err(AdapterError::ProfileInvalid {
+            source: CoreError::InvalidProfile { field, .. },
+            ..
+        }) => field,
+        other => panic!("{from} -> {to}: {other:?}"),
+    }
+}
+
 #[test]
 fn invalid_values_are_rejected() {
     let base = bundled_profile_text("jackal").unwrap();
@@ -80,17 +93,7 @@ fn invalid_values_are_rejected() {
             "vae.replay_old_fraction",
         ),
     ] {
-        let text = base.replace(from, to);
-        assert_ne!(text, base);
-        match parse_profile_str(&text, "bad") {
-            Err(AdapterError::ProfileInvalid {
-                source: CoreError::InvalidProfile { field: f, .. },
-                ..
-            }) => {
-                assert_eq!(f, field)
-            }
-            other => panic!("{from} -> {to}: {other:?}"),
-        }
+        assert_eq!(invalid_field(base, from, to), field);
     }
     let text = base.replace("vibration_channel = \"az\"", "vibration_channel = \"nope\"");
     assert!(matches!(
@@ -119,44 +122,18 @@ fn score_metric_defaults_to_cosine_and_is_validated() {
         assert_eq!(p.score.scale, 3.0, "{name}");
     }
     let sim = bundled_profile_text("spot-sim").unwrap();
-    let text = sim.replace("scale = 3.0", "scale = 0.0");
-    assert!(matches!(
-        parse_profile_str(&text, "bad"),
-        Err(AdapterError::ProfileInvalid {
-            source: CoreError::InvalidProfile {
-                field: "score.scale",
-                ..
-            },
-            ..
-        })
-    ));
-    // Sensor geometry is validated too.
-    let text = sim.replace(
-        "rotation = [0.0, 0.0, 0.0, 1.0]",
-        "rotation = [0.0, 0.0, 0.0, 2.0]",
-    );
-    assert_ne!(text, sim);
-    assert!(matches!(
-        parse_profile_str(&text, "bad"),
-        Err(AdapterError::ProfileInvalid {
-            source: CoreError::InvalidProfile {
-                field: "lidar.rotation",
-                ..
-            },
-            ..
-        })
-    ));
-    let text = sim.replace("fx = 160.0", "fx = -1.0");
-    assert!(matches!(
-        parse_profile_str(&text, "bad"),
-        Err(AdapterError::ProfileInvalid {
-            source: CoreError::InvalidProfile {
-                field: "camera.fx",
-                ..
-            },
-            ..
-        })
-    ));
+    // The score scale and the sensor geometry are validated too.
+    for (from, to, field) in [
+        ("scale = 3.0", "scale = 0.0", "score.scale"),
+        (
+            "rotation = [0.0, 0.0, 0.0, 1.0]",
+            "rotation = [0.0, 0.0, 0.0, 2.0]",
+            "lidar.rotation",
+        ),
+        ("fx = 160.0", "fx = -1.0", "camera.fx"),
+    ] {
+        assert_eq!(invalid_field(sim, from, to), field);
+    }
     assert!(load_profile("jackal").unwrap().camera.is_none());
     let text = sim.replace("metric = \"distance\"", "metric = \"euclid\"");
     assert!(matches!(
