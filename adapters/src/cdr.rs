@@ -12,7 +12,9 @@
 //!   remaining input), at most [`MAX_STRING_BYTES`], invalid UTF-8 replaced rather than fatal;
 //! - [`bounded_seq`], [`bounded_string_seq`]: sequences of at most [`MAX_SEQ_LEN`] elements,
 //!   preallocating at most 64;
-//! - [`fixed_array`]: `[f64; N]` for any N (covariances of 9 and 36).
+//! - [`fixed_array`]: `[f64; N]` for any N (covariances of 9 and 36);
+//! - [`bulk_bytes`], [`bulk_seq`]: the payload arrays of images, point clouds and grids, at
+//!   most [`MAX_BULK_LEN`] elements, bytes written in one call.
 //!
 //! [`decode`] also bounds the whole read by the payload length (`cdr::Bounded`), so no wire
 //! length can make it read or allocate past the payload.
@@ -30,6 +32,8 @@ use crate::AdapterError;
 pub const MAX_STRING_BYTES: usize = 1 << 16;
 /// Longest sequence accepted from the wire, elements (joints of a robot, not point clouds).
 pub const MAX_SEQ_LEN: usize = 1 << 16;
+/// Longest bulk array (image, point cloud, grid data) accepted from the wire, elements.
+pub const MAX_BULK_LEN: usize = 1 << 28;
 /// Elements preallocated for a sequence before its elements are actually read.
 const PREALLOC: usize = 64;
 
@@ -50,6 +54,17 @@ pub fn decode<T: DeserializeOwned>(
 /// Encode `value` as a little-endian CDR payload with its encapsulation header.
 pub fn encode<T: Serialize>(value: &T, msg_type: &'static str) -> Result<Vec<u8>, AdapterError> {
     cdr::serialize::<_, _, cdr::CdrLe>(value, cdr::Infinite)
+        .map_err(|source| AdapterError::CdrEncode { msg_type, source })
+}
+
+/// [`encode`] into a reused buffer (cleared first): no allocation once it has grown.
+pub fn encode_into<T: Serialize>(
+    value: &T,
+    msg_type: &'static str,
+    buf: &mut Vec<u8>,
+) -> Result<(), AdapterError> {
+    buf.clear();
+    cdr::serialize_into::<_, _, _, cdr::CdrLe>(&mut *buf, value, cdr::Infinite)
         .map_err(|source| AdapterError::CdrEncode { msg_type, source })
 }
 
@@ -105,24 +120,57 @@ pub mod bounded_seq {
         D: Deserializer<'de>,
         T: Deserialize<'de>,
     {
-        de.deserialize_seq(SeqVisitor(PhantomData))
+        de.deserialize_seq(SeqVisitor(MAX_SEQ_LEN, PhantomData))
     }
 
-    struct SeqVisitor<T>(PhantomData<T>);
+    /// Reads a sequence of at most `.0` elements.
+    pub(super) struct SeqVisitor<T>(pub(super) usize, pub(super) PhantomData<T>);
 
     impl<'de, T: Deserialize<'de>> Visitor<'de> for SeqVisitor<T> {
         type Value = Vec<T>;
         fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-            write!(f, "a CDR sequence of at most {MAX_SEQ_LEN} elements")
+            write!(f, "a CDR sequence of at most {} elements", self.0)
         }
         fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<T>, A::Error> {
-            let len = check_len::<A::Error>(seq.size_hint())?;
+            let len = check_len::<A::Error>(seq.size_hint(), self.0)?;
             let mut out = Vec::with_capacity(len.min(PREALLOC));
             while let Some(x) = seq.next_element::<T>()? {
                 out.push(x);
             }
             Ok(out)
         }
+    }
+}
+
+/// A bulk CDR sequence of plain elements (`float32[] solid` of a grid), at most
+/// [`MAX_BULK_LEN`].
+pub mod bulk_seq {
+    use super::bounded_seq::SeqVisitor;
+    use super::*;
+
+    pub use super::bounded_seq::serialize;
+
+    pub fn deserialize<'de, D, T>(de: D) -> Result<Vec<T>, D::Error>
+    where
+        D: Deserializer<'de>,
+        T: Deserialize<'de>,
+    {
+        de.deserialize_seq(SeqVisitor(MAX_BULK_LEN, PhantomData))
+    }
+}
+
+/// A bulk `uint8[]` (image, point cloud, grid data): written in one call, read bounded by
+/// [`MAX_BULK_LEN`] and by the payload.
+pub mod bulk_bytes {
+    use super::bounded_seq::SeqVisitor;
+    use super::*;
+
+    pub fn serialize<S: Serializer>(v: &[u8], ser: S) -> Result<S::Ok, S::Error> {
+        ser.serialize_bytes(v)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(de: D) -> Result<Vec<u8>, D::Error> {
+        de.deserialize_seq(SeqVisitor(MAX_BULK_LEN, PhantomData))
     }
 }
 
@@ -155,7 +203,7 @@ pub mod bounded_string_seq {
             write!(f, "a CDR sequence of at most {MAX_SEQ_LEN} strings")
         }
         fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<String>, A::Error> {
-            let len = check_len::<A::Error>(seq.size_hint())?;
+            let len = check_len::<A::Error>(seq.size_hint(), MAX_SEQ_LEN)?;
             let mut out = Vec::with_capacity(len.min(PREALLOC));
             while let Some(Elem(s)) = seq.next_element::<Elem>()? {
                 out.push(s);
@@ -205,12 +253,10 @@ pub mod fixed_array {
     }
 }
 
-fn check_len<E: serde::de::Error>(hint: Option<usize>) -> Result<usize, E> {
+fn check_len<E: serde::de::Error>(hint: Option<usize>, limit: usize) -> Result<usize, E> {
     let len = hint.unwrap_or(0);
-    if len > MAX_SEQ_LEN {
-        return Err(E::custom(format!(
-            "sequence length {len} exceeds {MAX_SEQ_LEN}"
-        )));
+    if len > limit {
+        return Err(E::custom(format!("sequence length {len} exceeds {limit}")));
     }
     Ok(len)
 }

@@ -40,15 +40,13 @@ use std::path::Path;
 
 use mcap::records::op;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-use serde::Deserialize;
 
 use cotrate_core::profile::Profile;
 
-use crate::cdr::{bounded_seq, bounded_string, bounded_string_seq};
 use crate::csv_runs::LabelledRun;
 use crate::mcap_reader::McapLog;
 use crate::mcap_records::{self, MESSAGE_HEADER_LEN};
-use crate::ros2_msgs::Header;
+use crate::ros2_msgs::{Ros2Message, TerrainEffortTable, UInt8};
 use crate::AdapterError;
 
 /// Ground-truth terrain id under the robot.
@@ -87,35 +85,11 @@ pub struct LabelledLog {
     pub unlabelled: usize,
 }
 
-/// cotrate_sim_msgs/TerrainEffortTable (see `sim::msgs::EFFORT_TABLE` for the schema text).
-#[derive(Debug, Clone, Deserialize)]
-struct EffortTableMsg {
-    #[allow(dead_code)]
-    header: Header,
-    #[serde(with = "bounded_string")]
-    robot: String,
-    #[serde(with = "bounded_string_seq")]
-    names: Vec<String>,
-    #[serde(with = "bounded_seq")]
-    ids: Vec<u8>,
-    #[serde(with = "bounded_seq")]
-    #[allow(dead_code)]
-    mean_power_w: Vec<f64>,
-    #[serde(with = "bounded_seq")]
-    effort: Vec<f64>,
-}
-
-/// std_msgs/UInt8.
-#[derive(Debug, Clone, Copy, Deserialize)]
-struct UInt8Msg {
-    data: u8,
-}
-
 /// What the ground-truth pass found.
 struct GroundTruth {
     /// `(log time ns, terrain id)` in log-time order.
     labels: Vec<(u64, u8)>,
-    table: EffortTableMsg,
+    table: TerrainEffortTable,
 }
 
 /// Read `path` for `profile`'s channels and cut it into labelled terrain blocks.
@@ -289,7 +263,7 @@ fn read_ground_truth(mut src: impl Read, path: &Path) -> Result<GroundTruth, Ada
     let mut id_channel: Option<u16> = None;
     let mut table_channel: Option<u16> = None;
     let mut labels: Vec<(u64, u8)> = Vec::new();
-    let mut table: Option<EffortTableMsg> = None;
+    let mut table: Option<TerrainEffortTable> = None;
     while let Some(event) = reader.next_event() {
         let event = match event {
             Ok(e) => e,
@@ -315,21 +289,17 @@ fn read_ground_truth(mut src: impl Read, path: &Path) -> Result<GroundTruth, Ada
                         bad("<channel record>", format!("{} at byte {}", e.what, e.at))
                     })?;
                     let (slot, want) = match rec.topic.as_str() {
-                        TERRAIN_ID_TOPIC => (&mut id_channel, "std_msgs/UInt8"),
-                        EFFORT_TABLE_TOPIC => {
-                            (&mut table_channel, "cotrate_sim_msgs/TerrainEffortTable")
-                        }
+                        TERRAIN_ID_TOPIC => (&mut id_channel, UInt8::DEF),
+                        EFFORT_TABLE_TOPIC => (&mut table_channel, TerrainEffortTable::DEF),
                         _ => continue,
                     };
-                    let got = schemas
-                        .get(&rec.schema_id)
-                        .map(|s| s.replace("/msg/", "/"))
-                        .unwrap_or_default();
-                    if got != want {
+                    // Canonical `pkg/msg/Type`; the ROS 1 style `pkg/Type` is accepted too.
+                    let got = schemas.get(&rec.schema_id).cloned().unwrap_or_default();
+                    if got != want.name && got != want.short_name() {
                         return Err(AdapterError::WrongSchema {
                             path: path.to_path_buf(),
                             topic: rec.topic,
-                            expected: want.to_string(),
+                            expected: want.name.to_string(),
                             got,
                         });
                     }
@@ -348,13 +318,12 @@ fn read_ground_truth(mut src: impl Read, path: &Path) -> Result<GroundTruth, Ada
                     })?;
                     let payload = &data[MESSAGE_HEADER_LEN.min(data.len())..];
                     if Some(channel) == id_channel {
-                        let m: UInt8Msg = crate::cdr::decode(payload, "std_msgs/UInt8")
+                        let m = UInt8::decode(payload)
                             .map_err(|e| bad(TERRAIN_ID_TOPIC, e.to_string()))?;
                         labels.push((log_ns, m.data));
                     } else if Some(channel) == table_channel && table.is_none() {
-                        let m: EffortTableMsg =
-                            crate::cdr::decode(payload, "cotrate_sim_msgs/TerrainEffortTable")
-                                .map_err(|e| bad(EFFORT_TABLE_TOPIC, e.to_string()))?;
+                        let m = TerrainEffortTable::decode(payload)
+                            .map_err(|e| bad(EFFORT_TABLE_TOPIC, e.to_string()))?;
                         table = Some(m);
                     }
                 }

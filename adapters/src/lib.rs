@@ -3,7 +3,8 @@
 //! Everything that touches files or wire formats: MCAP logs with ROS 2 CDR messages, BorealTC
 //! style CSV runs, and robot profiles in TOML. Adapters turn outside data into timestamped
 //! scalar samples for the core and never panic on bad input: damage is a typed
-//! [`AdapterError`] or a counted drop.
+//! [`AdapterError`] or a counted drop. The simulated world that writes logs through these
+//! edges is its own crate, `cotrate-sim` (`adapters/sim/`); nothing here depends on it.
 //!
 //! | module | what it owns |
 //! |---|---|
@@ -11,8 +12,9 @@
 //! | [`mcap_reader`] | [`mcap_reader::McapLog`]: profile channels from a ROS 2 MCAP log, in log-time order |
 //! | [`mcap_scan`] | damage-tolerant MCAP record walk, [`mcap_scan::Damage`], [`mcap_scan::DropReason`] |
 //! | [`mcap_records`] | bounds-checked MCAP record body parsers |
-//! | [`mcap_writer`] | [`mcap_writer::Ros2McapWriter`]: ROS 2 CDR messages into zstd-chunked MCAP |
-//! | [`ros2_msgs`] | Imu, JointState, Odometry, Twist, TwistStamped as CDR serde structs |
+//! | [`mcap_writer`] | [`mcap_writer::Ros2McapWriter`]: ROS 2 CDR messages into zstd-chunked MCAP, rosbag2 style |
+//! | [`rosbag2_metadata`] | the `rosbag2` metadata record (`metadata.yaml` content) `ros2 bag info` reads |
+//! | [`ros2_msgs`] | the ROS 2 message types (one file per package) as CDR serde structs, with schema texts |
 //! | [`cdr`] | bounded CDR (de)serialisation helpers |
 //! | [`field_path`] | profile field paths (`twist.twist.linear.x`, `effort[3]`) to message scalars |
 //! | [`csv_runs`] | labelled BorealTC-style CSV runs |
@@ -29,6 +31,6 @@ pub mod mcap_scan;
 pub mod mcap_writer;
 pub mod profile;
 pub mod ros2_msgs;
-pub mod sim;
+pub mod rosbag2_metadata;
 
 pub use error::AdapterError;

@@ -1,6 +1,12 @@
-//! Write ROS 2 MCAP logs: CDR messages with `ros2msg` schemas, zstd-compressed chunks.
+//! Write ROS 2 MCAP logs the way rosbag2 does: profile `ros2`, schemas named `pkg/msg/Type`
+//! with encoding `ros2msg` and the full dependency text, channels with message encoding `cdr`
+//! and `offered_qos_profiles` metadata, zstd-compressed chunks, and at the end the `rosbag2`
+//! metadata record ([`crate::rosbag2_metadata`]).
 //!
-//! Used by the simulator and by tests to build logs that go through the real reading path.
+//! Output is deterministic: a fixed library string, single-threaded zstd, metadata from the
+//! messages only, so the same messages into a file of the same name give identical bytes.
+//! One payload buffer is reused for every message. Used by the simulator (`cotrate-sim`) and
+//! by tests to build logs that go through the real reading path.
 //!
 //! ```
 //! use cotrate_adapters::mcap_writer::Ros2McapWriter;
@@ -17,11 +23,15 @@ use std::fs::File;
 use std::io::{BufWriter, Cursor, Seek, Write};
 use std::path::{Path, PathBuf};
 
-use mcap::records::MessageHeader;
+use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 
-use crate::ros2_msgs::{Imu, JointState, MsgType, Odometry, Ros2Message, Twist, TwistStamped};
+use crate::ros2_msgs::{Imu, JointState, MsgDef, Odometry, Ros2Message, Twist, TwistStamped};
+use crate::rosbag2_metadata::{self, BagInfo, TopicInfo, OFFERED_QOS_PROFILES};
 use crate::AdapterError;
+
+/// The MCAP header's library string (fixed, so output does not depend on versions).
+pub const LIBRARY: &str = "cotrate";
 
 /// Options for [`Ros2McapWriter`]; the defaults suit logs and tests.
 #[derive(Debug, Clone)]
@@ -41,13 +51,25 @@ impl Default for WriterOptions {
     }
 }
 
+/// One registered channel.
+struct Channel {
+    topic: String,
+    def: &'static MsgDef,
+    /// Messages written so far (also the next sequence number, wrapping).
+    count: u64,
+}
+
 /// A ROS 2 MCAP writer.
 pub struct Ros2McapWriter<W: Write + Seek> {
     inner: Writer<W>,
     path: PathBuf,
-    schemas: BTreeMap<MsgType, u16>,
-    /// channel id -> (type, next sequence number).
-    topics: BTreeMap<u16, (MsgType, u32)>,
+    /// schema name -> schema id.
+    schemas: BTreeMap<&'static str, u16>,
+    channels: BTreeMap<u16, Channel>,
+    /// First and last log time written.
+    span_ns: Option<(u64, u64)>,
+    /// Reused CDR payload buffer.
+    buf: Vec<u8>,
 }
 
 impl Ros2McapWriter<BufWriter<File>> {
@@ -78,8 +100,9 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
     pub fn new(w: W, path: &Path, opts: &WriterOptions) -> Result<Self, AdapterError> {
         let options = WriteOptions::new()
             .profile("ros2")
-            .library("cotrate-adapters")
+            .library(LIBRARY)
             .compression(opts.zstd.then_some(Compression::Zstd))
+            .compression_threads(0)
             .chunk_size(Some(opts.chunk_size));
         let inner = options
             .create(w)
@@ -91,7 +114,9 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
             inner,
             path: path.to_path_buf(),
             schemas: BTreeMap::new(),
-            topics: BTreeMap::new(),
+            channels: BTreeMap::new(),
+            span_ns: None,
+            buf: Vec::new(),
         })
     }
 
@@ -102,34 +127,51 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         }
     }
 
-    /// Register a topic of type `ty`; returns its id for the `write_*` calls.
-    pub fn add_topic(&mut self, topic: &str, ty: MsgType) -> Result<u16, AdapterError> {
-        let schema_id = match self.schemas.get(&ty) {
+    /// Register a topic of type `def` (a [`crate::ros2_msgs::MsgType`] or any `MsgDef`);
+    /// returns its id for the `write_*` calls.
+    pub fn add_topic(
+        &mut self,
+        topic: &str,
+        def: impl Into<&'static MsgDef>,
+    ) -> Result<u16, AdapterError> {
+        let def = def.into();
+        let schema_id = match self.schemas.get(def.name) {
             Some(&id) => id,
             None => {
-                let text = ty.schema_text();
+                let text = def.schema_text();
                 let id = self
                     .inner
-                    .add_schema(ty.schema_name(), "ros2msg", text.as_bytes())
+                    .add_schema(def.name, "ros2msg", text.as_bytes())
                     .map_err(|source| AdapterError::McapWrite {
                         path: self.path.clone(),
                         source,
                     })?;
-                self.schemas.insert(ty, id);
+                self.schemas.insert(def.name, id);
                 id
             }
         };
+        let metadata = BTreeMap::from([(
+            "offered_qos_profiles".to_string(),
+            OFFERED_QOS_PROFILES.to_string(),
+        )]);
         let id = self
             .inner
-            .add_channel(schema_id, topic, "cdr", &BTreeMap::new())
+            .add_channel(schema_id, topic, "cdr", &metadata)
             .map_err(self.err())?;
-        self.topics.insert(id, (ty, 0));
+        self.channels.insert(
+            id,
+            Channel {
+                topic: topic.to_string(),
+                def,
+                count: 0,
+            },
+        );
         Ok(id)
     }
 
     /// Write an already-encoded payload (tests use this for damaged payloads).
     pub fn write_raw(&mut self, id: u16, t_ns: u64, payload: &[u8]) -> Result<(), AdapterError> {
-        let Some((_, seq)) = self.topics.get_mut(&id) else {
+        let Some(ch) = self.channels.get_mut(&id) else {
             return Err(AdapterError::WriterTopic {
                 path: self.path.clone(),
                 id,
@@ -137,8 +179,12 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
                 wanted: "message",
             });
         };
-        let sequence = *seq;
-        *seq = seq.wrapping_add(1);
+        let sequence = ch.count as u32;
+        ch.count += 1;
+        self.span_ns = Some(match self.span_ns {
+            Some((a, b)) => (a.min(t_ns), b.max(t_ns)),
+            None => (t_ns, t_ns),
+        });
         let header = MessageHeader {
             channel_id: id,
             sequence,
@@ -147,29 +193,41 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         };
         self.inner
             .write_to_known_channel(&header, payload)
-            .map_err(self.err())
+            .map_err(|source| AdapterError::McapWrite {
+                path: self.path.clone(),
+                source,
+            })
     }
 
-    /// Write any supported message; the topic must have been added with its type.
+    /// Write any message; the topic must have been added with its type.
     pub fn write_message<M: Ros2Message>(
         &mut self,
         id: u16,
         t_ns: u64,
         msg: &M,
     ) -> Result<(), AdapterError> {
-        match self.topics.get(&id) {
-            Some((ty, _)) if *ty == M::TYPE => {}
+        match self.channels.get(&id) {
+            Some(ch) if ch.def.name == M::DEF.name => {}
             other => {
                 return Err(AdapterError::WriterTopic {
                     path: self.path.clone(),
                     id,
-                    registered: other.map(|(ty, _)| ty.schema_name()),
-                    wanted: M::TYPE.schema_name(),
+                    registered: other.map(|ch| ch.def.name),
+                    wanted: M::DEF.name,
                 })
             }
         }
-        let payload = msg.encode()?;
-        self.write_raw(id, t_ns, &payload)
+        let mut buf = std::mem::take(&mut self.buf);
+        let written = msg
+            .encode_into(&mut buf)
+            .and_then(|()| self.write_raw(id, t_ns, &buf));
+        self.buf = buf;
+        written
+    }
+
+    /// Messages written to channel `id` so far.
+    pub fn message_count(&self, id: u16) -> Option<u64> {
+        self.channels.get(&id).map(|ch| ch.count)
     }
 
     pub fn write_imu(&mut self, id: u16, t_ns: u64, msg: &Imu) -> Result<(), AdapterError> {
@@ -207,8 +265,32 @@ impl<W: Write + Seek> Ros2McapWriter<W> {
         self.write_message(id, t_ns, msg)
     }
 
-    /// Write the summary and footer, flush, and hand back the underlying writer.
+    /// Write the `rosbag2` metadata record, the summary and footer, flush, and hand back the
+    /// underlying writer.
     pub fn finish(mut self) -> Result<W, AdapterError> {
+        let topics: Vec<TopicInfo> = self
+            .channels
+            .values()
+            .map(|ch| TopicInfo {
+                name: ch.topic.clone(),
+                type_name: ch.def.name,
+                message_count: ch.count,
+            })
+            .collect();
+        let file_name = self
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let metadata = Metadata {
+            name: rosbag2_metadata::RECORD_NAME.to_string(),
+            metadata: rosbag2_metadata::record(&BagInfo {
+                file_name: &file_name,
+                span_ns: self.span_ns,
+                topics: &topics,
+            }),
+        };
+        self.inner.write_metadata(&metadata).map_err(self.err())?;
         self.inner.finish().map_err(self.err())?;
         let path = self.path.clone();
         let mut w = self.inner.into_inner();

@@ -1,6 +1,7 @@
 //! Writes the fuzz seed corpora (`fuzz/corpus/*`) from the real data and the writer.
 //! Run on purpose only: `COTRATE_FUZZ_SEEDS=fuzz/corpus cargo test -p cotrate-adapters
-//! --test fuzz_seeds -- --ignored`.
+//! --test fuzz_seeds -- --ignored` (the `labelled_log` seed, a simulated log, comes from
+//! `cargo test -p cotrate-sim --test labelled_log -- --ignored` with the same variable).
 
 mod common;
 
@@ -58,13 +59,6 @@ fn write_fuzz_seeds() {
     std::fs::write(
         dir("mcap_reader").join("jackal_head_4k.mcap"),
         &real[..4096],
-    )
-    .unwrap();
-
-    // labelled_log: 1 s of simulated Husky, profile topics + ground truth only.
-    std::fs::write(
-        dir("labelled_log").join("husky_1s.mcap"),
-        common::small_labelled_log(cotrate_adapters::sim::Robot::Husky, 1.0),
     )
     .unwrap();
 

@@ -356,7 +356,7 @@ fn default_data_dir() -> PathBuf {
 }
 
 fn sim_cmd(a: &SimArgs) -> Result<()> {
-    use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig};
+    use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
     let mut cfg = SimConfig {
         robot: a.robot.parse::<Robot>()?,
         scenario: a.scenario.parse::<Scenario>()?,

@@ -12,9 +12,9 @@ use std::path::Path;
 use cotrate::score_eval::{evaluate, prepare_run, EvalConfig, PreparedRun, SourceKind};
 use cotrate_adapters::labelled_log::{read_labelled_log, LabelledLog, EFFORT_TABLE_TOPIC};
 use cotrate_adapters::profile::load_profile;
-use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig, SimSummary};
 use cotrate_adapters::AdapterError;
 use cotrate_core::profile::Profile;
+use cotrate_sim::{simulate, Robot, Scenario, SimConfig, SimSummary};
 
 const SECONDS: f64 = 240.0;
 

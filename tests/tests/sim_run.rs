@@ -9,8 +9,8 @@ use cotrate::replay::{run_log, RunOptions};
 use cotrate::trainer::TrainerOptions;
 use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
-use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig};
 use cotrate_core::profile::ScoreMetric;
+use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 
 #[test]
 fn sim_log_through_the_executive_with_the_distance_metric() {

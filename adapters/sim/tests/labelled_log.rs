@@ -6,7 +6,7 @@ mod common;
 
 use cotrate_adapters::labelled_log::{labelled_log_from_bytes, read_labelled_log, LabelledLog};
 use cotrate_adapters::profile::load_profile;
-use cotrate_adapters::sim::Robot;
+use cotrate_sim::Robot;
 
 fn same_runs(a: &LabelledLog, b: &LabelledLog) {
     assert_eq!(a.visit_order, b.visit_order);
@@ -74,4 +74,19 @@ fn truncated_and_corrupted_labelled_logs_never_panic() {
         corrupt[i] ^= 0x5a;
         let _ = labelled_log_from_bytes(&corrupt, &profile);
     }
+}
+
+/// The `labelled_log` fuzz seed (`fuzz/corpus/labelled_log/husky_1s.mcap`): 1 s of simulated
+/// Husky, profile topics + ground truth only. Run on purpose:
+/// `COTRATE_FUZZ_SEEDS=fuzz/corpus cargo test -p cotrate-sim --test labelled_log -- --ignored`.
+#[test]
+#[ignore = "writes a fuzz seed; run on purpose"]
+fn write_labelled_log_fuzz_seed() {
+    let root = std::env::var("COTRATE_FUZZ_SEEDS").expect("set COTRATE_FUZZ_SEEDS");
+    let dir = std::path::Path::new(&root).join("labelled_log");
+    std::fs::create_dir_all(&dir).unwrap();
+    let bytes = common::small_labelled_log(Robot::Husky, 1.0);
+    let profile = load_profile("husky-sim").unwrap();
+    assert!(labelled_log_from_bytes(&bytes, &profile).is_ok());
+    std::fs::write(dir.join("husky_1s.mcap"), bytes).unwrap();
 }

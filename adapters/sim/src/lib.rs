@@ -1,8 +1,11 @@
-//! # Simulated world: a source of the same ROS 2 messages a robot produces, with ground truth
+//! # cotrate-sim — a simulated world: the same ROS 2 messages a robot produces, with ground truth
 //!
 //! The paper's dataset (two robots, 11 terrains, images, LiDAR, motor currents) is not public,
-//! so this module builds a seeded, deterministic world and records ordinary ROS 2 MCAP logs
+//! so this crate builds a seeded, deterministic world and records ordinary ROS 2 MCAP logs
 //! from it, so that every downstream stage is exercised through the real MCAP reading path.
+//! It owns no wire format: messages are `cotrate_adapters::ros2_msgs` types written by
+//! `cotrate_adapters::mcap_writer::Ros2McapWriter` (rosbag2-style MCAP), and the camera is
+//! `cotrate_core::camera::CameraSpec`, the model the robot profiles use.
 //!
 //! What lives where:
 //!
@@ -14,18 +17,17 @@
 //! | [`scenario`] | layouts (continual sequence, E1-E3) and the robot's mission |
 //! | [`robot`] | common body state, waypoint controller; [`legged`] Spot, [`wheeled`] Husky dynamics |
 //! | [`sensors`] | IMU, odometry with slip and drift, sensor noise |
-//! | [`camera`] | pinhole render of the world and the per-pixel label image |
+//! | [`camera`] | each robot's `CameraSpec`, its pose in the world, ray-cast render and per-pixel label image |
 //! | [`lidar`] | ray cast rings x columns into a point cloud |
 //! | [`effort`] | the ground-truth effort table from simulated motor power |
-//! | [`msgs`] | CDR payloads and full `ros2msg` schema text of every published type |
-//! | [`record`] | the simulation loop writing everything to MCAP |
+//! | [`record`] | the simulation loop writing everything to MCAP; `topics`: the channels and the static ground truth |
 //! | [`render`] | PNG helpers: camera contact sheet per terrain, top-down of an environment |
 //!
 //! Sensor values come from the simulated physics (the terrain under the feet or wheels
 //! changes forces, sinkage, slip and vibration), never from the label itself.
 //!
 //! ```no_run
-//! use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig};
+//! use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 //! let cfg = SimConfig { robot: Robot::Husky, scenario: Scenario::E1, seconds: 30.0, ..SimConfig::default() };
 //! let summary = simulate(&cfg, std::path::Path::new("husky_e1.mcap"), &mut |_f| {}).unwrap();
 //! println!("{} messages", summary.messages);
@@ -35,7 +37,6 @@ pub mod camera;
 pub mod effort;
 pub mod legged;
 pub mod lidar;
-pub mod msgs;
 pub mod noise;
 pub mod record;
 pub mod render;
@@ -43,6 +44,7 @@ pub mod robot;
 pub mod scenario;
 pub mod sensors;
 pub mod terrain;
+mod topics;
 pub mod wheeled;
 pub mod world;
 
@@ -268,13 +270,9 @@ pub enum SimError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("mcap write error on {path}: {source}")]
-    Mcap {
-        path: PathBuf,
-        source: mcap::McapError,
-    },
-    #[error("cdr encoding of {topic}: {reason}")]
-    Cdr { topic: String, reason: String },
+    /// Writing the log (MCAP or CDR) through the adapters' writer failed.
+    #[error("writing the log: {0}")]
+    Write(#[from] cotrate_adapters::AdapterError),
     #[error("png write error on {path}: {reason}")]
     Png { path: PathBuf, reason: String },
 }

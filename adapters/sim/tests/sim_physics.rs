@@ -4,9 +4,9 @@
 
 use cotrate_adapters::mcap_reader::McapLog;
 use cotrate_adapters::profile::load_profile;
-use cotrate_adapters::sim::effort::effort_table;
-use cotrate_adapters::sim::terrain::id_of;
-use cotrate_adapters::sim::{simulate, Robot, Scenario, SimConfig};
+use cotrate_sim::effort::effort_table;
+use cotrate_sim::terrain::id_of;
+use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 
 fn profile_path(name: &str) -> String {
     format!("{}/../profiles/{name}.toml", env!("CARGO_MANIFEST_DIR"))
@@ -98,19 +98,23 @@ fn a_ten_minute_continual_log_gives_every_terrain_its_block() {
 
 #[test]
 fn sim_profiles_carry_the_simulators_camera_and_lidar_geometry() {
-    use cotrate_adapters::sim::record::{camera_model, lidar_mount};
+    use cotrate_sim::camera::{camera_spec, pixel_ray};
+    use cotrate_sim::record::lidar_mount;
     for (robot, name) in [(Robot::Spot, "spot-sim"), (Robot::Husky, "husky-sim")] {
         let profile = load_profile(name).unwrap();
         let cam = profile.camera.as_ref().expect("camera in the sim profile");
         let lidar = profile.lidar.as_ref().expect("lidar in the sim profile");
-        assert_eq!(cam.image_topic, "/camera/image_raw");
         assert_eq!(lidar.topic, "/lidar/points");
         assert_eq!(lidar.translation, lidar_mount(robot));
         // Sizes of the profile's 4:3 aspect (the simulator keeps square pixels and the 90 deg
         // horizontal field of view, so another aspect is a crop, not a resize).
         for size in [(320, 240), (640, 480), (160, 120)] {
-            let sim = camera_model(robot, size);
+            let sim = camera_spec(robot, size);
             let spec = cam.scaled_to(size.0, size.1);
+            assert_eq!(
+                (&spec.image_topic, &spec.info_topic, &spec.frame),
+                (&sim.image_topic, &sim.info_topic, &sim.frame)
+            );
             for (a, b) in [
                 (spec.fx, sim.fx),
                 (spec.fy, sim.fy),
@@ -119,32 +123,49 @@ fn sim_profiles_carry_the_simulators_camera_and_lidar_geometry() {
             ] {
                 assert!((a - b).abs() < 1e-9, "{name} {size:?}: {a} vs {b}");
             }
-            assert_eq!(spec.translation, sim.mount);
-            let q = sim.base_from_optical_quat();
-            let dot: f64 = q.iter().zip(&spec.rotation).map(|(a, b)| a * b).sum();
-            assert!((dot.abs() - 1.0).abs() < 1e-9, "{name}: rotation {q:?}");
-            // Ground points ahead: the profile's pinhole projection is the simulator's.
-            let r = sim.base_from_optical();
-            for (x, y) in [(1.5, 0.0), (2.0, 0.4), (3.0, -0.8), (6.0, 1.0)] {
-                let d = [x - sim.mount[0], y - sim.mount[1], -0.3 - sim.mount[2]];
-                // optical = R^T d (R's columns are the optical axes in base_link).
-                let c: Vec<f64> = (0..3)
-                    .map(|j| r[0][j] * d[0] + r[1][j] * d[1] + r[2][j] * d[2])
-                    .collect();
-                let want = [sim.fx * c[0] / c[2] + sim.cx, sim.fy * c[1] / c[2] + sim.cy];
-                let got = spec.project_base([x, y, -0.3]);
-                match got {
-                    Some([u, v]) => assert!(
-                        (u - want[0]).abs() < 1e-6 && (v - want[1]).abs() < 1e-6,
-                        "{name} ({x}, {y}): {u}, {v} vs {want:?}"
-                    ),
-                    None => assert!(
-                        !(0.0..f64::from(size.0)).contains(&want[0])
-                            || !(0.0..f64::from(size.1)).contains(&want[1]),
-                        "{name} ({x}, {y}): in view at {want:?} but not projected"
-                    ),
+            assert_eq!(spec.translation, sim.translation);
+            let dot: f64 = sim
+                .rotation
+                .iter()
+                .zip(&spec.rotation)
+                .map(|(a, b)| a * b)
+                .sum();
+            assert!(
+                (dot.abs() - 1.0).abs() < 1e-9,
+                "{name}: rotation {:?}",
+                sim.rotation
+            );
+            // The renderer's ray through a pixel centre meets the ground 0.3 m below
+            // base_link; the profile's projection of that point is the same pixel centre.
+            let base_from_optical = sim.base_from_camera();
+            let (w, h) = (size.0 as usize, size.1 as usize);
+            let mut checked = 0;
+            for (u, v) in [
+                (w / 2, h - 1),
+                (w / 4, 3 * h / 4),
+                (w - 3, h - 5),
+                (10, h / 2 + 8),
+            ] {
+                let dir = base_from_optical.rotation * pixel_ray(&sim, u, v);
+                let origin = base_from_optical.translation.vector;
+                if dir.z >= -1e-6 {
+                    continue;
                 }
+                let t = (-0.3 - origin.z) / dir.z;
+                let p = origin + t * dir;
+                let [pu, pv] = spec
+                    .project_base([p.x, p.y, p.z])
+                    .unwrap_or_else(|| panic!("{name} {size:?}: pixel ({u}, {v}) not projected"));
+                assert!(
+                    (pu - (u as f64 + 0.5)).abs() < 1e-6 && (pv - (v as f64 + 0.5)).abs() < 1e-6,
+                    "{name} {size:?}: pixel ({u}, {v}) comes back at ({pu}, {pv})"
+                );
+                checked += 1;
             }
+            assert!(
+                checked >= 3,
+                "{name} {size:?}: only {checked} rays hit the ground"
+            );
         }
     }
 }

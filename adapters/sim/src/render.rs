@@ -6,8 +6,8 @@
 
 use std::path::Path;
 
-use super::camera::{self, surface_albedo, Gamma};
-use super::record::{build_world, camera_model};
+use super::camera::{self, camera_spec, surface_albedo, Gamma};
+use super::record::build_world;
 use super::terrain::{OBSTACLE_ID, TERRAINS};
 use super::{legged, Robot, Scenario, SimConfig, SimError};
 
@@ -40,7 +40,7 @@ pub fn render_contact_sheet(
     };
     cfg.validate()?;
     let (sw, world) = build_world(&cfg);
-    let cam = camera_model(robot, camera_size);
+    let cam = camera_spec(robot, camera_size);
     let gamma = Gamma::new();
     let (tw, th) = (camera_size.0 as usize, camera_size.1 as usize);
     let pad = 4usize;
@@ -58,8 +58,8 @@ pub fn render_contact_sheet(
         let (a, b) = (leg.waypoints[0], leg.waypoints[1 % leg.waypoints.len()]);
         let yaw = (b[1] - a[1]).atan2(b[0] - a[0]);
         let z = world.solid_height(a[0], a[1]) + stand;
-        let (cp, r) = camera::camera_pose(&cam, [a[0], a[1], z], 0.0, 0.0, yaw);
-        camera::render(&world, &cam, cp, &r, &gamma, &mut rgb, &mut label);
+        let pose = camera::world_from_camera(&cam, [a[0], a[1], z], 0.0, 0.0, yaw);
+        camera::render(&world, &cam, &pose, &gamma, &mut rgb, &mut label);
         if k == 0 {
             first_label = label.clone();
         }

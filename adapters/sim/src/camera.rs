@@ -6,128 +6,86 @@
 //! Rays of one image column are cast bottom-up and each starts at the previous hit's
 //! horizontal distance (a heightfield has no overhangs, so a higher ray cannot hit nearer),
 //! which with the world's max-height tiles keeps a 320 x 240 frame at a few milliseconds.
-//! Frames: `camera` is the ROS optical frame (z forward, x right, y down).
+//! Frames: `camera` is the ROS optical frame (z forward, x right, y down). The camera itself
+//! is `cotrate_core::camera::CameraSpec` (the one pinhole model the profiles use); this file
+//! only casts its rays.
+
+use cotrate_core::camera::CameraSpec;
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::noise;
-use super::robot::rotation;
 use super::terrain::{OBSTACLE_ID, SKY_ID, TERRAINS};
 use super::world::World;
+use super::Robot;
 
-/// Intrinsics and mounting of the camera.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CameraModel {
-    pub width: u32,
-    pub height: u32,
-    pub fx: f64,
-    pub fy: f64,
-    pub cx: f64,
-    pub cy: f64,
-    /// Camera position in `base_link` (m).
-    pub mount: [f64; 3],
-    /// Downward tilt (rad).
-    pub tilt: f64,
-    pub max_range: f64,
-}
+/// Horizontal field of view of every simulated camera (deg; Alvium-like optics).
+pub const HFOV_DEG: f64 = 90.0;
+/// Farthest ground the renderer looks for (m).
+pub const MAX_RANGE: f64 = 60.0;
+/// Image topic, camera-info topic and optical frame of the simulated camera.
+pub const IMAGE_TOPIC: &str = "/camera/image_raw";
+pub const INFO_TOPIC: &str = "/camera/camera_info";
+pub const FRAME: &str = "camera";
 
-impl CameraModel {
-    /// A camera with horizontal field of view `hfov_deg`.
-    pub fn new(width: u32, height: u32, hfov_deg: f64, mount: [f64; 3], tilt_deg: f64) -> Self {
-        let fx = 0.5 * width as f64 / (0.5 * hfov_deg.to_radians()).tan();
-        CameraModel {
-            width,
-            height,
-            fx,
-            fy: fx,
-            cx: 0.5 * width as f64,
-            cy: 0.5 * height as f64,
-            mount,
-            tilt: tilt_deg.to_radians(),
-            max_range: 60.0,
-        }
-    }
-
-    /// Rotation `base_link` <- optical frame (columns: optical x, y, z in base coordinates).
-    pub fn base_from_optical(&self) -> [[f64; 3]; 3] {
-        let (s, c) = self.tilt.sin_cos();
-        // x_opt = (0,-1,0), y_opt = (-s,0,-c), z_opt = (c,0,-s)
-        [[0.0, -s, c], [-1.0, 0.0, 0.0], [0.0, -c, -s]]
-    }
-
-    /// Quaternion (x, y, z, w) of [`Self::base_from_optical`].
-    pub fn base_from_optical_quat(&self) -> [f64; 4] {
-        mat_to_quat(&self.base_from_optical())
-    }
-
-    /// Row-major K.
-    pub fn k(&self) -> [f64; 9] {
-        [self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0]
+/// Where each robot carries its camera: position in `base_link` (m), downward tilt (deg).
+fn mount(robot: Robot) -> ([f64; 3], f64) {
+    match robot {
+        Robot::Spot => ([0.42, 0.0, 0.05], 22.0),
+        Robot::Husky => ([0.35, 0.0, 0.40], 18.0),
     }
 }
 
-/// Rotation matrix to quaternion (x, y, z, w).
-pub fn mat_to_quat(m: &[[f64; 3]; 3]) -> [f64; 4] {
-    let tr = m[0][0] + m[1][1] + m[2][2];
-    if tr > 0.0 {
-        let s = (tr + 1.0).sqrt() * 2.0;
-        [
-            (m[2][1] - m[1][2]) / s,
-            (m[0][2] - m[2][0]) / s,
-            (m[1][0] - m[0][1]) / s,
-            0.25 * s,
-        ]
-    } else if m[0][0] > m[1][1] && m[0][0] > m[2][2] {
-        let s = (1.0 + m[0][0] - m[1][1] - m[2][2]).sqrt() * 2.0;
-        [
-            0.25 * s,
-            (m[0][1] + m[1][0]) / s,
-            (m[0][2] + m[2][0]) / s,
-            (m[2][1] - m[1][2]) / s,
-        ]
-    } else if m[1][1] > m[2][2] {
-        let s = (1.0 + m[1][1] - m[0][0] - m[2][2]).sqrt() * 2.0;
-        [
-            (m[0][1] + m[1][0]) / s,
-            0.25 * s,
-            (m[1][2] + m[2][1]) / s,
-            (m[0][2] - m[2][0]) / s,
-        ]
-    } else {
-        let s = (1.0 + m[2][2] - m[0][0] - m[1][1]).sqrt() * 2.0;
-        [
-            (m[0][2] + m[2][0]) / s,
-            (m[1][2] + m[2][1]) / s,
-            0.25 * s,
-            (m[1][0] - m[0][1]) / s,
-        ]
+/// The camera of `robot` at `size` (px) in the one camera model of the project: square
+/// pixels, [`HFOV_DEG`], principal point at the image centre, optical frame tilted down.
+pub fn camera_spec(robot: Robot, size: (u32, u32)) -> CameraSpec {
+    let (translation, tilt_deg) = mount(robot);
+    let fx = 0.5 * f64::from(size.0) / (0.5 * HFOV_DEG.to_radians()).tan();
+    let (s, c) = tilt_deg.to_radians().sin_cos();
+    // Columns: the optical x (right), y (down), z (forward, tilted down) axes in base_link.
+    let base_from_optical = Rotation3::from_matrix_unchecked(Matrix3::new(
+        0.0, -s, c, //
+        -1.0, 0.0, 0.0, //
+        0.0, -c, -s,
+    ));
+    let q = UnitQuaternion::from_rotation_matrix(&base_from_optical);
+    CameraSpec {
+        image_topic: IMAGE_TOPIC.into(),
+        info_topic: INFO_TOPIC.into(),
+        frame: FRAME.into(),
+        width: size.0,
+        height: size.1,
+        fx,
+        fy: fx,
+        cx: 0.5 * f64::from(size.0),
+        cy: 0.5 * f64::from(size.1),
+        translation,
+        rotation: [q.i, q.j, q.k, q.w],
     }
 }
 
-fn matmul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
-    let mut r = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            r[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
-        }
-    }
-    r
-}
-
-/// Camera pose in the world for a base pose: (position, world <- optical rotation).
-pub fn camera_pose(
-    cam: &CameraModel,
+/// `world <- optical` for a base pose (position, ZYX Euler angles).
+pub fn world_from_camera(
+    cam: &CameraSpec,
     base_pos: [f64; 3],
     roll: f64,
     pitch: f64,
     yaw: f64,
-) -> ([f64; 3], [[f64; 3]; 3]) {
-    let rb = rotation(roll, pitch, yaw);
-    let m = cam.mount;
-    let p = [
-        base_pos[0] + rb[0][0] * m[0] + rb[0][1] * m[1] + rb[0][2] * m[2],
-        base_pos[1] + rb[1][0] * m[0] + rb[1][1] * m[1] + rb[1][2] * m[2],
-        base_pos[2] + rb[2][0] * m[0] + rb[2][1] * m[1] + rb[2][2] * m[2],
-    ];
-    (p, matmul(&rb, &cam.base_from_optical()))
+) -> Isometry3<f64> {
+    let world_from_base = Isometry3::from_parts(
+        Translation3::new(base_pos[0], base_pos[1], base_pos[2]),
+        UnitQuaternion::from_euler_angles(roll, pitch, yaw),
+    );
+    world_from_base * cam.base_from_camera()
+}
+
+/// The (unnormalised) optical-frame ray through the centre of pixel `(u, v)`: the inverse of
+/// the pinhole projection `CameraSpec::project_base` uses.
+pub fn pixel_ray(cam: &CameraSpec, u: usize, v: usize) -> Vector3<f64> {
+    Vector3::new(
+        (u as f64 + 0.5 - cam.cx) / cam.fx,
+        (v as f64 + 0.5 - cam.cy) / cam.fy,
+        1.0,
+    )
 }
 
 /// sRGB encoding table for linear values in [0, 1].
@@ -169,25 +127,26 @@ pub fn surface_albedo(world: &World, id: u8, x: f64, y: f64, footprint: f64) -> 
 /// inputs, so the result does not depend on scheduling).
 pub fn render(
     world: &World,
-    cam: &CameraModel,
-    pos: [f64; 3],
-    r_wo: &[[f64; 3]; 3],
+    cam: &CameraSpec,
+    world_from_camera: &Isometry3<f64>,
     gamma: &Gamma,
     rgb: &mut Vec<u8>,
     label: &mut Vec<u8>,
 ) {
+    let pos: [f64; 3] = world_from_camera.translation.vector.into();
+    let r_wo = world_from_camera.rotation.to_rotation_matrix().into_inner();
     let (w, h) = (cam.width as usize, cam.height as usize);
     rgb.resize(w * h * 3, 0);
     label.resize(w * h, 0);
     let half = w / 2;
     let (left, right) = std::thread::scope(|s| {
-        let a = s.spawn(|| render_columns(world, cam, pos, r_wo, gamma, 0, half));
-        let b = render_columns(world, cam, pos, r_wo, gamma, half, w);
+        let a = s.spawn(|| render_columns(world, cam, pos, &r_wo, gamma, 0, half));
+        let b = render_columns(world, cam, pos, &r_wo, gamma, half, w);
         (a.join(), b)
     });
     // A panic in the helper thread cannot happen for finite inputs; fall back to rendering
     // the left half here rather than propagating it.
-    let left = left.unwrap_or_else(|_| render_columns(world, cam, pos, r_wo, gamma, 0, half));
+    let left = left.unwrap_or_else(|_| render_columns(world, cam, pos, &r_wo, gamma, 0, half));
     for (u0, cols) in [(0, &left), (half, &right)] {
         for (j, (crgb, clab)) in cols.iter().enumerate() {
             let u = u0 + j;
@@ -203,9 +162,9 @@ pub fn render(
 /// Render columns `u0..u1`, each as (rgb of h pixels, label of h pixels), top row first.
 fn render_columns(
     world: &World,
-    cam: &CameraModel,
+    cam: &CameraSpec,
     pos: [f64; 3],
-    r_wo: &[[f64; 3]; 3],
+    r_wo: &Matrix3<f64>,
     gamma: &Gamma,
     u0: usize,
     u1: usize,
@@ -219,26 +178,13 @@ fn render_columns(
         let mut prev_dh: Option<f64> = None;
         let mut sky_above = false;
         for v in (0..h).rev() {
-            let ro = [
-                (u as f64 + 0.5 - cam.cx) / cam.fx,
-                (v as f64 + 0.5 - cam.cy) / cam.fy,
-                1.0,
-            ];
-            let mut d = [
-                r_wo[0][0] * ro[0] + r_wo[0][1] * ro[1] + r_wo[0][2] * ro[2],
-                r_wo[1][0] * ro[0] + r_wo[1][1] * ro[1] + r_wo[1][2] * ro[2],
-                r_wo[2][0] * ro[0] + r_wo[2][1] * ro[1] + r_wo[2][2] * ro[2],
-            ];
-            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            for c in d.iter_mut() {
-                *c /= n;
-            }
+            let d: [f64; 3] = (r_wo * pixel_ray(cam, u, v)).normalize().into();
             let hit = if sky_above {
                 None
             } else {
                 let dh = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-6);
                 let t0 = prev_dh.map_or(0.05, |p| 0.97 * p / dh);
-                world.raycast(pos, d, t0, cam.max_range)
+                world.raycast(pos, d, t0, MAX_RANGE)
             };
             let color = match hit {
                 Some((t, p)) => {
@@ -283,12 +229,17 @@ mod tests {
 
     #[test]
     fn optical_frame_looks_forward_and_down() {
-        let cam = CameraModel::new(64, 48, 90.0, [0.3, 0.0, 0.2], 20.0);
-        let m = cam.base_from_optical();
-        // optical z column points forward and slightly down
-        assert!(m[0][2] > 0.9 && m[2][2] < 0.0);
-        let q = cam.base_from_optical_quat();
-        let n: f64 = q.iter().map(|v| v * v).sum();
-        assert!((n - 1.0).abs() < 1e-9);
+        for robot in [Robot::Spot, Robot::Husky] {
+            let cam = camera_spec(robot, (64, 48));
+            let r = cam.base_from_camera().rotation;
+            // optical z points forward and down, optical x to the robot's right
+            let z = r * Vector3::z();
+            assert!(z.x > 0.9 && z.z < 0.0, "{z:?}");
+            assert!((r * Vector3::x()).y < -0.99);
+            // a ray along the optical axis comes back to the principal point
+            let p = cam.base_from_camera() * nalgebra::Point3::from(3.0 * z);
+            let [u, v] = cam.project_base([p.x, p.y, p.z]).unwrap();
+            assert!((u - 32.0).abs() < 1e-9 && (v - 24.0).abs() < 1e-9);
+        }
     }
 }

@@ -1,17 +1,15 @@
 //! Stand-alone driver of the simulated world (the `cotrate sim` command wraps the same calls):
 //!
 //! ```text
-//! cargo run --release -p cotrate-adapters --example sim -- log spot continual 600 0 out.mcap [camera_hz] [WxH]
-//! cargo run --release -p cotrate-adapters --example sim -- sheet spot 0 docs/sim_contact_sheet_spot.png
-//! cargo run --release -p cotrate-adapters --example sim -- topdown E1 0 docs/sim_topdown_E1.png
+//! cargo run --release -p cotrate-sim --example sim -- log spot continual 600 0 out.mcap [camera_hz] [WxH]
+//! cargo run --release -p cotrate-sim --example sim -- sheet spot 0 docs/sim_contact_sheet_spot.png
+//! cargo run --release -p cotrate-sim --example sim -- topdown E1 0 docs/sim_topdown_E1.png
 //! ```
 
 use std::path::Path;
 use std::time::Instant;
 
-use cotrate_adapters::sim::{
-    render_contact_sheet, render_top_down, simulate, Robot, Scenario, SimConfig,
-};
+use cotrate_sim::{render_contact_sheet, render_top_down, simulate, Robot, Scenario, SimConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().skip(1).collect();

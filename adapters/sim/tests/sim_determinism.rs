@@ -2,7 +2,7 @@
 //! MCAP, a different seed a different world (issue 3, "must show" 1). Short logs, small camera,
 //! so the test stays quick in debug builds.
 
-use cotrate_adapters::sim::{record, simulate, Robot, Scenario, SimConfig};
+use cotrate_sim::{record, simulate, Robot, Scenario, SimConfig};
 
 fn cfg(robot: Robot, scenario: Scenario, seed: u64) -> SimConfig {
     SimConfig {
@@ -16,8 +16,12 @@ fn cfg(robot: Robot, scenario: Scenario, seed: u64) -> SimConfig {
     }
 }
 
-fn log_bytes(c: &SimConfig, dir: &std::path::Path, name: &str) -> Vec<u8> {
-    let path = dir.join(name);
+/// The log of `c` written to `dir/<sub>/sim.mcap` (the rosbag2 metadata record names the
+/// file, so two logs compare byte for byte under the same file name).
+fn log_bytes(c: &SimConfig, dir: &std::path::Path, sub: &str) -> Vec<u8> {
+    let dir = dir.join(sub);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sim.mcap");
     let mut last = 0.0;
     let s = simulate(c, &path, &mut |f| {
         assert!(f >= last && f <= 1.0);
@@ -36,8 +40,8 @@ fn same_seed_gives_byte_identical_mcap() {
         (Robot::Spot, Scenario::Continual),
         (Robot::Husky, Scenario::E2),
     ] {
-        let a = log_bytes(&cfg(robot, scenario, 7), dir.path(), "a.mcap");
-        let b = log_bytes(&cfg(robot, scenario, 7), dir.path(), "b.mcap");
+        let a = log_bytes(&cfg(robot, scenario, 7), dir.path(), "a");
+        let b = log_bytes(&cfg(robot, scenario, 7), dir.path(), "b");
         assert_eq!(a.len(), b.len());
         assert!(a == b, "{robot:?} {scenario:?}: logs differ");
     }
@@ -46,8 +50,8 @@ fn same_seed_gives_byte_identical_mcap() {
 #[test]
 fn different_seeds_give_different_worlds_and_logs() {
     let dir = tempfile::tempdir().unwrap();
-    let a = log_bytes(&cfg(Robot::Husky, Scenario::E1, 1), dir.path(), "a.mcap");
-    let b = log_bytes(&cfg(Robot::Husky, Scenario::E1, 2), dir.path(), "b.mcap");
+    let a = log_bytes(&cfg(Robot::Husky, Scenario::E1, 1), dir.path(), "a");
+    let b = log_bytes(&cfg(Robot::Husky, Scenario::E1, 2), dir.path(), "b");
     assert!(a != b);
     for scenario in [
         Scenario::Continual,

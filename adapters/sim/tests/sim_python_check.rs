@@ -1,13 +1,13 @@
 //! A simulated log decoded independently of our reader (issue 3, "must show" 3): the PyPI
 //! `mcap` + `mcap-ros2-support` packages parse the ros2msg schemas stored in the file and
-//! decode every CDR payload (`adapters/tests/python/check_sim_mcap.py`). Needs python3 with
+//! decode every CDR payload (`adapters/sim/tests/python/check_sim_mcap.py`). Needs python3 with
 //! `requirements-test.txt` installed (`.ci/run` installs it); set `COTRATE_SKIP_PYTHON=1` to
 //! skip on a machine without them.
 
 use std::path::Path;
 use std::process::Command;
 
-use cotrate_adapters::sim::{simulate, LidarConfig, Robot, Scenario, SimConfig};
+use cotrate_sim::{simulate, LidarConfig, Robot, Scenario, SimConfig};
 
 fn python_ready() -> bool {
     if std::env::var_os("COTRATE_SKIP_PYTHON").is_some() {
@@ -67,6 +67,9 @@ fn check(robot: Robot, scenario: Scenario) {
             Some(*n),
             "{topic}: messages decoded by mcap_ros2"
         );
+        // The script checks each topic's type against its canonical `pkg/msg/Type`.
+        let schema = v["topics"][topic]["schema"].as_str().unwrap_or_default();
+        assert_eq!(schema.split('/').nth(1), Some("msg"), "{topic}: {schema}");
     }
     assert_eq!(v["effort"].as_object().map(|e| e.len()), Some(11));
     assert!(v["label_pixels"].as_object().is_some_and(|l| !l.is_empty()));
