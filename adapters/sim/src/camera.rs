@@ -237,7 +237,7 @@ mod tests {
             assert!(z.x > 0.9 && z.z < 0.0, "{z:?}");
             assert!((r * Vector3::x()).y < -0.99);
             // a ray along the optical axis comes back to the principal point
-            let p = cam.base_from_camera() * nalgebra::Point3::from(3.0 * z);
+            let p = cam.base_from_camera() * nalgebra::Point3::new(0.0, 0.0, 3.0);
             let [u, v] = cam.project_base([p.x, p.y, p.z]).unwrap();
             assert!((u - 32.0).abs() < 1e-9 && (v - 24.0).abs() < 1e-9);
         }

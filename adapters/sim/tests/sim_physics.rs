@@ -9,7 +9,7 @@ use cotrate_sim::terrain::id_of;
 use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 
 fn profile_path(name: &str) -> String {
-    format!("{}/../profiles/{name}.toml", env!("CARGO_MANIFEST_DIR"))
+    format!("{}/../../profiles/{name}.toml", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]
