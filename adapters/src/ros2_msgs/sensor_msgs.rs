@@ -69,10 +69,13 @@ pub struct CameraInfo {
     pub distortion_model: String,
     #[serde(with = "bounded_seq")]
     pub d: Vec<f64>,
-    /// Row-major intrinsics.
+    /// Intrinsics K, row-major 3 x 3.
     pub k: [f64; 9],
+    /// Rectification rotation R, row-major 3 x 3 (identity for a monocular camera).
     pub r: [f64; 9],
+    /// Projection P = [K' | t], row-major 3 x 4.
     pub p: [f64; 12],
+    /// Binning and region of interest (0 and empty: full resolution, whole image).
     pub binning_x: u32,
     pub binning_y: u32,
     pub roi: RegionOfInterest,
