@@ -103,7 +103,15 @@ impl CameraSpec {
         let c = self
             .base_from_camera()
             .inverse_transform_point(&Point3::new(p[0], p[1], p[2]));
-        if c.z <= 1e-6 {
+        self.project_optical(&c)
+    }
+
+    /// Pixel `[u, v]` (at `width x height`; pixel `i` spans `[i, i + 1)`) of a point given in
+    /// the optical frame, if it lies in front of the camera and inside the image. The one
+    /// pinhole model of the project: mapping ("Traversability-Aware Navigation") projects
+    /// LiDAR points already moved into the camera frame with it.
+    pub fn project_optical(&self, c: &Point3<f64>) -> Option<[f64; 2]> {
+        if c.z.is_nan() || c.z <= 1e-6 {
             return None;
         }
         let (u, v) = (self.fx * c.x / c.z + self.cx, self.fy * c.y / c.z + self.cy);

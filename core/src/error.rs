@@ -30,4 +30,14 @@ pub enum CoreError {
     /// update is skipped and the weights stay as they were).
     #[error("{what} is not finite")]
     NonFinite { what: &'static str },
+    /// A position handed to the map or the planner lies outside the grid (metres in `odom`).
+    #[error("{what} ({x:.3}, {y:.3}) is outside the map")]
+    OutsideMap { what: &'static str, x: f64, y: f64 },
+    /// A* exhausted the open set without reaching the goal cell `[col, row]`.
+    #[error("goal cell {goal:?} is unreachable from {start:?} ({expanded} cells expanded)")]
+    Unreachable {
+        start: [u32; 2],
+        goal: [u32; 2],
+        expanded: usize,
+    },
 }

@@ -19,14 +19,18 @@
 //! | [`window_set`] | the new data of one training job | [`window_set::WindowSet`] |
 //! | [`learner`] | base training, online learning with replay and `L_INC` | [`learner::VaeLearner`] |
 //! | [`camera`] | pinhole footprint projection, LiDAR-to-camera transform | [`camera::CameraSpec`], [`camera::LidarSpec`] (profile sensor geometry) |
+//! | [`map`] | "Traversability-Aware Navigation": LiDAR points take the projected prediction, voxel map with recursive moving average, RANSAC ground, 2.5-D map up to `h_max` | [`map::PointTraversability`], [`map::VoxelMap`], [`map::GroundPlane`], [`map::ElevationMap`], [`map::MapConfig`] |
+//! | [`plan`] | "Path Evaluation": A* with `R_edge = sqrt(l^2 + dz^2) (1 + (1 - T_G) w_trav)` | [`plan::AStar`], [`plan::CostModel`], [`plan::GridView`], [`plan::PlanConfig`] |
 //! | [`metrics`] | score-quality metrics: pairwise overlap, average range, stability, Pearson | offline functions |
 
 pub mod baselines;
 pub mod camera;
 pub mod error;
 pub mod learner;
+pub mod map;
 pub mod metrics;
 pub mod normalize;
+pub mod plan;
 pub mod profile;
 pub mod replay;
 pub mod score;
