@@ -3,6 +3,9 @@
 //! std CSV reading for the real data in `../shared/data`.
 #![allow(dead_code)]
 
+pub mod alloc;
+pub mod scene;
+
 use cotrate_core::profile::{
     ChannelSpec, Profile, ScheduleSpec, SourcesSpec, TractionSpec, VaeSpec, WindowSpec,
 };
