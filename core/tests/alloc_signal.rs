@@ -17,13 +17,7 @@ use cotrate_core::window::WindowRing;
 
 use common::alloc::allocations_in;
 
-#[global_allocator]
-static GLOBAL: common::alloc::Counting = common::alloc::Counting;
-
-#[test]
-fn counting_allocator_sees_allocations() {
-    assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
-}
+common::alloc::install_counting_allocator!();
 
 #[test]
 fn signal_path_allocates_nothing_after_new() {

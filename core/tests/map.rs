@@ -1,4 +1,5 @@
-//! The mapping chain (paper, "Traversability-Aware Navigation"): the voxel map's recursive
+//! The mapping chain (paper, "Traversability-Aware Navigation"): bilinear traversability
+//! per point through the camera of the closest prediction, the voxel map's recursive
 //! moving average, budgets and drop counts, ring-indexed scrolling checked against a
 //! brute-force model, and the 2.5-D map of a synthetic scene (a box and a canopy on the
 //! ground) with a path planned around the box.
@@ -7,10 +8,10 @@ mod common;
 
 use std::collections::HashMap;
 
-use common::scene::camera_overhead;
+use common::scene::{camera_overhead, linear_image, linear_value, pinhole};
 use cotrate_core::map::{ElevationMap, MapConfig, PointTraversability, TravImage, VoxelMap};
 use cotrate_core::plan::{AStar, PlanConfig};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -28,6 +29,51 @@ fn insert_with(map: &mut VoxelMap, points: &[[f32; 3]], value: f32) {
     let trav = PointTraversability::new(&cam, &pose, img, 0.0, 0.5);
     let stats = map.insert(&Isometry3::identity(), points, &trav);
     assert_eq!(stats.with_trav, stats.inserted);
+}
+
+#[test]
+fn bilinear_is_exact_on_a_linear_image() {
+    let data = linear_image(8, 6);
+    let img = TravImage::new(&data, 8, 6).unwrap();
+    for &(u, v) in &[(0.5, 0.5), (3.2, 2.7), (7.5, 5.5), (4.0, 1.0), (6.99, 0.51)] {
+        let got = f64::from(img.bilinear(u, v).unwrap());
+        assert!((got - linear_value(u, v)).abs() < 1e-6, "({u}, {v}): {got}");
+    }
+    // Clamped between the border and the outermost centres, None outside.
+    assert_eq!(img.bilinear(0.0, 0.0), img.bilinear(0.5, 0.5));
+    assert_eq!(img.bilinear(8.0, 1.0), None);
+    assert_eq!(img.bilinear(-0.1, 1.0), None);
+    assert_eq!(img.bilinear(f64::NAN, 1.0), None);
+    assert!(TravImage::new(&data, 8, 5).is_err());
+}
+
+#[test]
+fn points_read_the_prediction_they_project_into() {
+    let cam = pinhole(160, 120, 100.0);
+    // Camera at (1, 2, 0.5) in odom, optical z along odom x (forward), x along -y, y along
+    // -z: the usual forward-looking camera.
+    let rot = UnitQuaternion::from_basis_unchecked(&[
+        Vector3::new(0.0, -1.0, 0.0),
+        Vector3::new(0.0, 0.0, -1.0),
+        Vector3::new(1.0, 0.0, 0.0),
+    ]);
+    let pose = Isometry3::from_parts(Translation3::new(1.0, 2.0, 0.5), rot);
+    // A half-resolution prediction: pixel coordinates scale by 1/2.
+    let data = linear_image(80, 60);
+    let img = TravImage::new(&data, 80, 60).unwrap();
+    let pt = PointTraversability::new(&cam, &pose, img, 0.1, 0.5);
+    // 4 m ahead, 0.4 m right (odom -y), 0.2 m below: optical (0.4, 0.2, 4).
+    let p = Point3::new(5.0, 1.6, 0.3);
+    let (u, v) = ((100.0 * 0.1 + 80.0) / 2.0, (100.0 * 0.05 + 60.0) / 2.0);
+    assert!((f64::from(pt.at(&p).unwrap()) - linear_value(u, v)).abs() < 1e-5);
+    assert_eq!(pt.at(&Point3::new(-3.0, 2.0, 0.5)), None, "behind");
+    assert_eq!(pt.at(&Point3::new(1.5, 10.0, 0.5)), None, "outside");
+    // Too old (either side of the cloud) or of unknown age: geometry only.
+    for age in [-0.6, 0.6, f64::NAN] {
+        let old = PointTraversability::new(&cam, &pose, img, age, 0.5);
+        assert!(!old.has_prediction());
+        assert_eq!(old.at(&p), None);
+    }
 }
 
 #[test]

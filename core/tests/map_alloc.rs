@@ -12,13 +12,7 @@ use cotrate_core::map::{ElevationMap, MapConfig, PointTraversability, TravImage,
 use cotrate_core::plan::{AStar, PlanConfig};
 use nalgebra::Isometry3;
 
-#[global_allocator]
-static GLOBAL: common::alloc::Counting = common::alloc::Counting;
-
-#[test]
-fn counting_allocator_sees_allocations() {
-    assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
-}
+common::alloc::install_counting_allocator!();
 
 #[test]
 fn map_and_plan_allocate_nothing_after_new() {

@@ -19,6 +19,8 @@
 //! assert_eq!(img.bilinear(1.0, 1.0), Some(1.5)); // the middle of the four centres
 //! assert_eq!(img.bilinear(2.5, 1.0), None); // outside
 //! ```
+//!
+//! Tests: `tests/map.rs` (exact on a linear image; a forward camera at half resolution).
 
 use nalgebra::{Isometry3, Point3};
 
@@ -135,85 +137,5 @@ impl<'a> PointTraversability<'a> {
         let c = b.optical_from_odom.transform_point(p_odom);
         let [u, v] = b.camera.project_optical(&c)?;
         b.image.bilinear(u * b.scale[0], v * b.scale[1])
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use nalgebra::{Translation3, UnitQuaternion, Vector3};
-
-    use super::*;
-
-    /// `f(u, v) = 0.1 + 0.02 u + 0.05 v` sampled at pixel centres.
-    fn linear(width: usize, height: usize) -> Vec<f32> {
-        (0..width * height)
-            .map(|k| {
-                let (c, r) = ((k % width) as f64 + 0.5, (k / width) as f64 + 0.5);
-                (0.1 + 0.02 * c + 0.05 * r) as f32
-            })
-            .collect()
-    }
-
-    #[test]
-    fn bilinear_is_exact_on_a_linear_image() {
-        let data = linear(8, 6);
-        let img = TravImage::new(&data, 8, 6).unwrap();
-        for &(u, v) in &[(0.5, 0.5), (3.2, 2.7), (7.5, 5.5), (4.0, 1.0), (6.99, 0.51)] {
-            let want = 0.1 + 0.02 * u + 0.05 * v;
-            let got = f64::from(img.bilinear(u, v).unwrap());
-            assert!((got - want).abs() < 1e-6, "({u}, {v}): {got} vs {want}");
-        }
-        // Clamped between the border and the outermost centres, None outside.
-        assert_eq!(img.bilinear(0.0, 0.0), img.bilinear(0.5, 0.5));
-        assert_eq!(img.bilinear(8.0, 1.0), None);
-        assert_eq!(img.bilinear(-0.1, 1.0), None);
-        assert_eq!(img.bilinear(f64::NAN, 1.0), None);
-        assert!(TravImage::new(&data, 8, 5).is_err());
-    }
-
-    fn camera() -> CameraSpec {
-        CameraSpec {
-            image_topic: "/cam".into(),
-            info_topic: "/cam_info".into(),
-            frame: "cam".into(),
-            width: 160,
-            height: 120,
-            fx: 100.0,
-            fy: 100.0,
-            cx: 80.0,
-            cy: 60.0,
-            translation: [0.0; 3],
-            rotation: [0.0, 0.0, 0.0, 1.0],
-        }
-    }
-
-    #[test]
-    fn points_read_the_prediction_they_project_into() {
-        let cam = camera();
-        // Camera at (1, 2, 0.5) in odom, optical z along odom x (forward), x along -y,
-        // y along -z: the usual forward-looking camera.
-        let rot = UnitQuaternion::from_basis_unchecked(&[
-            Vector3::new(0.0, -1.0, 0.0),
-            Vector3::new(0.0, 0.0, -1.0),
-            Vector3::new(1.0, 0.0, 0.0),
-        ]);
-        let pose = Isometry3::from_parts(Translation3::new(1.0, 2.0, 0.5), rot);
-        // A half-resolution prediction: pixel coordinates scale by 1/2.
-        let data = linear(80, 60);
-        let img = TravImage::new(&data, 80, 60).unwrap();
-        let pt = PointTraversability::new(&cam, &pose, img, 0.1, 0.5);
-        // 4 m ahead, 0.4 m right (odom -y), 0.2 m below: optical (0.4, 0.2, 4).
-        let p = Point3::new(5.0, 1.6, 0.3);
-        let (u, v) = ((100.0 * 0.1 + 80.0) / 2.0, (100.0 * 0.05 + 60.0) / 2.0);
-        let want = 0.1 + 0.02 * u + 0.05 * v;
-        assert!((f64::from(pt.at(&p).unwrap()) - want).abs() < 1e-5);
-        assert_eq!(pt.at(&Point3::new(-3.0, 2.0, 0.5)), None, "behind");
-        assert_eq!(pt.at(&Point3::new(1.5, 10.0, 0.5)), None, "outside");
-        // Too old: geometry only, whatever the point.
-        let old = PointTraversability::new(&cam, &pose, img, -0.6, 0.5);
-        assert!(!old.has_prediction());
-        assert_eq!(old.at(&p), None);
-        let unknown_age = PointTraversability::new(&cam, &pose, img, f64::NAN, 0.5);
-        assert_eq!(unknown_age.at(&p), None);
     }
 }

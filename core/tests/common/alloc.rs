@@ -1,7 +1,7 @@
 //! A counting global allocator for the zero-allocation tests (STYLE: "a counting allocator
 //! test proves it"). Counted on the calling thread only (a thread-local flag), so tests
 //! running in parallel cannot disturb the count. A test binary installs it with
-//! `#[global_allocator] static GLOBAL: common::alloc::Counting = common::alloc::Counting;`.
+//! `common::alloc::install_counting_allocator!();` (which also adds a test that it counts).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -48,3 +48,22 @@ pub fn allocations_in(f: impl FnOnce()) -> usize {
     COUNTING.with(|c| c.set(false));
     ALLOCATIONS.load(Ordering::Relaxed) - before
 }
+
+/// Installs [`Counting`] as the test binary's global allocator, with a test that it counts.
+#[allow(unused_macros)] // test binaries that count nothing include `common` too
+macro_rules! install_counting_allocator {
+    () => {
+        #[global_allocator]
+        static GLOBAL: $crate::common::alloc::Counting = $crate::common::alloc::Counting;
+
+        #[test]
+        fn counting_allocator_sees_allocations() {
+            let counted = $crate::common::alloc::allocations_in(|| {
+                drop(std::hint::black_box(vec![1u8; 16]));
+            });
+            assert!(counted >= 1);
+        }
+    };
+}
+#[allow(unused_imports)]
+pub(crate) use install_counting_allocator;

@@ -40,25 +40,42 @@ pub fn ouster_scan(rows: usize, cols: usize, height: f64, wall_m: f64) -> Vec<[f
     cloud
 }
 
-/// A 100 x 100 px camera 50 m above the `odom` origin looking straight down (optical z =
-/// -odom z), with its pose `odom <- optical`: it sees +-50 m around the origin.
-pub fn camera_overhead() -> (CameraSpec, Isometry3<f64>) {
-    let cam = CameraSpec {
+/// A `width x height` pinhole camera with focal length `f` px, the principal point in the
+/// middle, mounted at the `base_link` origin.
+pub fn pinhole(width: u32, height: u32, f: f64) -> CameraSpec {
+    CameraSpec {
         image_topic: "/cam".into(),
         info_topic: "/cam_info".into(),
         frame: "cam".into(),
-        width: 100,
-        height: 100,
-        fx: 50.0,
-        fy: 50.0,
-        cx: 50.0,
-        cy: 50.0,
+        width,
+        height,
+        fx: f,
+        fy: f,
+        cx: f64::from(width) / 2.0,
+        cy: f64::from(height) / 2.0,
         translation: [0.0; 3],
         rotation: [0.0, 0.0, 0.0, 1.0],
-    };
+    }
+}
+
+/// A 100 x 100 px camera 50 m above the `odom` origin looking straight down (optical z =
+/// -odom z), with its pose `odom <- optical`: it sees +-50 m around the origin.
+pub fn camera_overhead() -> (CameraSpec, Isometry3<f64>) {
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
     (
-        cam,
+        pinhole(100, 100, 50.0),
         Isometry3::from_parts(Translation3::new(0.0, 0.0, 50.0), rot),
     )
+}
+
+/// A row-major image of `f(u, v) = 0.1 + 0.02 u + 0.05 v` sampled at pixel centres
+/// (`linear_value`).
+pub fn linear_image(width: usize, height: usize) -> Vec<f32> {
+    (0..width * height)
+        .map(|k| linear_value((k % width) as f64 + 0.5, (k / width) as f64 + 0.5) as f32)
+        .collect()
+}
+
+pub fn linear_value(u: f64, v: f64) -> f64 {
+    0.1 + 0.02 * u + 0.05 * v
 }
