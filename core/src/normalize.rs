@@ -1,5 +1,5 @@
-//! Running per-channel normalisation of the synchronised rows (DESIGN.md "Sync and windows":
-//! channels are normalised with running statistics frozen after base training; the paper's
+//! Running per-channel normalisation of the synchronised rows (`docs/architecture.md`, "Data
+//! path": channels are normalised with running statistics frozen after base training; the paper's
 //! Sec. III-A feeds the frames `X_t` to the score VAE, whose channels differ in units by
 //! orders of magnitude: rad/s, m/s^2, A, m/s).
 //!

@@ -1,5 +1,5 @@
-//! Zero-allocation proof for the signal path of `cotrate-core` (STYLE.md: "a counting
-//! allocator test proves it"): after `new`, `ChannelSync::push` / `pop_row`,
+//! Zero-allocation proof for the signal path of `cotrate-core` (every stage allocates in `new`,
+//! never per call: docs/architecture.md, "Conventions"): after `new`, `ChannelSync::push` / `pop_row`,
 //! `WindowRing::push_row` / `copy_window`, `RunningNorm::update` / `apply`,
 //! `TrailingMin::push`, the three baselines' `push_row`, `ReferenceLatent::push` / `score`
 //! and `CostCalibration::score` / `fit_in_place` allocate nothing. Counted on this thread only
