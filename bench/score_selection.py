@@ -240,7 +240,7 @@ def fmt_changes(ch: dict) -> str:
 
 
 def table(rows: list[tuple[str, str, dict]]) -> str:
-    out = ["| candidate | change | " + " | ".join(METRICS) + " | terrain means (" + ", ".join(ORDER) + ") |",
+    out = ["| candidate | change | " + " | ".join(METRICS) + " | terrain means (" + ", ".join(sorted(ORDER)) + ") |",
            "|---|---|" + "---|" * (len(METRICS) + 1)]
     for name, change, r in rows:
         if "failed" in r:
