@@ -88,8 +88,8 @@ fn invalid_values_are_rejected() {
             "schedule.reference_end_s",
         ),
         (
-            "replay_old_fraction = 0.2",
-            "replay_old_fraction = 1.5",
+            "replay_bytes = 64_000_000",
+            "replay_bytes = 64_000_000\nreplay_old_fraction = 1.5",
             "vae.replay_old_fraction",
         ),
     ] {
@@ -190,4 +190,52 @@ fn every_shipped_profile_file_parses_and_validates() {
         }
     }
     assert!(n >= bundled_profile_names().len());
+}
+
+#[test]
+fn a_profile_without_vae_gets_the_papers_values() {
+    use cotrate_core::profile::VaeSpec;
+    let paper = cotrate_core::vae::paper_spec();
+    assert_eq!(paper, VaeSpec::default());
+    assert_eq!((paper.alpha, paper.beta, paper.gamma), (16.0, 16.0, 3.0));
+    assert_eq!(
+        (paper.batch, paper.base_epochs, paper.online_epochs),
+        (128, 13, 1)
+    );
+    for name in ["husky", "husky-borealtc", "husky-sim"] {
+        let text = bundled_profile_text(name).unwrap();
+        assert!(!text.contains("[vae]"), "{name} states only what differs");
+        assert_eq!(load_profile(name).unwrap().vae, paper, "{name}");
+    }
+    // A `[vae]` that states one value keeps the paper's for every other one.
+    let spot = load_profile("spot").unwrap().vae;
+    assert_eq!((spot.base_lr, spot.online_lr), (6e-5, 6e-7));
+    assert_eq!(
+        VaeSpec {
+            base_lr: paper.base_lr,
+            online_lr: paper.online_lr,
+            ..spot
+        },
+        paper
+    );
+    let jackal = bundled_profile_text("jackal").unwrap();
+    let start = jackal.find("[vae]").unwrap();
+    let end = start + jackal[start..].find("[sources]").unwrap();
+    let stripped = format!("{}{}", &jackal[..start], &jackal[end..]);
+    assert_eq!(parse_profile_str(&stripped, "no-vae").unwrap().vae, paper);
+}
+
+#[test]
+fn an_unknown_vae_key_is_rejected() {
+    let text = bundled_profile_text("jackal")
+        .unwrap()
+        .replace("batch = 64", "batch = 64\nlatnet = 8");
+    match parse_profile_str(&text, "typo.toml") {
+        Err(AdapterError::ProfileParse { reason, line, .. }) => {
+            assert!(reason.contains("latnet"), "{reason}");
+            let expected = text.lines().position(|l| l.starts_with("latnet")).unwrap() + 1;
+            assert_eq!(line, expected);
+        }
+        other => panic!("{other:?}"),
+    }
 }

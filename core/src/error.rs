@@ -26,6 +26,10 @@ pub enum CoreError {
         have: usize,
         need: usize,
     },
+    /// A fixed-capacity container refused an item: it holds `capacity` already (the caller
+    /// counts the drop).
+    #[error("{what} is full ({capacity} items)")]
+    Full { what: &'static str, capacity: usize },
     /// A computed value that must be finite is not (e.g. a training loss that diverged; the
     /// update is skipped and the weights stay as they were).
     #[error("{what} is not finite")]

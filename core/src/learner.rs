@@ -4,9 +4,18 @@
 //! terrain with a 20:80 old:new replay mix and the `L_INC` consistency loss).
 //!
 //! [`VaeLearner`] owns everything learned: weights, optimiser state, the frozen channel
-//! normalisation, the reference latent `P_A` and the [`SensorReplay`]. It allocates in `new`
-//! only; [`VaeLearner::learn`] reuses its buffers. It is what the runtime's trainer thread
-//! runs and what `score-eval` drives directly.
+//! normalisation, the reference latent `P_A` with the reference windows it came from, and the
+//! [`SensorReplay`]. It allocates in `new` only; [`VaeLearner::learn`] reuses its buffers. It
+//! is what the runtime's trainer thread runs and what `score-eval` drives directly, so both
+//! train, split batches ([`job_steps`]) and refresh `P_A` at the same points.
+//!
+//! Reference refresh (`[score] refresh_reference`): online jobs keep moving the encoder, so
+//! after every job the stored reference windows are re-encoded and `P_A` and its spread are
+//! those of the weights the scores will be computed with.
+//!
+//! A job that fails (a non-finite loss: [`CoreError::NonFinite`]) is rolled back: weights,
+//! optimiser, random state and step count are as before it, nothing of it enters the replay,
+//! and the learner takes the next job as if this one had not been submitted.
 
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -72,6 +81,42 @@ pub struct LearnerState {
     pub replay: SensorReplay,
     pub rng: ChaCha8Rng,
     pub steps: u64,
+    /// The raw windows `P_A` is the mean latent of (re-encoded on a refresh).
+    pub reference_windows: WindowSet,
+}
+
+/// What a failed job must not leave behind: the state it started from.
+struct Rollback {
+    params: VaeParams,
+    adam: Adam,
+    rng: ChaCha8Rng,
+    steps: u64,
+}
+
+/// Training steps [`VaeLearner::learn`] takes for a job of `n_new` new windows: per epoch,
+/// batches of `batch - old` new windows (`old` = [`VaeSpec::old_per_batch`] when replayed
+/// windows are mixed in, else 0), a last batch smaller than a VICReg pair skipped.
+pub fn job_steps(spec: &VaeSpec, phase: Phase, n_new: usize, with_replay: bool) -> u64 {
+    let (epochs, _) = phase_schedule(spec, phase);
+    let n_old = if with_replay && phase == Phase::Online {
+        spec.old_per_batch()
+    } else {
+        0
+    };
+    let per = spec.batch - n_old;
+    let mut batches = n_new.div_ceil(per);
+    if batches > 0 && n_new - (batches - 1) * per + n_old < 2 {
+        batches -= 1;
+    }
+    epochs as u64 * batches as u64
+}
+
+/// Epochs and learning rate of a phase.
+fn phase_schedule(spec: &VaeSpec, phase: Phase) -> (usize, f32) {
+    match phase {
+        Phase::Base => (spec.base_epochs, spec.base_lr),
+        Phase::Online => (spec.online_epochs, spec.online_lr),
+    }
 }
 
 /// Base + online learner of the score VAE.
@@ -86,11 +131,14 @@ pub struct VaeLearner {
     norm_scratch: Vec<f32>,
     mu: Vec<f32>,
     ref_acc: ReferenceLatent,
+    refresh_reference: bool,
+    rollback: Rollback,
 }
 
 impl VaeLearner {
-    /// Allocate everything for the profile's shapes; `max_job_windows` bounds a job. The
-    /// training step runs on the calling thread.
+    /// Allocate everything for the profile's shapes; `max_job_windows` bounds a job (and the
+    /// stored reference windows, a subset of one job). The training step runs on the calling
+    /// thread.
     pub fn new(profile: &Profile, max_job_windows: usize, seed: u64) -> Result<Self, CoreError> {
         Self::with_threads(profile, max_job_windows, seed, 1)
     }
@@ -114,6 +162,13 @@ impl VaeLearner {
             replay: SensorReplay::new(window_len, shape.latent, spec.replay_bytes),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_cafe),
             steps: 0,
+            reference_windows: WindowSet::new(window_len, max_job_windows.max(1)),
+        };
+        let rollback = Rollback {
+            params: state.params.clone(),
+            adam: state.adam.clone(),
+            rng: state.rng.clone(),
+            steps: 0,
         };
         Ok(VaeLearner {
             trainer: VaeTrainer::with_threads(shape, spec.batch, threads)?,
@@ -123,6 +178,8 @@ impl VaeLearner {
             norm_scratch: vec![0.0; window_len],
             mu: vec![0.0; shape.latent],
             ref_acc: ReferenceLatent::new(shape.latent),
+            refresh_reference: profile.score.refresh_reference,
+            rollback,
             shape,
             spec,
             state,
@@ -162,33 +219,59 @@ impl VaeLearner {
 
     /// Latent mean `P_t` of a raw window under the current weights.
     pub fn encode(&mut self, raw_window: &[f32], mu_out: &mut [f32]) -> Result<(), CoreError> {
-        normalize_window(
-            &self.state.norm,
-            self.shape.s,
-            raw_window,
+        encode_raw(
+            &mut self.encoder,
+            &self.state,
             &mut self.norm_scratch,
-        );
-        self.encoder
-            .encode(&self.state.params, &self.norm_scratch, mu_out)
+            raw_window,
+            mu_out,
+        )
     }
 
     /// Learn one job: the new windows of `set` for the phase's epochs (online jobs mix in
     /// replayed old windows with their `L_INC` targets), then store the new windows in the
     /// replay with their freshly learned latents. After a base job, the reference latent
-    /// `P_A` is the mean latent of the set's reference windows (if any).
+    /// `P_A` is the mean latent of the set's reference windows (if any, which are kept);
+    /// after an online job it is re-encoded from the kept windows if the profile refreshes
+    /// it. A failed job is rolled back (module doc) and returns its error.
     pub fn learn(&mut self, set: &WindowSet, phase: Phase) -> Result<JobReport, CoreError> {
-        let (epochs, lr) = match phase {
-            Phase::Base => (self.spec.base_epochs, self.spec.base_lr),
-            Phase::Online => (self.spec.online_epochs, self.spec.online_lr),
-        };
-        let b = self.spec.batch;
+        self.save_rollback()?;
+        match self.train(set, phase) {
+            Ok(report) => Ok(report),
+            Err(e) => {
+                self.roll_back()?;
+                Err(e)
+            }
+        }
+    }
+
+    fn save_rollback(&mut self) -> Result<(), CoreError> {
+        let r = &mut self.rollback;
+        r.params.copy_from(&self.state.params)?;
+        r.adam.copy_from(&self.state.adam)?;
+        r.rng.clone_from(&self.state.rng);
+        r.steps = self.state.steps;
+        Ok(())
+    }
+
+    fn roll_back(&mut self) -> Result<(), CoreError> {
+        let r = &self.rollback;
+        self.state.params.copy_from(&r.params)?;
+        self.state.adam.copy_from(&r.adam)?;
+        self.state.rng.clone_from(&r.rng);
+        self.state.steps = r.steps;
+        Ok(())
+    }
+
+    fn train(&mut self, set: &WindowSet, phase: Phase) -> Result<JobReport, CoreError> {
+        let (epochs, lr) = phase_schedule(&self.spec, phase);
         let use_old = phase == Phase::Online && self.learned_count() > 0;
         let n_old = if use_old {
-            ((b as f32 * self.spec.replay_old_fraction).round() as usize).min(b - 2)
+            self.spec.old_per_batch()
         } else {
             0
         };
-        let n_new_per_batch = b - n_old;
+        let n_new_per_batch = self.spec.batch - n_old;
         let mut report = JobReport {
             windows: set.len(),
             ..JobReport::default()
@@ -219,8 +302,10 @@ impl VaeLearner {
                 start = end;
             }
         }
-        if phase == Phase::Base {
-            self.compute_reference(set)?;
+        match phase {
+            Phase::Base => self.keep_reference_windows(set)?,
+            Phase::Online if self.refresh_reference => self.encode_reference()?,
+            Phase::Online => {}
         }
         report.replay_rejected = self.store_learned(set)?;
         Ok(report)
@@ -271,27 +356,42 @@ impl VaeLearner {
         self.batch.len = k;
     }
 
-    fn compute_reference(&mut self, set: &WindowSet) -> Result<(), CoreError> {
-        let windows = (0..set.len())
-            .filter(|&i| set.meta(i).reference)
-            .map(|i| set.window(i));
-        self.mean_reference(windows)
+    /// Keep the base job's reference windows (a set without any keeps the previous ones)
+    /// and encode `P_A` from them.
+    fn keep_reference_windows(&mut self, set: &WindowSet) -> Result<(), CoreError> {
+        if !(0..set.len()).any(|i| set.meta(i).reference) {
+            return Ok(());
+        }
+        self.state.reference_windows.clear();
+        for i in (0..set.len()).filter(|&i| set.meta(i).reference) {
+            self.state
+                .reference_windows
+                .push(set.window(i), set.meta(i))?;
+        }
+        self.encode_reference()
     }
 
-    /// Set `P_A` from explicit reference windows (e.g. a named terrain in score-eval).
-    pub fn set_reference_from(&mut self, windows: &[&[f32]]) -> Result<(), CoreError> {
-        self.mean_reference(windows.iter().copied())
+    /// Set `P_A` from explicit reference windows (e.g. a named terrain in score-eval); they
+    /// are kept for later refreshes.
+    pub fn set_reference_from(&mut self, windows: &WindowSet) -> Result<(), CoreError> {
+        self.state.reference_windows.clear();
+        self.state.reference_windows.extend_from(windows)?;
+        self.encode_reference()
     }
 
-    /// `P_A` = mean latent of `windows` under the current weights, with their spread (kept
-    /// if there are none).
-    fn mean_reference<'w>(
-        &mut self,
-        windows: impl Iterator<Item = &'w [f32]>,
-    ) -> Result<(), CoreError> {
+    /// `P_A` = mean latent of the kept reference windows under the current weights, with
+    /// their spread (kept if there are none).
+    fn encode_reference(&mut self) -> Result<(), CoreError> {
         self.ref_acc.clear();
-        for w in windows {
-            self.encode_mu(w)?;
+        for i in 0..self.state.reference_windows.len() {
+            let w = self.state.reference_windows.window(i);
+            encode_raw(
+                &mut self.encoder,
+                &self.state,
+                &mut self.norm_scratch,
+                w,
+                &mut self.mu,
+            )?;
             self.ref_acc.push(&self.mu);
         }
         if self.ref_acc.count() > 0 {
@@ -304,18 +404,6 @@ impl VaeLearner {
         Ok(())
     }
 
-    /// Encode a raw window into the learner's own latent buffer `self.mu`.
-    fn encode_mu(&mut self, raw_window: &[f32]) -> Result<(), CoreError> {
-        normalize_window(
-            &self.state.norm,
-            self.shape.s,
-            raw_window,
-            &mut self.norm_scratch,
-        );
-        self.encoder
-            .encode(&self.state.params, &self.norm_scratch, &mut self.mu)
-    }
-
     fn store_learned(&mut self, set: &WindowSet) -> Result<usize, CoreError> {
         let mut rejected = 0;
         for i in 0..set.len() {
@@ -326,7 +414,13 @@ impl VaeLearner {
                     .offer(set.window(i), m.t_end, m.segment, &mut self.state.rng);
             match offered {
                 Some(slot) => {
-                    self.encode_mu(set.window(i))?;
+                    encode_raw(
+                        &mut self.encoder,
+                        &self.state,
+                        &mut self.norm_scratch,
+                        set.window(i),
+                        &mut self.mu,
+                    )?;
                     self.state.replay.set_latent(slot, &self.mu);
                 }
                 None => rejected += 1,
@@ -334,6 +428,19 @@ impl VaeLearner {
         }
         Ok(rejected)
     }
+}
+
+/// Latent mean of a raw window under `state`'s weights and normalisation (`scratch`: one
+/// window of floats).
+fn encode_raw(
+    encoder: &mut VaeEncoder,
+    state: &LearnerState,
+    scratch: &mut [f32],
+    raw_window: &[f32],
+    mu_out: &mut [f32],
+) -> Result<(), CoreError> {
+    normalize_window(&state.norm, state.params.shape().s, raw_window, scratch);
+    encoder.encode(&state.params, scratch, mu_out)
 }
 
 /// Normalise a raw row-major `W x S` window with frozen channel statistics.

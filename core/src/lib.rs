@@ -11,6 +11,7 @@
 //! | [`profile`] | Supp. Tab. hyper-parameters | robot profile: channels, W, S, rates, learning settings |
 //! | [`sync`] | "temporally align ... linearly interpolate lower-frequency sensors" | [`sync::ChannelSync`] |
 //! | [`window`] | frames `X_t in R^{W x S}` | [`window::WindowRing`] |
+//! | [`frames`] | every `stride`-th frame, the one windowing path | [`frames::StridedFrames`] |
 //! | [`normalize`] | channel normalisation | [`normalize::RunningNorm`] |
 //! | [`vae`] | score VAE, losses KL/REC/VIC/INC | [`vae::VaeEncoder`], [`vae::VaeTrainer`], [`vae::VaeParams`] |
 //! | [`replay`] | full sensor replay, 20:80 old:new | [`replay::SensorReplay`] |
@@ -24,6 +25,7 @@
 pub mod baselines;
 pub mod camera;
 pub mod error;
+pub mod frames;
 pub mod learner;
 pub mod metrics;
 pub mod normalize;

@@ -43,9 +43,12 @@ pub struct WindowSpec {
     pub hold_limit_s: f64,
 }
 
-/// Score VAE hyper-parameters (supplementary table of the paper).
+/// Score VAE hyper-parameters (supplementary table of the paper). Every field defaults to
+/// the paper's value ([`VaeSpec::default`]), so a profile's `[vae]` states only what differs
+/// (the learning rates differ per platform; the default is the Husky pair, the platform
+/// the paper tuned on).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct VaeSpec {
     pub latent: usize,
     pub channels: [usize; 2],
@@ -67,6 +70,40 @@ pub struct VaeSpec {
     pub replay_bytes: usize,
     /// Fraction of each online batch drawn from replayed old windows (paper: 20:80).
     pub replay_old_fraction: f32,
+}
+
+impl Default for VaeSpec {
+    /// The paper's supplementary table (Husky learning rates; full replay under 400 MB).
+    fn default() -> Self {
+        VaeSpec {
+            latent: 16,
+            channels: [64, 64],
+            kernels: [11, 7],
+            alpha: 16.0,
+            beta: 16.0,
+            gamma: 3.0,
+            vic_h_s: 1.6,
+            vic_lambda: 25.0,
+            vic_mu: 25.0,
+            vic_nu: 1.0,
+            batch: 128,
+            base_epochs: 13,
+            online_epochs: 1,
+            base_lr: 1.6e-3,
+            online_lr: 1.6e-5,
+            replay_bytes: 400_000_000,
+            replay_old_fraction: 0.2,
+        }
+    }
+}
+
+impl VaeSpec {
+    /// The replay split of an online batch (paper: 20:80 old:new): how many of its `batch`
+    /// windows are replayed old ones. At least two new windows stay (VICReg needs a pair).
+    pub fn old_per_batch(&self) -> usize {
+        ((self.batch as f32 * self.replay_old_fraction).round() as usize)
+            .min(self.batch.saturating_sub(2))
+    }
 }
 
 /// How a traction (velocity-tracking) error is formed from channels.
@@ -128,26 +165,25 @@ pub enum ScoreMetric {
     Distance,
 }
 
-/// The score stage's settings (`[score]`, optional: default cosine).
+/// The score stage's settings (`[score]`, optional: every field has a default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct ScoreSpec {
-    #[serde(default)]
     pub metric: ScoreMetric,
     /// Distance metric: kernel bandwidth in reference spreads.
-    #[serde(default = "default_score_scale")]
     pub scale: f64,
-}
-
-fn default_score_scale() -> f64 {
-    3.0
+    /// Re-encode the stored reference windows under the new encoder after every training
+    /// job, so `P_A` and its spread follow the weights the scores are computed with
+    /// (`false`: `P_A` is fixed after base training). BENCHMARKS.md, "Reference refresh".
+    pub refresh_reference: bool,
 }
 
 impl Default for ScoreSpec {
     fn default() -> Self {
         ScoreSpec {
             metric: ScoreMetric::Cosine,
-            scale: default_score_scale(),
+            scale: 3.0,
+            refresh_reference: true,
         }
     }
 }
@@ -159,6 +195,8 @@ pub struct Profile {
     pub name: String,
     pub description: String,
     pub window: WindowSpec,
+    /// Score-VAE hyper-parameters (optional: the paper's values).
+    #[serde(default)]
     pub vae: VaeSpec,
     /// Trailing-minimum filter length on scores, seconds (2.5 s Spot, 10 s Husky).
     pub trailing_min_s: f64,

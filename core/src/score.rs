@@ -212,13 +212,18 @@ impl TrailingMin {
         })
     }
 
-    /// The profile's trailing window, sized for one score per `window.stride` rows.
+    /// The profile's trailing window: `trailing_min_s`, sized for one score per
+    /// `window.stride` grid rows (the one capacity rule; the executive and every
+    /// `score-eval` source use it).
     pub fn for_profile(profile: &Profile) -> Result<Self, CoreError> {
-        let rate = profile.window.base_rate_hz / profile.window.stride as f64;
-        Self::new(
-            profile.trailing_min_s,
-            (profile.trailing_min_s * rate).ceil() as usize + 2,
-        )
+        Self::new(profile.trailing_min_s, Self::profile_capacity(profile))
+    }
+
+    /// Scores that fall inside the profile's trailing window, plus a margin of 4 for
+    /// stamps that do not land exactly on the grid.
+    pub fn profile_capacity(profile: &Profile) -> usize {
+        let scores_per_s = profile.window.base_rate_hz / profile.window.stride as f64;
+        (profile.trailing_min_s * scores_per_s).ceil() as usize + 4
     }
 
     pub fn window_s(&self) -> f64 {

@@ -49,6 +49,7 @@ fn reference_latent_is_the_mean_of_pushed_latents() {
     let distance = ScoreSpec {
         metric: ScoreMetric::Distance,
         scale: 2.0,
+        ..ScoreSpec::default()
     };
     assert_eq!(r.score(&distance, &[2.0, 3.0, 1.0]), Some(1.0));
     // One bandwidth (2 spreads) away: exp(-1/2).

@@ -1,9 +1,11 @@
 //! A preallocated set of raw sensor windows with their end times and segments: the payload
 //! of one training job (paper: "online learning ... using a single training epoch" over the
 //! data collected since the last update). Capacity is fixed in `new`; a full set rejects the
-//! window and the caller counts the drop.
+//! window with a typed [`CoreError`] and the caller counts the drop.
 
 use serde::{Deserialize, Serialize};
+
+use crate::CoreError;
 
 /// Per-window metadata inside a [`WindowSet`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -81,15 +83,31 @@ impl WindowSet {
         self.meta.clear();
     }
 
-    /// Append a window (copied); `Err(())` when full — never reallocates.
-    #[allow(clippy::result_unit_err)]
-    pub fn push(&mut self, window: &[f32], meta: WindowMeta) -> Result<(), ()> {
-        if self.is_full() || window.len() != self.window_len {
-            return Err(());
+    /// Append a window (copied); never reallocates. A full set rejects it with
+    /// [`CoreError::Full`], a window of the wrong length with [`CoreError::Shape`]; the set
+    /// is unchanged either way.
+    pub fn push(&mut self, window: &[f32], meta: WindowMeta) -> Result<(), CoreError> {
+        if window.len() != self.window_len {
+            return Err(CoreError::Shape {
+                what: "WindowSet::push window",
+                expected: self.window_len,
+                got: window.len(),
+            });
+        }
+        if self.is_full() {
+            return Err(CoreError::Full {
+                what: "WindowSet",
+                capacity: self.capacity,
+            });
         }
         self.data.extend_from_slice(window);
         self.meta.push(meta);
         Ok(())
+    }
+
+    /// Append every window of `other` with its metadata, stopping at the first rejection.
+    pub fn extend_from(&mut self, other: &WindowSet) -> Result<(), CoreError> {
+        (0..other.len()).try_for_each(|i| self.push(other.window(i), other.meta(i)))
     }
 
     pub fn window(&self, i: usize) -> &[f32] {
@@ -143,8 +161,28 @@ mod tests {
         };
         assert!(s.push(&[1.0, 2.0], m).is_ok());
         assert!(s.push(&[3.0, 4.0], WindowMeta { t_end: 1.0, ..m }).is_ok());
-        assert!(s.push(&[5.0, 6.0], m).is_err());
+        assert_eq!(
+            s.push(&[5.0, 6.0], m),
+            Err(CoreError::Full {
+                what: "WindowSet",
+                capacity: 2
+            })
+        );
         assert_eq!(s.window(1), &[3.0, 4.0]);
+        let mut wide = WindowSet::new(3, 4);
+        assert!(matches!(
+            wide.push(&[1.0, 2.0], m),
+            Err(CoreError::Shape {
+                expected: 3,
+                got: 2,
+                ..
+            })
+        ));
+        let mut copy = WindowSet::new(2, 3);
+        copy.extend_from(&s).unwrap();
+        assert_eq!((copy.len(), copy.window(1)), (2, &[3.0f32, 4.0][..]));
+        assert!(matches!(copy.extend_from(&s), Err(CoreError::Full { .. })));
+        assert_eq!(copy.len(), 3);
         assert_eq!(s.positive(0, 1.6), 1);
         assert_eq!(s.positive(0, 0.5), 0);
         s.clear();

@@ -101,6 +101,7 @@ fn signal_path_allocates_nothing_after_new() {
         ScoreSpec {
             metric: ScoreMetric::Distance,
             scale: 3.0,
+            ..ScoreSpec::default()
         },
     ];
     let calibration = CostCalibration::from_parts(1.0, 0.5);

@@ -7,12 +7,11 @@
 use std::io::Write;
 
 use anyhow::{bail, Result};
-use cotrate::score_eval::prepare_run;
+use cotrate::score_eval::{concat_windows, prepare_run};
 use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::learner::{Phase, VaeLearner};
 use cotrate_core::normalize::RunningNorm;
-use cotrate_core::window_set::WindowSet;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -30,14 +29,14 @@ fn main() -> Result<()> {
         .collect::<Result<Vec<_>, _>>()?;
     let base_terrains = &log.visit_order[..base];
     let s = profile.vae_s();
-    let wl = profile.w() * s;
     let n: usize = runs.iter().map(|r| r.windows.len()).sum();
-    let mut set = WindowSet::new(wl, n.max(1));
+    let base_runs: Vec<_> = runs
+        .iter()
+        .filter(|r| base_terrains.contains(&r.terrain))
+        .collect();
+    let set = concat_windows(&profile, &base_runs)?;
     let mut norm = RunningNorm::new(s);
-    for r in runs.iter().filter(|r| base_terrains.contains(&r.terrain)) {
-        for k in 0..r.windows.len() {
-            let _ = set.push(r.windows.window(k), r.windows.meta(k));
-        }
+    for r in &base_runs {
         for (k, row) in r.vae_rows.chunks_exact(s).enumerate() {
             if r.valid[k] {
                 norm.update(row);
@@ -49,12 +48,11 @@ fn main() -> Result<()> {
     learner.set_norm(&norm);
     let rep = learner.learn(&set, Phase::Base)?;
     eprintln!("base: {} steps, last loss {:?}", rep.steps, rep.last);
-    let reference: Vec<&[f32]> = runs
+    let reference: Vec<_> = runs
         .iter()
         .filter(|r| r.terrain == log.visit_order[0])
-        .flat_map(|r| (0..r.windows.len()).map(move |k| r.windows.window(k)))
         .collect();
-    learner.set_reference_from(&reference)?;
+    learner.set_reference_from(&concat_windows(&profile, &reference)?)?;
     let mut out = std::io::BufWriter::new(std::fs::File::create(&args[3])?);
     let l = learner.shape().latent;
     write!(out, "terrain,effort,t")?;

@@ -13,6 +13,9 @@ pub enum RuntimeError {
     /// The trainer thread is gone (it panicked or its channel closed).
     #[error("trainer thread stopped: {what}")]
     TrainerGone { what: &'static str },
+    /// The trainer thread ended on an error that is not one job's data (a learner fault).
+    #[error("trainer thread failed: {cause}")]
+    TrainerFailed { cause: cotrate_core::CoreError },
     #[error("checkpoint {path}: {reason}")]
     Checkpoint { path: PathBuf, reason: String },
     #[error("checkpoint {path} was made for profile `{found}`, not `{expected}`")]

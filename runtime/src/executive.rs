@@ -13,18 +13,24 @@
 //! first learning-group cycle at or after `c + adopt_delay_cycles`, the executive waiting if
 //! the trainer is late, so outputs do not depend on thread timing. In [`Mode::Live`] the cycle
 //! never waits: results are adopted at the first learning-group cycle after they arrive.
+//!
+//! Windows are cut by [`StridedFrames`] and scores filtered by
+//! [`TrailingMin::for_profile`], the same path `score-eval` takes. A training job that failed
+//! on its data is counted (`train_jobs_failed`) and its cause kept
+//! ([`Executive::last_train_failure`]); the weights in use stay, the next job goes on.
 
 use heapless::Deque;
 use serde::{Deserialize, Serialize};
 
+use cotrate_core::frames::{Frame, StridedFrames};
 use cotrate_core::learner::{normalize_window, LearnerState, Phase};
 use cotrate_core::normalize::RunningNorm;
 use cotrate_core::profile::Profile;
 use cotrate_core::score::{ReferenceLatent, TrailingMin};
 use cotrate_core::sync::ChannelSync;
 use cotrate_core::vae::{VaeEncoder, VaeParams, VaeShape};
-use cotrate_core::window::WindowRing;
 use cotrate_core::window_set::{WindowMeta, WindowSet};
+use cotrate_core::CoreError;
 
 use crate::digest::Digest;
 use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
@@ -116,6 +122,8 @@ pub struct Counters {
     pub windows_scored: u64,
     pub job_windows_dropped: u64,
     pub train_jobs: u64,
+    /// Jobs whose data made training fail (skipped; the weights in use stay).
+    pub train_jobs_failed: u64,
     pub train_steps: u64,
     pub weight_adoptions: u64,
     pub outputs_overrun: u64,
@@ -140,7 +148,7 @@ struct InFlight {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ExecState {
     sync: ChannelSync,
-    ring: WindowRing,
+    frames: StridedFrames,
     norm: RunningNorm,
     tmin: TrailingMin,
     collecting: WindowSet,
@@ -154,7 +162,6 @@ pub struct ExecState {
     /// Time of cycle 0 (`None` until the first input); cycle k runs at `t_start + k / rate`.
     t_start: Option<f64>,
     segment: u32,
-    rows_since_window: usize,
     stage: Stage,
     next_online_t: f64,
     next_job_id: u64,
@@ -168,6 +175,8 @@ pub struct ReadyResult {
     params: VaeParams,
     reference: Option<ReferenceLatent>,
     steps: u64,
+    /// The job failed on its data (its cause is not carried across a checkpoint).
+    failed: bool,
 }
 
 /// Everything a checkpoint holds.
@@ -198,6 +207,9 @@ pub struct Executive {
     #[allow(clippy::vec_box)]
     spare_sets: Vec<Box<WindowSet>>,
     spare_weights: Option<Box<VaeParams>>,
+    spare_reference: Option<Box<ReferenceLatent>>,
+    /// Cause of the last failed training job (not part of checkpoints).
+    last_train_failure: Option<CoreError>,
     input: Box<Deque<Sample, INPUT_CAPACITY>>,
     outputs: Box<Deque<(f64, f32), OUTPUT_CAPACITY>>,
     encoder: VaeEncoder,
@@ -227,12 +239,11 @@ impl Executive {
         // more than the replay's byte budget could keep.
         let replay_windows = (profile.vae.replay_bytes / (wl * std::mem::size_of::<f32>())).max(16);
         let job_cap = (per_base.max(per_online) * 2 + 16).min(replay_windows);
-        let trailing_cap = ((profile.trailing_min_s * rate / stride).ceil() as usize + 4).max(8);
         let st = ExecState {
             sync: ChannelSync::new(profile)?,
-            ring: WindowRing::new(w, s),
+            frames: StridedFrames::for_profile(profile),
             norm: RunningNorm::new(s),
-            tmin: TrailingMin::new(profile.trailing_min_s, trailing_cap)?,
+            tmin: TrailingMin::for_profile(profile)?,
             collecting: WindowSet::new(wl, job_cap),
             weights: VaeParams::init(shape, cfg.seed),
             reference: ReferenceLatent::new(shape.latent),
@@ -243,7 +254,6 @@ impl Executive {
             t0: None,
             t_start: None,
             segment: 0,
-            rows_since_window: 0,
             stage: Stage::Collecting,
             next_online_t: f64::INFINITY,
             next_job_id: 0,
@@ -256,6 +266,8 @@ impl Executive {
             adopt_delay: sched.adopt_delay_cycles,
             spare_sets: vec![Box::new(WindowSet::new(wl, job_cap))],
             spare_weights: Some(Box::new(VaeParams::init(shape, cfg.seed))),
+            spare_reference: Some(Box::new(ReferenceLatent::new(shape.latent))),
+            last_train_failure: None,
             trainer,
             ready: None,
             restored_ready: None,
@@ -278,6 +290,11 @@ impl Executive {
 
     pub fn counters(&self) -> Counters {
         self.st.counters
+    }
+
+    /// Why the last failed training job failed (`counters().train_jobs_failed` counts them).
+    pub fn last_train_failure(&self) -> Option<&CoreError> {
+        self.last_train_failure.as_ref()
     }
 
     /// The sync stage's drops by reason.
@@ -395,22 +412,21 @@ impl Executive {
         if valid && st.stage == Stage::Collecting {
             st.norm.update(&self.vae_row);
         }
-        st.ring.push_row(&self.vae_row, t, valid);
+        let frame = st.frames.push_row(&self.vae_row, t, valid);
         if !valid {
             // A gap: windows before and after it are different segments for VICReg.
             st.segment = st.segment.wrapping_add(1);
         }
-        st.rows_since_window += 1;
-        if !st.ring.is_full() || st.rows_since_window < self.profile.window.stride {
-            return;
+        match frame {
+            Frame::NotDue => return,
+            Frame::Invalid => {
+                st.counters.windows += 1;
+                st.counters.windows_invalid += 1;
+                return;
+            }
+            Frame::Ready => st.counters.windows += 1,
         }
-        st.rows_since_window = 0;
-        st.counters.windows += 1;
-        if !st.ring.window_valid() {
-            st.counters.windows_invalid += 1;
-            return;
-        }
-        st.ring.copy_window(&mut self.window);
+        st.frames.copy_window(&mut self.window);
         let rel = t - t0;
         let sched = &self.profile.schedule;
         let meta = WindowMeta {
@@ -418,6 +434,7 @@ impl Executive {
             segment: st.segment,
             reference: rel >= sched.reference_start_s && rel <= sched.reference_end_s,
         };
+        // A full job set (live mode, late trainer) rejects the window: counted.
         if st.collecting.push(&self.window, meta).is_err() {
             st.counters.job_windows_dropped += 1;
         }
@@ -478,8 +495,11 @@ impl Executive {
     }
 
     fn submit(&mut self, phase: Phase) -> Result<(), RuntimeError> {
-        let (Some(mut fresh), Some(out)) = (self.spare_sets.pop(), self.spare_weights.take())
-        else {
+        let (Some(mut fresh), Some(out), Some(out_reference)) = (
+            self.spare_sets.pop(),
+            self.spare_weights.take(),
+            self.spare_reference.take(),
+        ) else {
             return Ok(()); // live mode with a late trainer: keep collecting
         };
         // Swap contents, not boxes: the filled set travels in the recycled box.
@@ -497,6 +517,7 @@ impl Executive {
             set: fresh,
             norm,
             out,
+            out_reference,
         })?;
         self.st.in_flight = Some(InFlight {
             id,
@@ -512,8 +533,12 @@ impl Executive {
         };
         if let Some(r) = self.restored_ready.take() {
             if self.st.cycle >= job.due {
-                self.st.weights = r.params;
-                self.adopted(r.reference.as_ref(), r.steps);
+                if r.failed {
+                    self.st.counters.train_jobs_failed += 1;
+                } else {
+                    self.st.weights = r.params;
+                    self.adopted(r.reference.as_ref(), r.steps);
+                }
                 self.st.in_flight = None;
             } else {
                 self.restored_ready = Some(r);
@@ -526,7 +551,7 @@ impl Executive {
                     Some(self.trainer.wait_result(job.id)?)
                 }
                 Mode::Deterministic => None,
-                Mode::Live => self.trainer.try_result(),
+                Mode::Live => self.trainer.try_result()?,
             };
         }
         let due = match self.mode {
@@ -542,18 +567,28 @@ impl Executive {
         Ok(())
     }
 
-    /// Swap the back buffer in at the cycle boundary and recycle every box.
+    /// Swap the back buffer in at the cycle boundary and recycle every box; a failed job
+    /// is counted instead, its cause kept, and the weights in use stay.
     fn adopt(&mut self, mut r: TrainResult) {
-        std::mem::swap(&mut self.st.weights, &mut *r.params);
+        match r.outcome {
+            Ok(report) => {
+                std::mem::swap(&mut self.st.weights, &mut *r.params);
+                self.adopted(Some(&*r.reference), report.steps);
+            }
+            Err(cause) => {
+                self.st.counters.train_jobs_failed += 1;
+                self.last_train_failure = Some(cause);
+            }
+        }
         self.spare_weights = Some(r.params);
+        self.spare_reference = Some(r.reference);
         self.spare_sets.push(r.set);
-        self.adopted(r.reference.as_ref(), r.report.steps);
     }
 
-    /// Bookkeeping of an adoption: a new reference latent (after base training) turns
-    /// scoring on.
+    /// Bookkeeping of an adoption: a set reference latent (from base training on, refreshed
+    /// under every new encoder if the profile says so) is copied in and turns scoring on.
     fn adopted(&mut self, reference: Option<&ReferenceLatent>, steps: u64) {
-        if let Some(reference) = reference {
+        if let Some(reference) = reference.filter(|r| r.count() > 0) {
             self.st.reference.copy_from(reference);
             self.st.scoring = true;
         }
@@ -570,8 +605,9 @@ impl Executive {
         let ready = match (&self.ready, &self.restored_ready, self.st.in_flight) {
             (Some(r), _, Some(_)) => Some(ReadyResult {
                 params: (*r.params).clone(),
-                reference: r.reference.clone(),
-                steps: r.report.steps,
+                reference: Some((*r.reference).clone()),
+                steps: r.outcome.as_ref().map_or(0, |rep| rep.steps),
+                failed: r.outcome.is_err(),
             }),
             (None, Some(r), _) => Some(r.clone()),
             _ => None,

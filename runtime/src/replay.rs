@@ -32,6 +32,8 @@ pub struct RunCounters {
     pub windows_scored: u64,
     pub train_steps: u64,
     pub weight_adoptions: u64,
+    /// Training jobs skipped because their data made training fail.
+    pub train_jobs_failed: u64,
     pub samples_dropped: u64,
     pub windows_invalid: u64,
     pub cycles: u64,
@@ -42,6 +44,8 @@ pub struct RunCounters {
 pub struct RunReport {
     pub scores: Vec<[f64; 2]>,
     pub counters: RunCounters,
+    /// Cause of the last failed training job, if any (`counters.train_jobs_failed`).
+    pub last_train_failure: Option<String>,
     pub digest: String,
     /// Drops by reason (reader and executive), for humans.
     pub drops: Vec<(String, u64)>,
@@ -122,10 +126,12 @@ pub fn run_log(
             windows_scored: c.windows_scored,
             train_steps: c.train_steps,
             weight_adoptions: c.weight_adoptions,
+            train_jobs_failed: c.train_jobs_failed,
             samples_dropped: c.input_queue_dropped + c.sync_dropped,
             windows_invalid: c.windows_invalid,
             cycles: c.cycles,
         },
+        last_train_failure: exec.last_train_failure().map(|e| e.to_string()),
         digest: exec.digest_hex(),
         drops,
     })

@@ -11,14 +11,14 @@ use serde::Serialize;
 
 use cotrate_adapters::csv_runs::LabelledRun;
 use cotrate_core::baselines::{TorqueSource, TractionSource, VibrationSource};
-use cotrate_core::learner::{Phase, VaeLearner};
+use cotrate_core::frames::{Frame, StridedFrames};
+use cotrate_core::learner::{job_steps, Phase, VaeLearner};
 use cotrate_core::metrics;
 use cotrate_core::normalize::RunningNorm;
 use cotrate_core::profile::Profile;
 use cotrate_core::score::{CostCalibration, TrailingMin};
 use cotrate_core::source::ScoreSource;
 use cotrate_core::sync::sync_streams;
-use cotrate_core::window::WindowRing;
 use cotrate_core::window_set::{WindowMeta, WindowSet};
 
 use crate::RuntimeError;
@@ -111,33 +111,19 @@ pub fn prepare_run(
         .flat_map(|r| idx.iter().map(|&i| r[i]))
         .collect();
     let s = idx.len();
-    let w = profile.w();
-    let stride = profile.window.stride;
-    let n_rows = times.len();
-    let cap = if n_rows >= w {
-        (n_rows - w) / stride + 1
-    } else {
-        0
-    };
-    let mut windows = WindowSet::new(w * s, cap.max(1));
-    let mut ring = WindowRing::new(w, s);
-    let mut buf = vec![0.0f32; w * s];
-    let mut since = 0usize;
-    for i in 0..n_rows {
-        ring.push_row(&vae_rows[i * s..(i + 1) * s], times[i], valid[i]);
-        since += 1;
-        if ring.is_full() && since >= stride {
-            since = 0;
-            if ring.window_valid() {
-                ring.copy_window(&mut buf);
-                let meta = WindowMeta {
-                    t_end: times[i],
-                    segment,
-                    reference: false,
-                };
-                // Capacity was computed from the row count: a push cannot fail here.
-                let _ = windows.push(&buf, meta);
-            }
+    let mut frames = StridedFrames::for_profile(profile);
+    let mut windows = WindowSet::new(frames.window_len(), frames.max_frames(times.len()).max(1));
+    let mut buf = vec![0.0f32; frames.window_len()];
+    for (i, row) in vae_rows.chunks_exact(s).enumerate() {
+        if frames.push_row(row, times[i], valid[i]) == Frame::Ready {
+            frames.copy_window(&mut buf);
+            let meta = WindowMeta {
+                t_end: times[i],
+                segment,
+                reference: false,
+            };
+            // Sized by `max_frames` of the row count: a rejection is a bug, reported.
+            windows.push(&buf, meta)?;
         }
     }
     let mut effort_sum = 0.0;
@@ -237,24 +223,16 @@ fn vae_protocol(
     steps_scores: &mut Vec<RunScores>,
 ) -> Result<(), RuntimeError> {
     let s = profile.vae_s();
-    let wl = profile.w() * s;
-    let terrain_set = |terrains: &[String]| -> WindowSet {
+    let terrain_set = |terrains: &[String]| {
         let sel: Vec<&PreparedRun> = in_order
             .iter()
             .map(|&i| &runs[i])
             .filter(|r| terrains.contains(&r.terrain))
             .collect();
-        let n: usize = sel.iter().map(|r| r.windows.len()).sum();
-        let mut set = WindowSet::new(wl, n.max(1));
-        for r in sel {
-            for k in 0..r.windows.len() {
-                let _ = set.push(r.windows.window(k), r.windows.meta(k));
-            }
-        }
-        set
+        concat_windows(profile, &sel)
     };
     let base_terrains = &cfg.order[..cfg.base];
-    let base_set = terrain_set(base_terrains);
+    let base_set = terrain_set(base_terrains)?;
     let max_job = in_order
         .iter()
         .map(|&i| runs[i].windows.len())
@@ -277,28 +255,27 @@ fn vae_protocol(
     norm.freeze();
     learner.set_norm(&norm);
 
-    // Steps per job, as the learner batches: online batches carry 20 % replayed windows.
-    let batch = profile.vae.batch;
-    let n_old = ((batch as f32 * profile.vae.replay_old_fraction).round() as usize).min(batch - 2);
-    let steps_of = |n: usize, per: usize, epochs: usize| epochs as u64 * n.div_ceil(per) as u64;
-    let mut total = steps_of(base_set.len(), batch, profile.vae.base_epochs);
+    // Steps per job, as the learner batches (online batches carry replayed windows).
+    let mut total = job_steps(&profile.vae, Phase::Base, base_set.len(), false);
     for t in &cfg.order[cfg.base..] {
         let n: usize = in_order
             .iter()
             .filter(|&&i| &runs[i].terrain == t)
             .map(|&i| runs[i].windows.len())
             .sum();
-        total += steps_of(n, batch - n_old, profile.vae.online_epochs);
+        total += job_steps(&profile.vae, Phase::Online, n, true);
     }
     let mut done = 0u64;
     let report = learner.learn(&base_set, Phase::Base)?;
     done += report.steps;
     progress(done, total);
     drop(base_set);
-    set_reference(&mut learner, runs, in_order, &cfg.reference)?;
+    // `P_A` from the reference terrain's windows; the learner keeps them and (profile
+    // `refresh_reference`) re-encodes them after every online job, as on the robot.
+    learner.set_reference_from(&terrain_set(std::slice::from_ref(&cfg.reference))?)?;
     steps_scores.push(score_all(profile, &mut learner, runs, in_order)?);
     for t in &cfg.order[cfg.base..] {
-        let set = terrain_set(std::slice::from_ref(t));
+        let set = terrain_set(std::slice::from_ref(t))?;
         let report = learner.learn(&set, Phase::Online)?;
         done += report.steps;
         progress(done, total);
@@ -307,20 +284,14 @@ fn vae_protocol(
     Ok(())
 }
 
-fn set_reference(
-    learner: &mut VaeLearner,
-    runs: &[PreparedRun],
-    in_order: &[usize],
-    reference: &str,
-) -> Result<(), RuntimeError> {
-    let windows: Vec<&[f32]> = in_order
-        .iter()
-        .map(|&i| &runs[i])
-        .filter(|r| r.terrain == reference)
-        .flat_map(|r| (0..r.windows.len()).map(move |k| r.windows.window(k)))
-        .collect();
-    learner.set_reference_from(&windows)?;
-    Ok(())
+/// The windows of `runs`, in order, in one set (a training job or the reference terrain).
+pub fn concat_windows(profile: &Profile, runs: &[&PreparedRun]) -> Result<WindowSet, RuntimeError> {
+    let n: usize = runs.iter().map(|r| r.windows.len()).sum();
+    let mut set = WindowSet::new(profile.w() * profile.vae_s(), n.max(1));
+    for r in runs {
+        set.extend_from(&r.windows)?;
+    }
+    Ok(set)
 }
 
 fn score_all(
@@ -337,7 +308,7 @@ fn score_all(
     let mut out = Vec::with_capacity(in_order.len());
     for &i in in_order {
         let r = &runs[i];
-        let mut tmin = trailing(profile, r.windows.len())?;
+        let mut tmin = TrailingMin::for_profile(profile)?;
         let mut scores = Vec::with_capacity(r.windows.len());
         for k in 0..r.windows.len() {
             learner.encode(r.windows.window(k), &mut mu)?;
@@ -347,12 +318,6 @@ fn score_all(
         out.push(scores);
     }
     Ok(out)
-}
-
-fn trailing(profile: &Profile, n: usize) -> Result<TrailingMin, RuntimeError> {
-    let per_s = profile.window.base_rate_hz / profile.window.stride as f64;
-    let cap = ((profile.trailing_min_s * per_s).ceil() as usize + 4).min(n.max(1) + 4);
-    Ok(TrailingMin::new(profile.trailing_min_s, cap)?)
 }
 
 fn baseline_scores(
@@ -398,7 +363,7 @@ fn baseline_scores(
     costs
         .iter()
         .map(|c| {
-            let mut tmin = trailing(profile, c.len())?;
+            let mut tmin = TrailingMin::for_profile(profile)?;
             Ok(c.iter()
                 .map(|&(t, v)| tmin.push(t, calib.score(v)))
                 .collect())

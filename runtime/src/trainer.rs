@@ -4,8 +4,14 @@
 //!
 //! The executive sends [`TrainJob`]s over a bounded crossbeam channel and gets
 //! [`TrainResult`]s back. Every box that crosses the channels is recycled: the job's window
-//! set and the weight buffer travel back and forth, so after warm-up no side allocates for a
-//! hand-over. The thread is niced (Linux `setpriority`) so the executive wins the CPU.
+//! set, the weight buffer and the reference-latent buffer (`P_A` under the new weights)
+//! travel back and forth, so after warm-up no side allocates for a hand-over. The thread is
+//! niced (Linux `setpriority`) so the executive wins the CPU.
+//!
+//! Failures: a job whose data makes training fail (a non-finite loss, too little data) comes
+//! back as a [`TrainResult`] whose `outcome` carries the cause; the learner rolled it back and
+//! the thread takes the next job. Any other error is fatal: the thread reports it and ends,
+//! and the executive's next wait returns [`RuntimeError::TrainerFailed`] with the cause.
 
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -18,6 +24,7 @@ use cotrate_core::profile::Profile;
 use cotrate_core::score::ReferenceLatent;
 use cotrate_core::vae::VaeParams;
 use cotrate_core::window_set::WindowSet;
+use cotrate_core::CoreError;
 
 use crate::RuntimeError;
 
@@ -31,17 +38,22 @@ pub struct TrainJob {
     pub norm: Option<Box<RunningNorm>>,
     /// An empty weight buffer for the result (recycled from the previous hand-over).
     pub out: Box<VaeParams>,
+    /// An empty reference buffer for the result (recycled likewise).
+    pub out_reference: Box<ReferenceLatent>,
 }
 
-/// The result of a job: new weights (the back buffer) and the job's window set to recycle.
+/// The result of a job: new weights and `P_A` under them (the back buffers) and the job's
+/// window set to recycle. A failed job (`outcome` is the cause) carries the buffers back
+/// untouched.
 pub struct TrainResult {
     pub id: u64,
     pub cycle: u64,
     pub params: Box<VaeParams>,
-    pub reference: Option<ReferenceLatent>,
+    /// `P_A` under `params`; empty (count 0) while the learner has no reference.
+    pub reference: Box<ReferenceLatent>,
     pub set: Box<WindowSet>,
     pub norm: Option<Box<RunningNorm>>,
-    pub report: JobReport,
+    pub outcome: Result<JobReport, CoreError>,
 }
 
 enum Command {
@@ -53,6 +65,17 @@ enum Command {
 enum Reply {
     Trained(TrainResult),
     Snapshot(Box<LearnerState>),
+    /// The thread ends with this cause.
+    Fatal(CoreError),
+}
+
+/// A learning error that belongs to one job's data (the job is skipped), as opposed to a
+/// fault of the learner itself (shapes fixed at spawn disagreeing: the thread ends).
+fn is_job_failure(e: &CoreError) -> bool {
+    matches!(
+        e,
+        CoreError::NonFinite { .. } | CoreError::NotEnoughData { .. }
+    )
 }
 
 /// Knobs for tests: an artificial delay makes the trainer late on purpose.
@@ -107,14 +130,16 @@ impl TrainerThread {
             .map_err(|_| RuntimeError::TrainerGone { what: "submit" })
     }
 
-    /// A finished result, if one is ready (live mode: never blocks).
-    pub fn try_result(&mut self) -> Option<TrainResult> {
+    /// A finished result, if one is ready (live mode: never blocks); the trainer's fatal
+    /// error if it ended with one.
+    pub fn try_result(&mut self) -> Result<Option<TrainResult>, RuntimeError> {
         if let Some(r) = self.parked.pop() {
-            return Some(r);
+            return Ok(Some(r));
         }
         match self.rx.try_recv() {
-            Ok(Reply::Trained(r)) => Some(r),
-            _ => None,
+            Ok(Reply::Trained(r)) => Ok(Some(r)),
+            Ok(Reply::Fatal(cause)) => Err(RuntimeError::TrainerFailed { cause }),
+            _ => Ok(None),
         }
     }
 
@@ -128,6 +153,7 @@ impl TrainerThread {
                 Ok(Reply::Trained(r)) if r.id == id => return Ok(r),
                 Ok(Reply::Trained(r)) => self.parked.push(r),
                 Ok(Reply::Snapshot(_)) => {}
+                Ok(Reply::Fatal(cause)) => return Err(RuntimeError::TrainerFailed { cause }),
                 Err(_) => {
                     return Err(RuntimeError::TrainerGone {
                         what: "wait_result",
@@ -146,6 +172,7 @@ impl TrainerThread {
             match self.rx.recv() {
                 Ok(Reply::Snapshot(s)) => return Ok(s),
                 Ok(Reply::Trained(r)) => self.parked.push(r),
+                Ok(Reply::Fatal(cause)) => return Err(RuntimeError::TrainerFailed { cause }),
                 Err(_) => return Err(RuntimeError::TrainerGone { what: "snapshot" }),
             }
         }
@@ -178,32 +205,18 @@ fn trainer_loop(
 ) {
     while let Ok(cmd) = rx.recv() {
         let reply = match cmd {
-            Command::Train(mut job) => {
-                if let Some(norm) = &job.norm {
-                    learner.set_norm(norm);
+            Command::Train(job) => match train(learner, job) {
+                Ok(result) => {
+                    if !opts.artificial_delay.is_zero() {
+                        std::thread::sleep(opts.artificial_delay);
+                    }
+                    Reply::Trained(result)
                 }
-                let report = match learner.learn(&job.set, job.phase) {
-                    Ok(r) => r,
-                    // Shapes are fixed at spawn: a failure is a bug; end the thread, the
-                    // executive reports `TrainerGone`.
-                    Err(_) => return,
-                };
-                if job.out.copy_from(learner.params()).is_err() {
+                Err(cause) => {
+                    let _ = tx.send(Reply::Fatal(cause));
                     return;
                 }
-                if !opts.artificial_delay.is_zero() {
-                    std::thread::sleep(opts.artificial_delay);
-                }
-                Reply::Trained(TrainResult {
-                    id: job.id,
-                    cycle: job.cycle,
-                    params: job.out,
-                    reference: learner.reference().cloned(),
-                    set: job.set,
-                    norm: job.norm,
-                    report,
-                })
-            }
+            },
             Command::Snapshot => Reply::Snapshot(Box::new(learner.state().clone())),
             Command::Restore(state) => {
                 learner.restore(*state);
@@ -214,6 +227,33 @@ fn trainer_loop(
             return;
         }
     }
+}
+
+/// Run one job; a per-job failure is the result's `outcome`, anything else is fatal.
+fn train(learner: &mut VaeLearner, mut job: TrainJob) -> Result<TrainResult, CoreError> {
+    if let Some(norm) = &job.norm {
+        learner.set_norm(norm);
+    }
+    let outcome = match learner.learn(&job.set, job.phase) {
+        Err(e) if !is_job_failure(&e) => return Err(e),
+        outcome => outcome,
+    };
+    if outcome.is_ok() {
+        job.out.copy_from(learner.params())?;
+        match learner.reference() {
+            Some(r) => job.out_reference.copy_from(r),
+            None => job.out_reference.clear(),
+        }
+    }
+    Ok(TrainResult {
+        id: job.id,
+        cycle: job.cycle,
+        params: job.out,
+        reference: job.out_reference,
+        set: job.set,
+        norm: job.norm,
+        outcome,
+    })
 }
 
 /// Nice the calling thread on Linux so the executive keeps priority; elsewhere a no-op.

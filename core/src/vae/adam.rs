@@ -39,6 +39,23 @@ impl Adam {
         self.steps
     }
 
+    /// Copy `other` into `self` without allocating (a job's rollback point). Moments of a
+    /// different length are a [`CoreError::Shape`].
+    pub fn copy_from(&mut self, other: &Adam) -> Result<(), CoreError> {
+        if other.m.len() != self.m.len() {
+            return Err(CoreError::Shape {
+                what: "Adam::copy_from",
+                expected: self.m.len(),
+                got: other.m.len(),
+            });
+        }
+        self.m.copy_from_slice(&other.m);
+        self.v.copy_from_slice(&other.v);
+        (self.beta1, self.beta2, self.eps, self.steps) =
+            (other.beta1, other.beta2, other.eps, other.steps);
+        Ok(())
+    }
+
     /// One update with gradient `grad` and learning rate `lr`. Allocation-free.
     pub fn update(
         &mut self,

@@ -118,25 +118,9 @@ impl VaeShape {
 }
 
 /// The paper's score-VAE hyper-parameters (supplementary table, Husky learning rates), for
-/// tests, benches and examples that have no profile at hand.
+/// tests, benches and examples that have no profile at hand: [`VaeSpec::default`].
+///
+/// [`VaeSpec::default`]: crate::profile::VaeSpec
 pub fn paper_spec() -> crate::profile::VaeSpec {
-    crate::profile::VaeSpec {
-        latent: 16,
-        channels: [64, 64],
-        kernels: [11, 7],
-        alpha: 16.0,
-        beta: 16.0,
-        gamma: 3.0,
-        vic_h_s: 1.6,
-        vic_lambda: 25.0,
-        vic_mu: 25.0,
-        vic_nu: 1.0,
-        batch: 128,
-        base_epochs: 13,
-        online_epochs: 1,
-        base_lr: 1.6e-3,
-        online_lr: 1.6e-5,
-        replay_bytes: 400_000_000,
-        replay_old_fraction: 0.2,
-    }
+    crate::profile::VaeSpec::default()
 }
