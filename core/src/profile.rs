@@ -174,7 +174,8 @@ pub struct ScoreSpec {
     pub scale: f64,
     /// Re-encode the stored reference windows under the new encoder after every training
     /// job, so `P_A` and its spread follow the weights the scores are computed with
-    /// (`false`: `P_A` is fixed after base training). BENCHMARKS.md, "Reference refresh".
+    /// (`false`, the default: `P_A` is fixed after base training). BENCHMARKS.md,
+    /// "Reference refresh".
     pub refresh_reference: bool,
 }
 
@@ -183,7 +184,9 @@ impl Default for ScoreSpec {
         ScoreSpec {
             metric: ScoreMetric::Cosine,
             scale: 3.0,
-            refresh_reference: true,
+            // Off until BENCHMARKS.md "Reference refresh" has the numbers for both settings
+            // on all three datasets; off is the behaviour every earlier number was made with.
+            refresh_reference: false,
         }
     }
 }
