@@ -239,3 +239,31 @@ fn an_unknown_vae_key_is_rejected() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn map_and_plan_tables_default_and_are_checked() {
+    use cotrate_core::map::MapConfig;
+    use cotrate_core::plan::PlanConfig;
+    let p = load_profile("spot-sim").unwrap();
+    assert_eq!(p.map, MapConfig::default());
+    assert_eq!(p.plan, PlanConfig::default());
+    let base = bundled_profile_text("jackal").unwrap();
+    let with = format!("{base}\n[map]\nresolution_m = 0.1\nh_max_m = 0.8\n\n[plan]\nw_trav = 4.0\n");
+    let p = parse_profile_str(&with, "with-map").unwrap();
+    assert_eq!((p.map.resolution_m, p.map.h_max_m), (0.1, 0.8));
+    assert_eq!(p.map.extent_xy_m, MapConfig::default().extent_xy_m);
+    assert_eq!(p.plan.w_trav, 4.0);
+    assert_eq!(
+        invalid_field(&with, "w_trav = 4.0", "w_trav = -1.0"),
+        "plan.w_trav"
+    );
+    assert_eq!(
+        invalid_field(&with, "resolution_m = 0.1", "resolution_m = 0.0"),
+        "map.resolution_m"
+    );
+    let typo = with.replace("h_max_m = 0.8", "hmax_m = 0.8");
+    assert!(matches!(
+        parse_profile_str(&typo, "typo"),
+        Err(AdapterError::ProfileParse { .. })
+    ));
+}

@@ -220,6 +220,12 @@ pub struct Profile {
     /// LiDAR: topic and extrinsics (optional).
     #[serde(default)]
     pub lidar: Option<LidarSpec>,
+    /// Voxel and 2.5-D map (optional: the defaults of [`crate::map::MapConfig`]).
+    #[serde(default)]
+    pub map: crate::map::MapConfig,
+    /// A* planning (optional: the defaults of [`crate::plan::PlanConfig`]).
+    #[serde(default)]
+    pub plan: crate::plan::PlanConfig,
 }
 
 impl Profile {
@@ -333,6 +339,8 @@ impl Profile {
         if let Some((field, reason)) = sensor_problem {
             return Err(bad(field, reason));
         }
+        self.map.validate()?;
+        self.plan.validate()?;
         let s = &self.schedule;
         if !(s.reference_end_s.is_finite() && s.reference_end_s > s.reference_start_s) {
             return Err(bad(

@@ -75,6 +75,8 @@ pub fn husky_borealtc() -> Profile {
         score: Default::default(),
         camera: None,
         lidar: None,
+        map: Default::default(),
+        plan: Default::default(),
     };
     p.validate().expect("husky-borealtc profile");
     p
@@ -109,6 +111,8 @@ pub fn wvn_twist() -> Profile {
         score: Default::default(),
         camera: None,
         lidar: None,
+        map: Default::default(),
+        plan: Default::default(),
     };
     p.validate().expect("wvn-twist profile");
     p
