@@ -97,6 +97,39 @@ pub enum AdapterError {
     #[error("{}: no ground-truth topic `{topic}` with messages (score-eval --log needs a labelled log, e.g. from `cotrate sim`)",
         path.display())]
     MissingGroundTruth { path: PathBuf, topic: String },
+    /// A PointCloud2 lacks a field the reader needs (`x`, `y`, `z` or a requested scalar).
+    #[error("PointCloud2: no field `{field}` (fields: {})", present.join(", "))]
+    CloudMissingField { field: String, present: Vec<String> },
+    /// A PointCloud2 field has a datatype the reader cannot use for it.
+    #[error("PointCloud2: field `{field}` has datatype {datatype}, expected {expected}")]
+    CloudFieldType {
+        field: String,
+        datatype: u8,
+        expected: &'static str,
+    },
+    /// A PointCloud2 field does not lie inside one point.
+    #[error("PointCloud2: field `{field}` ({bytes} bytes at offset {offset}) does not fit in point_step {point_step}")]
+    CloudFieldOffset {
+        field: String,
+        offset: u32,
+        bytes: u32,
+        point_step: u32,
+    },
+    /// A PointCloud2 row is shorter than its points.
+    #[error("PointCloud2: row_step {row_step} < width {width} x point_step {point_step}")]
+    CloudRowStep {
+        width: u32,
+        point_step: u32,
+        row_step: u32,
+    },
+    /// A PointCloud2's data is shorter than `row_step * height`.
+    #[error("PointCloud2: data has {len} bytes, row_step {row_step} x height {height} = {needed} needed")]
+    CloudTruncated {
+        len: usize,
+        row_step: u32,
+        height: u32,
+        needed: u64,
+    },
     /// A ground-truth topic's messages do not decode or do not agree with each other.
     #[error("{}: bad ground truth on `{topic}`: {reason}", path.display())]
     BadGroundTruth {

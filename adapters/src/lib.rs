@@ -15,6 +15,7 @@
 //! | [`mcap_writer`] | [`mcap_writer::Ros2McapWriter`]: ROS 2 CDR messages into zstd-chunked MCAP, rosbag2 style |
 //! | [`rosbag2_metadata`] | the `rosbag2` metadata record (`metadata.yaml` content) `ros2 bag info` reads |
 //! | [`ros2_msgs`] | the ROS 2 message types (one file per package) as CDR serde structs, with schema texts |
+//! | [`point_cloud`] | [`point_cloud::PointCloudView`]: PointCloud2 points by their `fields`, checked, into caller buffers |
 //! | [`cdr`] | bounded CDR (de)serialisation helpers |
 //! | [`field_path`] | profile field paths (`twist.twist.linear.x`, `effort[3]`) to message scalars |
 //! | [`csv_runs`] | labelled BorealTC-style CSV runs |
@@ -29,6 +30,7 @@ pub mod mcap_reader;
 pub mod mcap_records;
 pub mod mcap_scan;
 pub mod mcap_writer;
+pub mod point_cloud;
 pub mod profile;
 pub mod ros2_msgs;
 pub mod rosbag2_metadata;

@@ -4,10 +4,12 @@
 //!
 //! | file | package |
 //! |---|---|
-//! | [`std_msgs`] | builtin_interfaces Time, std_msgs Header, UInt8 |
+//! | [`std_msgs`] | builtin_interfaces Time, std_msgs Header, UInt8, Float32MultiArray (+ layout) |
 //! | [`geometry_msgs`] | Vector3, Point, Quaternion, Pose(Stamped, Array, WithCovariance), Twist(Stamped, WithCovariance), Transform(Stamped) |
-//! | [`sensor_msgs`] | Imu, JointState, Image, CameraInfo, PointCloud2 + PointField |
-//! | [`nav_msgs`] | Odometry |
+//! | [`sensor_msgs`] | Imu, JointState, Image, CompressedImage, CameraInfo, PointCloud2 + PointField |
+//! | [`nav_msgs`] | Odometry, Path, OccupancyGrid + MapMetaData |
+//! | [`grid_map_msgs`] | GridMap + GridMapInfo (ROS 2 grid_map) |
+//! | [`cotrate_msgs`] | COTRATE's outputs: Score |
 //! | [`tf2_msgs`] | TFMessage |
 //! | [`cotrate_sim_msgs`] | the simulator's ground truth: TerrainGrid, HeightGrid, TerrainEffortTable |
 //! | [`schema`] | [`MsgDef`] and the schema text |
@@ -25,8 +27,10 @@
 //! assert_eq!(Imu::decode(&bytes).unwrap(), imu);
 //! ```
 
+pub mod cotrate_msgs;
 pub mod cotrate_sim_msgs;
 pub mod geometry_msgs;
+pub mod grid_map_msgs;
 pub mod nav_msgs;
 pub mod schema;
 pub mod sensor_msgs;
@@ -36,17 +40,19 @@ pub mod tf2_msgs;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
+pub use cotrate_msgs::Score;
 pub use cotrate_sim_msgs::{HeightGrid, TerrainEffortTable, TerrainGrid};
 pub use geometry_msgs::{
     Point, Pose, PoseArray, PoseStamped, PoseWithCovariance, Quaternion, Transform,
     TransformStamped, Twist, TwistStamped, TwistWithCovariance, Vector3,
 };
-pub use nav_msgs::Odometry;
+pub use grid_map_msgs::{GridMap, GridMapInfo};
+pub use nav_msgs::{MapMetaData, OccupancyGrid, Odometry, Path};
 pub use schema::MsgDef;
 pub use sensor_msgs::{
-    CameraInfo, Image, Imu, JointState, PointCloud2, PointField, RegionOfInterest,
+    CameraInfo, CompressedImage, Image, Imu, JointState, PointCloud2, PointField, RegionOfInterest,
 };
-pub use std_msgs::{Header, Time, UInt8};
+pub use std_msgs::{Float32MultiArray, Header, MultiArrayDimension, MultiArrayLayout, Time, UInt8};
 pub use tf2_msgs::TfMessage;
 
 use crate::AdapterError;
@@ -151,9 +157,13 @@ ros2_message! {
     Imu => sensor_msgs::IMU,
     JointState => sensor_msgs::JOINT_STATE,
     Image => sensor_msgs::IMAGE,
+    CompressedImage => sensor_msgs::COMPRESSED_IMAGE,
     CameraInfo => sensor_msgs::CAMERA_INFO,
     PointCloud2 => sensor_msgs::POINT_CLOUD2,
     Odometry => nav_msgs::ODOMETRY,
+    Path => nav_msgs::PATH,
+    OccupancyGrid => nav_msgs::OCCUPANCY_GRID,
+    GridMap => grid_map_msgs::GRID_MAP,
     Twist => geometry_msgs::TWIST,
     TwistStamped => geometry_msgs::TWIST_STAMPED,
     PoseStamped => geometry_msgs::POSE_STAMPED,
@@ -161,6 +171,7 @@ ros2_message! {
     TransformStamped => geometry_msgs::TRANSFORM_STAMPED,
     TfMessage => tf2_msgs::TF_MESSAGE,
     UInt8 => std_msgs::UINT8,
+    Score => cotrate_msgs::SCORE,
     TerrainGrid => cotrate_sim_msgs::TERRAIN_GRID,
     HeightGrid => cotrate_sim_msgs::HEIGHT_GRID,
     TerrainEffortTable => cotrate_sim_msgs::EFFORT_TABLE,

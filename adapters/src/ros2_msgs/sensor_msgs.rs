@@ -1,4 +1,4 @@
-//! `sensor_msgs`: Imu, JointState, Image, CameraInfo, PointCloud2.
+//! `sensor_msgs`: Imu, JointState, Image, CompressedImage, CameraInfo, PointCloud2.
 
 use serde::{Deserialize, Serialize};
 
@@ -49,6 +49,17 @@ pub struct Image {
     pub data: Vec<u8>,
 }
 
+/// sensor_msgs/msg/CompressedImage.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    pub header: Header,
+    /// `jpeg`, `png`, or `<encoding>; <jpeg|png> compressed <format>` (image_transport).
+    #[serde(with = "bounded_string")]
+    pub format: String,
+    #[serde(with = "bulk_bytes")]
+    pub data: Vec<u8>,
+}
+
 /// sensor_msgs/msg/RegionOfInterest.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct RegionOfInterest {
@@ -93,7 +104,14 @@ pub struct PointField {
 }
 
 impl PointField {
+    pub const INT8: u8 = 1;
+    pub const UINT8: u8 = 2;
+    pub const INT16: u8 = 3;
+    pub const UINT16: u8 = 4;
+    pub const INT32: u8 = 5;
+    pub const UINT32: u8 = 6;
     pub const FLOAT32: u8 = 7;
+    pub const FLOAT64: u8 = 8;
 }
 
 /// sensor_msgs/msg/PointCloud2.
@@ -125,6 +143,11 @@ pub static JOINT_STATE: MsgDef = MsgDef {
 pub static IMAGE: MsgDef = MsgDef {
     name: "sensor_msgs/msg/Image",
     body: "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\nuint32 step\nuint8[] data\n",
+    deps: &[&HEADER],
+};
+pub static COMPRESSED_IMAGE: MsgDef = MsgDef {
+    name: "sensor_msgs/msg/CompressedImage",
+    body: "std_msgs/Header header\nstring format\nuint8[] data\n",
     deps: &[&HEADER],
 };
 pub static ROI: MsgDef = MsgDef {
