@@ -1,6 +1,8 @@
 //! Shared paths and helpers of the adapter tests (real data under `../shared/data`).
 #![allow(dead_code)]
 
+pub mod samples;
+
 use std::path::PathBuf;
 
 pub const JACKAL_MCAP: &str = concat!(
