@@ -1,30 +1,15 @@
 //! A simulated log decoded independently of our reader (issue 3, "must show" 3): the PyPI
 //! `mcap` + `mcap-ros2-support` packages parse the ros2msg schemas stored in the file and
 //! decode every CDR payload (`adapters/sim/tests/python/check_sim_mcap.py`). Needs python3 with
-//! `requirements-test.txt` installed (`.ci/run` installs it); set `COTRATE_SKIP_PYTHON=1` to
-//! skip on a machine without them.
+//! `requirements-test.txt` installed; `COTRATE_SKIP_PYTHON=1` skips (`tests/common/python.rs`
+//! of the adapters, shared).
+
+#[path = "../../tests/common/python.rs"]
+mod python;
 
 use std::path::Path;
-use std::process::Command;
 
 use cotrate_sim::{simulate, LidarConfig, Robot, Scenario, SimConfig};
-
-fn python_ready() -> bool {
-    if std::env::var_os("COTRATE_SKIP_PYTHON").is_some() {
-        eprintln!("COTRATE_SKIP_PYTHON set: skipping the independent decoder check");
-        return false;
-    }
-    let ok = Command::new("python3")
-        .args(["-c", "import mcap, mcap_ros2.decoder"])
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(
-        ok,
-        "python3 with `mcap` and `mcap-ros2-support` is needed: \
-         python3 -m pip install -r requirements-test.txt (or set COTRATE_SKIP_PYTHON=1)"
-    );
-    true
-}
 
 fn check(robot: Robot, scenario: Scenario) {
     let dir = tempfile::tempdir().unwrap();
@@ -44,15 +29,7 @@ fn check(robot: Robot, scenario: Scenario) {
     };
     let summary = simulate(&cfg, &log, &mut |_| {}).unwrap();
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_sim_mcap.py");
-    let json = dir.path().join("check.json");
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg(&log)
-        .arg("--json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let (out, v) = python::run_json(&script, &log);
     assert!(
         out.status.success(),
         "python check failed: {}\n{}",
@@ -77,7 +54,7 @@ fn check(robot: Robot, scenario: Scenario) {
 
 #[test]
 fn python_mcap_ros2_decodes_every_message_of_a_sim_log() {
-    if !python_ready() {
+    if !python::python_ready() {
         return;
     }
     check(Robot::Spot, Scenario::Continual);

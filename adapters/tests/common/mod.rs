@@ -1,6 +1,7 @@
 //! Shared paths and helpers of the adapter tests (real data under `../shared/data`).
 #![allow(dead_code)]
 
+pub mod python;
 pub mod samples;
 
 use std::path::PathBuf;
