@@ -164,7 +164,13 @@ impl<'a> PointCloudView<'a> {
             .as_ref()
             .map_or(out.len(), |(_, v)| v.len().min(out.len()));
         let mut read = CloudRead::default();
-        for row in 0..self.cloud.height as usize {
+        // A zero width with a huge height has no points; do not walk its empty rows.
+        let rows = if self.cloud.width == 0 {
+            0
+        } else {
+            self.cloud.height as usize
+        };
+        for row in 0..rows {
             for col in 0..self.cloud.width as usize {
                 let base = self.base(row, col);
                 let p = self.xyz.map(|f| self.scalar(base, f) as f32);

@@ -7,6 +7,8 @@ mod common;
 
 use std::path::PathBuf;
 
+use common::samples;
+
 use cotrate_adapters::mcap_writer::{Ros2McapWriter, WriterOptions};
 use cotrate_adapters::ros2_msgs::{
     Imu, JointState, MsgType, Odometry, Ros2Message, Twist, TwistStamped,
@@ -86,6 +88,22 @@ fn write_fuzz_seeds() {
         TwistStamped::default().encode().unwrap(),
     )
     .unwrap();
+    std::fs::write(
+        cdr.join("point_cloud2.cdr"),
+        samples::point_cloud().encode().unwrap(),
+    )
+    .unwrap();
+    std::fs::write(
+        cdr.join("grid_map.cdr"),
+        samples::grid_map().encode().unwrap(),
+    )
+    .unwrap();
+    std::fs::write(
+        cdr.join("occupancy_grid.cdr"),
+        samples::occupancy_grid().encode().unwrap(),
+    )
+    .unwrap();
+    std::fs::write(cdr.join("path.cdr"), samples::path().encode().unwrap()).unwrap();
 
     // csv_runs: the first lines of one real imu and pro file.
     for (rel, name) in [

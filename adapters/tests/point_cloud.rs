@@ -237,6 +237,14 @@ fn truncated_data_is_a_typed_error() {
         PointCloudView::new(&c),
         Err(AdapterError::CloudTruncated { .. })
     ));
+    // Zero width, 2^32 - 1 empty rows of zero bytes: valid, empty, and read at once.
+    c.width = 0;
+    c.row_step = 0;
+    let view = PointCloudView::new(&c).unwrap();
+    assert_eq!(
+        (view.len(), view.read_xyz(&mut [[0.0; 3]; 4]).points),
+        (0, 0)
+    );
     // An empty cloud is valid and reads nothing.
     let empty = cloud(xyz_f32(0), &[], 1, 12, 12, false);
     let view = PointCloudView::new(&empty).unwrap();
