@@ -15,16 +15,14 @@
 //! ```
 //! use cotrate_adapters::point_cloud::PointCloudView;
 //! use cotrate_adapters::ros2_msgs::{PointCloud2, PointField};
-//! let field = |name: &str, offset| PointField {
-//!     name: name.into(), offset, datatype: PointField::FLOAT32, count: 1,
-//! };
 //! let mut data = Vec::new();
 //! for p in [[1.0f32, 2.0, 3.0], [f32::NAN, 0.0, 0.0]] {
 //!     p.iter().for_each(|v| data.extend_from_slice(&v.to_le_bytes()));
 //! }
 //! let cloud = PointCloud2 {
 //!     height: 1, width: 2, point_step: 12, row_step: 24, data,
-//!     fields: vec![field("x", 0), field("y", 4), field("z", 8)],
+//!     fields: ["x", "y", "z"].iter().zip(0..)
+//!         .map(|(name, i)| PointField::new(name, 4 * i, PointField::FLOAT32)).collect(),
 //!     ..PointCloud2::default()
 //! };
 //! let mut xyz = [[0.0; 3]; 8];

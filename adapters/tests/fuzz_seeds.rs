@@ -81,29 +81,17 @@ fn write_fuzz_seeds() {
         effort: vec![3.0, 4.0],
         ..Default::default()
     };
-    std::fs::write(cdr.join("joint_state.cdr"), js.encode().unwrap()).unwrap();
-    std::fs::write(cdr.join("twist.cdr"), Twist::default().encode().unwrap()).unwrap();
-    std::fs::write(
-        cdr.join("twist_stamped.cdr"),
-        TwistStamped::default().encode().unwrap(),
-    )
-    .unwrap();
-    std::fs::write(
-        cdr.join("point_cloud2.cdr"),
-        samples::point_cloud().encode().unwrap(),
-    )
-    .unwrap();
-    std::fs::write(
-        cdr.join("grid_map.cdr"),
-        samples::grid_map().encode().unwrap(),
-    )
-    .unwrap();
-    std::fs::write(
-        cdr.join("occupancy_grid.cdr"),
-        samples::occupancy_grid().encode().unwrap(),
-    )
-    .unwrap();
-    std::fs::write(cdr.join("path.cdr"), samples::path().encode().unwrap()).unwrap();
+    for (name, payload) in [
+        ("joint_state", js.encode()),
+        ("twist", Twist::default().encode()),
+        ("twist_stamped", TwistStamped::default().encode()),
+        ("point_cloud2", samples::point_cloud().encode()),
+        ("grid_map", samples::grid_map().encode()),
+        ("occupancy_grid", samples::occupancy_grid().encode()),
+        ("path", samples::path().encode()),
+    ] {
+        std::fs::write(cdr.join(format!("{name}.cdr")), payload.unwrap()).unwrap();
+    }
 
     // csv_runs: the first lines of one real imu and pro file.
     for (rel, name) in [

@@ -7,15 +7,6 @@ use cotrate_adapters::point_cloud::PointCloudView;
 use cotrate_adapters::ros2_msgs::{PointCloud2, PointField, Ros2Message};
 use cotrate_adapters::AdapterError;
 
-fn field(name: &str, offset: u32, datatype: u8) -> PointField {
-    PointField {
-        name: name.into(),
-        offset,
-        datatype,
-        count: 1,
-    }
-}
-
 /// `value` stored as `datatype` in the given byte order.
 fn bytes(value: f64, datatype: u8, big_endian: bool) -> Vec<u8> {
     let mut b = match datatype {
@@ -69,7 +60,7 @@ fn xyz_f32(offset0: u32) -> Vec<PointField> {
     ["x", "y", "z"]
         .iter()
         .zip(0..)
-        .map(|(n, i)| field(n, offset0 + 4 * i, PointField::FLOAT32))
+        .map(|(n, i)| PointField::new(n, offset0 + 4 * i, PointField::FLOAT32))
         .collect()
 }
 
@@ -84,7 +75,7 @@ fn read_all(cloud: &PointCloud2) -> (Vec<[f32; 3]>, cotrate_adapters::point_clou
 fn float32_with_padding_and_a_uint16_intensity() {
     // point_step 20: 4 pad bytes before x, intensity at 16, 2 pad bytes at the end.
     let mut fields = xyz_f32(4);
-    fields.push(field("intensity", 16, PointField::UINT16));
+    fields.push(PointField::new("intensity", 16, PointField::UINT16));
     let pts = vec![vec![1.5, -2.0, 0.25, 300.0], vec![4.0, 5.0, -6.5, 7.0]];
     let c = cloud(fields, &pts, 2, 20, 40, false);
     let view = PointCloudView::new(&c).unwrap();
@@ -108,7 +99,7 @@ fn big_endian_float64_rows_with_row_padding() {
     let fields: Vec<PointField> = ["z", "y", "x"]
         .iter()
         .zip([16, 8, 0])
-        .map(|(n, o)| field(n, o, PointField::FLOAT64))
+        .map(|(n, o)| PointField::new(n, o, PointField::FLOAT64))
         .collect();
     // Fields listed out of order; values given in that order (z, y, x).
     let pts: Vec<Vec<f64>> = (0..6)
@@ -255,7 +246,7 @@ fn truncated_data_is_a_typed_error() {
 #[test]
 fn signed_scalar_fields_read_with_their_sign() {
     let mut fields = xyz_f32(0);
-    fields.push(field("ring", 12, PointField::INT8));
+    fields.push(PointField::new("ring", 12, PointField::INT8));
     let c = cloud(fields, &[vec![0.0, 0.0, 1.0, -3.0]], 1, 13, 13, true);
     let view = PointCloudView::new(&c).unwrap();
     let (mut xyz, mut ring) = ([[0.0; 3]; 1], [0.0; 1]);

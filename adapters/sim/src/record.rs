@@ -210,16 +210,7 @@ impl Msgs {
             cloud: PointCloud2 {
                 header: Header::new(0, "lidar"),
                 height: 1,
-                fields: ["x", "y", "z", "intensity"]
-                    .iter()
-                    .zip(0u32..)
-                    .map(|(n, i)| PointField {
-                        name: n.to_string(),
-                        offset: 4 * i,
-                        datatype: PointField::FLOAT32,
-                        count: 1,
-                    })
-                    .collect(),
+                fields: PointField::xyzi_f32(),
                 is_bigendian: false,
                 point_step: 16,
                 is_dense: true,

@@ -112,6 +112,26 @@ impl PointField {
     pub const UINT32: u8 = 6;
     pub const FLOAT32: u8 = 7;
     pub const FLOAT64: u8 = 8;
+
+    /// One element of `datatype` named `name` at byte `offset` of a point.
+    pub fn new(name: &str, offset: u32, datatype: u8) -> PointField {
+        PointField {
+            name: name.to_string(),
+            offset,
+            datatype,
+            count: 1,
+        }
+    }
+
+    /// The `x, y, z, intensity` float32 layout (point_step 16) of the simulator and of most
+    /// LiDAR drivers.
+    pub fn xyzi_f32() -> Vec<PointField> {
+        ["x", "y", "z", "intensity"]
+            .iter()
+            .zip(0..)
+            .map(|(name, i)| PointField::new(name, 4 * i, PointField::FLOAT32))
+            .collect()
+    }
 }
 
 /// sensor_msgs/msg/PointCloud2.

@@ -120,16 +120,6 @@ pub fn score() -> Score {
 
 /// A 3-point float32 `x, y, z, intensity` cloud in the sim's layout (point_step 16).
 pub fn point_cloud() -> PointCloud2 {
-    let fields = ["x", "y", "z", "intensity"]
-        .iter()
-        .zip(0u32..)
-        .map(|(n, i)| PointField {
-            name: n.to_string(),
-            offset: 4 * i,
-            datatype: PointField::FLOAT32,
-            count: 1,
-        })
-        .collect();
     let data = [
         [1.0f32, 2.0, -0.5, 0.9],
         [3.0, -1.0, 0.0, 0.1],
@@ -143,7 +133,7 @@ pub fn point_cloud() -> PointCloud2 {
         header: Header::new(7_000_000_000, "lidar"),
         height: 1,
         width: 3,
-        fields,
+        fields: PointField::xyzi_f32(),
         is_bigendian: false,
         point_step: 16,
         row_step: 48,
