@@ -7,6 +7,8 @@ mod common;
 
 use std::path::PathBuf;
 
+use common::samples;
+
 use cotrate_adapters::mcap_writer::{Ros2McapWriter, WriterOptions};
 use cotrate_adapters::ros2_msgs::{
     Imu, JointState, MsgType, Odometry, Ros2Message, Twist, TwistStamped,
@@ -79,13 +81,17 @@ fn write_fuzz_seeds() {
         effort: vec![3.0, 4.0],
         ..Default::default()
     };
-    std::fs::write(cdr.join("joint_state.cdr"), js.encode().unwrap()).unwrap();
-    std::fs::write(cdr.join("twist.cdr"), Twist::default().encode().unwrap()).unwrap();
-    std::fs::write(
-        cdr.join("twist_stamped.cdr"),
-        TwistStamped::default().encode().unwrap(),
-    )
-    .unwrap();
+    for (name, payload) in [
+        ("joint_state", js.encode()),
+        ("twist", Twist::default().encode()),
+        ("twist_stamped", TwistStamped::default().encode()),
+        ("point_cloud2", samples::point_cloud().encode()),
+        ("grid_map", samples::grid_map().encode()),
+        ("occupancy_grid", samples::occupancy_grid().encode()),
+        ("path", samples::path().encode()),
+    ] {
+        std::fs::write(cdr.join(format!("{name}.cdr")), payload.unwrap()).unwrap();
+    }
 
     // csv_runs: the first lines of one real imu and pro file.
     for (rel, name) in [
