@@ -1,0 +1,223 @@
+//! `[vision]` settings of a robot profile (paper, "Visual Traversability Estimation Model",
+//! "Continual Terrain Learning" and "Experimental Settings"): the robot footprint and its
+//! projection into keyframes, the keyframe store, the terrain-mask threshold `c`, the head
+//! (`C` = 64, kernels), its SGD, and the feature replay (`t_b`, `t_r`, `B^R`, weight 20).
+//!
+//! Every field has a default, so `[vision]` may be empty; unknown keys are rejected. The
+//! backbone's patch grid and feature width `D` are not settings: they come from the model.
+
+use serde::{Deserialize, Serialize};
+
+use crate::CoreError;
+
+/// Vision parameters; [`VisionConfig::validate`] once, then plain values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VisionConfig {
+    /// Footprint rectangle along base_link x (m). Default 1.1 m (Spot's body; Husky 0.99).
+    pub footprint_length_m: f64,
+    /// Footprint rectangle along base_link y (m). Default 0.5 m (Spot; Husky 0.67).
+    pub footprint_width_m: f64,
+    /// Height of the ground in base_link (m): the footprint lies in the plane `z = this`.
+    /// Default 0 (a base_link on the ground); a walking robot sets minus its body height.
+    pub footprint_ground_z_m: f64,
+    /// The footprint is sub-sampled `n x n` (cell centres, each `1/n^2` of the area) before
+    /// projection. Default 8.
+    pub footprint_samples: usize,
+    /// Keyframes kept (a preallocated ring). Default 32.
+    pub keyframe_capacity: usize,
+    /// A frame becomes a keyframe when at least this long after the last one (s)...
+    /// Default 0.5 s.
+    pub keyframe_spacing_s: f64,
+    /// ... or when the camera moved at least this far since the last one (m). Default 0.5 m.
+    pub keyframe_spacing_m: f64,
+    /// Footprints are projected only into keyframes at most this much older than the
+    /// scored window (s). Default 10 s.
+    pub label_horizon_s: f64,
+    /// Terrain-mask cosine threshold `c`. Paper: 0.95 (ViT-B, full resolution).
+    pub mask_threshold: f32,
+    /// Head feature width `C`. Paper: 64.
+    pub head_channels: usize,
+    /// Kernel sizes of the head's two convolutions (odd, padding "same"). Default [3, 1]:
+    /// one 3x3 layer mixes each patch with its neighbours, the 1x1 layer maps to `F_t`.
+    pub head_kernels: [usize; 2],
+    /// The label grid is this many times the patch grid per axis (bilinear up-sampling of
+    /// the head output). Default 4 (56 x 56 labels for a 16 x 16 grid).
+    pub label_scale: usize,
+    /// SGD learning rate. Paper: 1e-5 for DINOv3 features; ours are measured, default 1e-2.
+    pub lr: f32,
+    /// SGD momentum. Paper: 0.9.
+    pub momentum: f32,
+    /// SGD weight decay (L2, added to the gradient). Paper: 1e-4.
+    pub weight_decay: f32,
+    /// Images per training step. Paper: 2.
+    pub batch: usize,
+    /// Batch-norm running-statistics momentum (PyTorch's 0.1).
+    pub bn_momentum: f32,
+    /// `N_A`: reference images for `F_A`. Paper: 5.
+    pub reference_images: usize,
+    /// Head features sampled from the terrain regions of each reference image. Paper: 100.
+    pub reference_samples: usize,
+    /// `t_b`: iterations between replay-buffer updates. Paper: 100.
+    pub replay_interval: usize,
+    /// `t_r`: iterations between replay losses. Paper: 1.
+    pub replay_every: usize,
+    /// `|B^R|`: replay features kept. Paper: 200.
+    pub replay_features: usize,
+    /// Weight of the replay loss relative to the alignment loss. Paper: 20.
+    pub replay_weight: f32,
+    /// `|B^T|`: labelled features collected between replay updates. Default 2000.
+    pub temp_features: usize,
+}
+
+impl Default for VisionConfig {
+    fn default() -> Self {
+        VisionConfig {
+            footprint_length_m: 1.1,
+            footprint_width_m: 0.5,
+            footprint_ground_z_m: 0.0,
+            footprint_samples: 8,
+            keyframe_capacity: 32,
+            keyframe_spacing_s: 0.5,
+            keyframe_spacing_m: 0.5,
+            label_horizon_s: 10.0,
+            mask_threshold: 0.95,
+            head_channels: 64,
+            head_kernels: [3, 1],
+            label_scale: 4,
+            lr: 1e-2,
+            momentum: 0.9,
+            weight_decay: 1e-4,
+            batch: 2,
+            bn_momentum: 0.1,
+            reference_images: 5,
+            reference_samples: 100,
+            replay_interval: 100,
+            replay_every: 1,
+            replay_features: 200,
+            replay_weight: 20.0,
+            temp_features: 2000,
+        }
+    }
+}
+
+impl VisionConfig {
+    /// Checks every field; the error names the first bad one (`vision.<field>`).
+    pub fn validate(&self) -> Result<(), CoreError> {
+        fn bad(field: &'static str, reason: &str) -> Result<(), CoreError> {
+            Err(CoreError::InvalidProfile {
+                field,
+                reason: reason.into(),
+            })
+        }
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let unit = |v: f32| (0.0..1.0).contains(&v);
+        if !positive(self.footprint_length_m) {
+            return bad("vision.footprint_length_m", "must be finite and > 0");
+        }
+        if !positive(self.footprint_width_m) {
+            return bad("vision.footprint_width_m", "must be finite and > 0");
+        }
+        if !self.footprint_ground_z_m.is_finite() {
+            return bad("vision.footprint_ground_z_m", "must be finite");
+        }
+        if !(1..=64).contains(&self.footprint_samples) {
+            return bad("vision.footprint_samples", "must lie in 1..=64");
+        }
+        if !(1..=1024).contains(&self.keyframe_capacity) {
+            return bad("vision.keyframe_capacity", "must lie in 1..=1024");
+        }
+        if !(self.keyframe_spacing_s.is_finite() && self.keyframe_spacing_s >= 0.0) {
+            return bad("vision.keyframe_spacing_s", "must be finite and >= 0");
+        }
+        if !(self.keyframe_spacing_m.is_finite() && self.keyframe_spacing_m >= 0.0) {
+            return bad("vision.keyframe_spacing_m", "must be finite and >= 0");
+        }
+        if !positive(self.label_horizon_s) {
+            return bad("vision.label_horizon_s", "must be finite and > 0");
+        }
+        if !(self.mask_threshold > -1.0 && self.mask_threshold < 1.0) {
+            return bad("vision.mask_threshold", "must lie in (-1, 1)");
+        }
+        if !(1..=1024).contains(&self.head_channels) {
+            return bad("vision.head_channels", "must lie in 1..=1024");
+        }
+        if self.head_kernels.iter().any(|k| k % 2 == 0 || *k > 7) {
+            return bad("vision.head_kernels", "must be odd and <= 7");
+        }
+        if !(1..=32).contains(&self.label_scale) {
+            return bad("vision.label_scale", "must lie in 1..=32");
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return bad("vision.lr", "must be finite and > 0");
+        }
+        if !unit(self.momentum) {
+            return bad("vision.momentum", "must lie in [0, 1)");
+        }
+        if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
+            return bad("vision.weight_decay", "must be finite and >= 0");
+        }
+        if !(1..=64).contains(&self.batch) {
+            return bad("vision.batch", "must lie in 1..=64");
+        }
+        if !(self.bn_momentum > 0.0 && self.bn_momentum <= 1.0) {
+            return bad("vision.bn_momentum", "must lie in (0, 1]");
+        }
+        if self.reference_images == 0 || self.reference_samples == 0 {
+            return bad(
+                "vision.reference_images",
+                "reference images and samples must be > 0",
+            );
+        }
+        if self.replay_interval == 0 || self.replay_every == 0 {
+            return bad("vision.replay_interval", "t_b and t_r must be > 0");
+        }
+        if self.replay_features == 0 || self.temp_features == 0 {
+            return bad(
+                "vision.replay_features",
+                "B^R and B^T must hold > 0 features",
+            );
+        }
+        if !(self.replay_weight.is_finite() && self.replay_weight >= 0.0) {
+            return bad("vision.replay_weight", "must be finite and >= 0");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vision_defaults_are_the_papers_and_valid() {
+        let cfg = VisionConfig::default();
+        cfg.validate().unwrap();
+        assert_eq!(cfg.mask_threshold, 0.95);
+        assert_eq!((cfg.head_channels, cfg.batch), (64, 2));
+        assert_eq!((cfg.replay_interval, cfg.replay_features), (100, 200));
+        assert_eq!(
+            (cfg.momentum, cfg.weight_decay, cfg.replay_weight),
+            (0.9, 1e-4, 20.0)
+        );
+    }
+
+    #[test]
+    fn vision_config_names_the_bad_field() {
+        let cfg = VisionConfig {
+            head_kernels: [2, 1],
+            ..VisionConfig::default()
+        };
+        match cfg.validate() {
+            Err(CoreError::InvalidProfile { field, .. }) => {
+                assert_eq!(field, "vision.head_kernels")
+            }
+            other => panic!("{other:?}"),
+        }
+        let cfg = VisionConfig {
+            mask_threshold: f32::NAN,
+            ..VisionConfig::default()
+        };
+        assert!(cfg.validate().is_err());
+    }
+}

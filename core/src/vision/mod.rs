@@ -1,0 +1,46 @@
+//! # Vision (paper, "Visual Traversability Estimation Model" and "Continual Terrain Learning")
+//!
+//! The camera half of COTRATE, pure and allocation-free per call:
+//!
+//! | stage | paper | type |
+//! |---|---|---|
+//! | [`config`] | "Experimental Settings" | [`VisionConfig`] (the profile's `[vision]`) |
+//! | [`keyframe`] | past frames with pose and calibration | [`KeyframeStore`] |
+//! | [`footprint`] | visual footprints `T_F` | [`FootprintProjector`] |
+//! | [`masks`] | terrain masks `T_M`, `T_V` = mean `T_F` per segment | [`TerrainMasks`], [`mask_quality`] |
+//!
+//! ```
+//! use cotrate_core::camera::CameraSpec;
+//! use cotrate_core::vision::{FootprintProjector, KeyframeStore, TerrainMasks, VisionConfig};
+//! use nalgebra::Isometry3;
+//! // A camera 1 m above base_link looking straight down, an 8 x 8 patch grid of 4-d features.
+//! let cam = CameraSpec {
+//!     image_topic: "/cam".into(), info_topic: "/cam_info".into(), frame: "cam".into(),
+//!     width: 64, height: 64, fx: 32.0, fy: 32.0, cx: 32.0, cy: 32.0,
+//!     translation: [0.0, 0.0, 1.0], rotation: [1.0, 0.0, 0.0, 0.0],
+//! };
+//! let cfg = VisionConfig { footprint_length_m: 0.2, footprint_width_m: 0.2, ..Default::default() };
+//! let mut store = KeyframeStore::new(&cfg, &cam, [64, 64], [8, 8], 4).unwrap();
+//! store.push(0.0, &cam.base_from_camera(), &[1.0; 8 * 8 * 4]).unwrap();
+//! let projector = FootprintProjector::new(&cfg).unwrap();
+//! let stats = projector.project(&mut store, 1.0, &Isometry3::identity(), 0.7).unwrap();
+//! assert_eq!(stats.keyframes_labelled, 1);
+//! let kf = store.get(0).unwrap();
+//! let mut masks = TerrainMasks::new(64, 4);
+//! masks.build(kf.features, kf.score_sum, kf.weight, cfg.mask_threshold).unwrap();
+//! // All features are equal: the whole grid is the footprint's terrain.
+//! assert!(masks.t_v().iter().all(|t| (t - 0.7).abs() < 1e-6));
+//! ```
+
+pub mod config;
+pub mod footprint;
+pub mod keyframe;
+pub mod masks;
+
+pub use config::VisionConfig;
+pub use footprint::{FootprintProjector, ProjectionStats};
+pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
+pub use masks::{mask_quality, MaskQuality, MaskStats, TerrainMasks, UNLABELLED};
+
+#[cfg(test)]
+pub(crate) mod tests;
