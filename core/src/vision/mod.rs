@@ -8,6 +8,9 @@
 //! | [`keyframe`] | past frames with pose and calibration | [`KeyframeStore`] |
 //! | [`footprint`] | visual footprints `T_F` | [`FootprintProjector`] |
 //! | [`masks`] | terrain masks `T_M`, `T_V` = mean `T_F` per segment | [`TerrainMasks`], [`mask_quality`] |
+//! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
+//! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, `(cos + 1) / 2` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
+//! | [`train`] | SGD momentum 0.9, weight decay 1e-4, batch 2 | [`HeadTrainer`] with [`Sgd`] |
 //!
 //! ```
 //! use cotrate_core::camera::CameraSpec;
@@ -32,10 +35,22 @@
 //! assert!(masks.t_v().iter().all(|t| (t - 0.7).abs() < 1e-6));
 //! ```
 
+pub mod align;
+pub mod batch_norm;
 pub mod config;
+pub mod conv2d;
 pub mod footprint;
+pub mod head;
 pub mod keyframe;
 pub mod masks;
+pub mod sgd;
+pub mod train;
+pub mod upsample;
+
+pub use align::{alignment_loss, traversability_map, ReferenceFeature};
+pub use head::{HeadParams, HeadShape, VisualHead};
+pub use sgd::Sgd;
+pub use train::{HeadStepReport, HeadTrainer};
 
 pub use config::VisionConfig;
 pub use footprint::{FootprintProjector, ProjectionStats};

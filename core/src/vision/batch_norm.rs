@@ -1,0 +1,123 @@
+//! Batch normalisation over the positions of a batch of head feature maps (paper, "Visual
+//! Traversability Estimation Model": the head's conv layers use batch norm): batch
+//! statistics in training (and an update of the running statistics, PyTorch convention:
+//! `running = (1 - momentum) running + momentum * batch`, unbiased variance), running
+//! statistics at inference.
+
+/// `eps` added to the variance (PyTorch's default).
+pub const BN_EPS: f32 = 1e-5;
+
+/// Per-channel scratch of one batch-norm layer over `c` channels.
+#[derive(Debug, Clone)]
+pub struct BatchNorm {
+    c: usize,
+    inv_std: Vec<f32>,
+    sum_dy: Vec<f64>,
+    sum_dy_xhat: Vec<f64>,
+}
+
+/// The learned and the running parameters of one layer, borrowed.
+pub struct BnParams<'a> {
+    pub gamma: &'a [f32],
+    pub beta: &'a [f32],
+}
+
+impl BatchNorm {
+    pub fn new(c: usize) -> BatchNorm {
+        BatchNorm {
+            c,
+            inv_std: vec![0.0; c],
+            sum_dy: vec![0.0; c],
+            sum_dy_xhat: vec![0.0; c],
+        }
+    }
+
+    /// Training: `xhat = (z - mean) / sqrt(var + eps)` over the `m` rows of `z`, `out =
+    /// gamma xhat + beta`; updates `running_mean` / `running_var`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn forward_train(
+        &mut self,
+        m: usize,
+        z: &[f32],
+        p: &BnParams,
+        xhat: &mut [f32],
+        out: &mut [f32],
+        running_mean: &mut [f32],
+        running_var: &mut [f32],
+        momentum: f32,
+    ) {
+        let c = self.c;
+        for j in 0..c {
+            let (mut s, mut s2) = (0.0f64, 0.0f64);
+            for row in z[..m * c].chunks_exact(c) {
+                let v = f64::from(row[j]);
+                s += v;
+                s2 += v * v;
+            }
+            let mean = s / m as f64;
+            let var = (s2 / m as f64 - mean * mean).max(0.0);
+            self.inv_std[j] = (1.0 / (var + f64::from(BN_EPS)).sqrt()) as f32;
+            let unbiased = if m > 1 { var * m as f64 / (m - 1) as f64 } else { var };
+            running_mean[j] = (1.0 - momentum) * running_mean[j] + momentum * mean as f32;
+            running_var[j] = (1.0 - momentum) * running_var[j] + momentum * unbiased as f32;
+            let mean = mean as f32;
+            for r in 0..m {
+                let i = r * c + j;
+                xhat[i] = (z[i] - mean) * self.inv_std[j];
+                out[i] = p.gamma[j] * xhat[i] + p.beta[j];
+            }
+        }
+    }
+
+    /// Inference with the running statistics.
+    pub fn forward_eval(
+        &self,
+        m: usize,
+        z: &[f32],
+        p: &BnParams,
+        running_mean: &[f32],
+        running_var: &[f32],
+        out: &mut [f32],
+    ) {
+        let c = self.c;
+        for (zr, or) in z[..m * c].chunks_exact(c).zip(out.chunks_exact_mut(c)) {
+            for j in 0..c {
+                let inv = 1.0 / (running_var[j] + BN_EPS).sqrt();
+                or[j] = p.gamma[j] * (zr[j] - running_mean[j]) * inv + p.beta[j];
+            }
+        }
+    }
+
+    /// Backward of the last [`BatchNorm::forward_train`]: `d` holds `dout` and becomes `dz`;
+    /// `dgamma += sum d xhat`, `dbeta += sum d`.
+    pub fn backward(
+        &mut self,
+        m: usize,
+        xhat: &[f32],
+        gamma: &[f32],
+        d: &mut [f32],
+        dgamma: &mut [f32],
+        dbeta: &mut [f32],
+    ) {
+        let c = self.c;
+        self.sum_dy.fill(0.0);
+        self.sum_dy_xhat.fill(0.0);
+        for (dr, xr) in d[..m * c].chunks_exact(c).zip(xhat.chunks_exact(c)) {
+            for j in 0..c {
+                self.sum_dy[j] += f64::from(dr[j]);
+                self.sum_dy_xhat[j] += f64::from(dr[j] * xr[j]);
+            }
+        }
+        for j in 0..c {
+            dgamma[j] += self.sum_dy_xhat[j] as f32;
+            dbeta[j] += self.sum_dy[j] as f32;
+        }
+        let inv_m = 1.0 / m as f32;
+        for (dr, xr) in d[..m * c].chunks_exact_mut(c).zip(xhat.chunks_exact(c)) {
+            for j in 0..c {
+                let (s1, s2) = (self.sum_dy[j] as f32, self.sum_dy_xhat[j] as f32);
+                dr[j] = gamma[j] * self.inv_std[j] * (dr[j] - inv_m * (s1 + xr[j] * s2));
+            }
+        }
+    }
+}

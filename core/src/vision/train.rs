@@ -1,0 +1,111 @@
+//! One online training step of the visual head (paper, "Visual Traversability Estimation
+//! Model" and "Experimental Settings": alignment loss, SGD with momentum 0.9, weight decay
+//! 1e-4, batch 2): forward with batch statistics, [`alignment_loss`] over the labelled
+//! positions, backward, [`Sgd`] update. All buffers are made in `new`; `step` allocates
+//! nothing. A non-finite loss skips the update (the weights stay as they were).
+
+use crate::vision::align::alignment_loss;
+use crate::vision::head::{HeadParams, HeadShape, VisualHead};
+use crate::vision::sgd::Sgd;
+use crate::vision::VisionConfig;
+use crate::CoreError;
+
+/// What one step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeadStepReport {
+    pub align_loss: f64,
+    pub labelled: usize,
+}
+
+/// The head's trainer: buffers for one batch, the gradient and the momentum.
+#[derive(Debug, Clone)]
+pub struct HeadTrainer {
+    head: VisualHead,
+    grad: Vec<f32>,
+    d_out: Vec<f32>,
+    sgd: Sgd,
+    lr: f32,
+    bn_momentum: f32,
+}
+
+impl HeadTrainer {
+    pub fn new(cfg: &VisionConfig, shape: HeadShape) -> Result<HeadTrainer, CoreError> {
+        cfg.validate()?;
+        let n = shape.param_len();
+        Ok(HeadTrainer {
+            head: VisualHead::new(shape, cfg.batch),
+            grad: vec![0.0; n],
+            d_out: vec![0.0; cfg.batch * shape.label_positions() * shape.channels],
+            sgd: Sgd::new(n, cfg.momentum, cfg.weight_decay),
+            lr: cfg.lr,
+            bn_momentum: cfg.bn_momentum,
+        })
+    }
+
+    /// The gradient of the last step (flat, [`HeadParams::data`] layout).
+    pub fn grad(&self) -> &[f32] {
+        &self.grad
+    }
+
+    /// Forward, alignment loss and backward on `features` (`batch` maps `[h*w][D]`) against
+    /// `labels` (`T_V` on the label grid, `[batch][H*W]`, NaN = unlabelled); leaves the
+    /// gradient in [`HeadTrainer::grad`] without updating.
+    pub fn gradient(
+        &mut self,
+        params: &mut HeadParams,
+        features: &[f32],
+        labels: &[f32],
+        f_a: &[f32],
+    ) -> Result<HeadStepReport, CoreError> {
+        let shape = *self.head.shape();
+        if f_a.len() != shape.channels {
+            return Err(CoreError::Shape {
+                what: "reference feature F_A",
+                expected: shape.channels,
+                got: f_a.len(),
+            });
+        }
+        let out = self.head.forward(params, features, Some(self.bn_momentum))?;
+        let want = out.len() / shape.channels;
+        if labels.len() != want {
+            return Err(CoreError::Shape {
+                what: "head labels (maps x H x W)",
+                expected: want,
+                got: labels.len(),
+            });
+        }
+        let d_out = &mut self.d_out[..out.len()];
+        let (align_loss, labelled) = alignment_loss(f_a, out, labels, 1.0, d_out);
+        if labelled == 0 {
+            return Err(CoreError::NotEnoughData {
+                what: "labelled positions",
+                have: 0,
+                need: 1,
+            });
+        }
+        self.grad.fill(0.0);
+        self.head.backward(params, d_out, &mut self.grad);
+        Ok(HeadStepReport {
+            align_loss,
+            labelled,
+        })
+    }
+
+    /// [`HeadTrainer::gradient`] then one SGD update.
+    pub fn step(
+        &mut self,
+        params: &mut HeadParams,
+        features: &[f32],
+        labels: &[f32],
+        f_a: &[f32],
+    ) -> Result<HeadStepReport, CoreError> {
+        let report = self.gradient(params, features, labels, f_a)?;
+        if !(report.align_loss.is_finite() && self.grad.iter().all(|g| g.is_finite())) {
+            return Err(CoreError::NonFinite {
+                what: "head training loss",
+            });
+        }
+        self.sgd.step(&mut params.data, &self.grad, self.lr);
+        Ok(report)
+    }
+}
