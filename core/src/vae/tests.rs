@@ -25,14 +25,26 @@ pub fn lcg(n: usize, seed: u64) -> Vec<f32> {
 
 /// Central differences on every element of `x` (at most 300, evenly spaced) against
 /// `analytic`. Tolerance: 1% relative plus 0.1% of the largest gradient entry.
-pub fn check_grad(name: &str, x: &[f32], analytic: &[f32], mut f: impl FnMut(&[f32]) -> f64) {
+pub fn check_grad(name: &str, x: &[f32], analytic: &[f32], f: impl FnMut(&[f32]) -> f64) {
+    check_grad_step(name, x, analytic, 1e-2, f);
+}
+
+/// [`check_grad`] with step `step * max(|x_i|, 1)`: smaller steps for networks whose ReLU
+/// kinks a 1% step would cross (the visual head's batch-normalised first layer).
+pub fn check_grad_step(
+    name: &str,
+    x: &[f32],
+    analytic: &[f32],
+    step: f32,
+    mut f: impl FnMut(&[f32]) -> f64,
+) {
     assert_eq!(x.len(), analytic.len(), "{name}: length");
     let scale = analytic.iter().fold(0.0f32, |m, g| m.max(g.abs())) as f64;
     assert!(scale > 0.0, "{name}: gradient is all zero, nothing checked");
     let stride = x.len().div_ceil(300).max(1);
     let mut xp = x.to_vec();
     for i in (0..x.len()).step_by(stride) {
-        let h = 1e-2f32 * x[i].abs().max(1.0);
+        let h = step * x[i].abs().max(1.0);
         xp[i] = x[i] + h;
         let up = f(&xp);
         xp[i] = x[i] - h;

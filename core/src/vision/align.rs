@@ -175,8 +175,14 @@ mod tests {
         // Terrain at positions 0 and 2 (both [1, 0]); position 1 is not terrain.
         let features = [1.0, 0.0, 0.0, 5.0, 1.0, 0.0];
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        assert_eq!(reference.add_samples(&features, |p| p != 1, 100, &mut rng), 100);
-        assert_eq!(reference.add_samples(&features, |_| false, 100, &mut rng), 0);
+        assert_eq!(
+            reference.add_samples(&features, |p| p != 1, 100, &mut rng),
+            100
+        );
+        assert_eq!(
+            reference.add_samples(&features, |_| false, 100, &mut rng),
+            0
+        );
         reference.mean(&mut out).unwrap();
         assert_eq!(out, [1.0, 0.0]);
         let mut map = [0.0; 3];

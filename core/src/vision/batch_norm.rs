@@ -57,7 +57,11 @@ impl BatchNorm {
             let mean = s / m as f64;
             let var = (s2 / m as f64 - mean * mean).max(0.0);
             self.inv_std[j] = (1.0 / (var + f64::from(BN_EPS)).sqrt()) as f32;
-            let unbiased = if m > 1 { var * m as f64 / (m - 1) as f64 } else { var };
+            let unbiased = if m > 1 {
+                var * m as f64 / (m - 1) as f64
+            } else {
+                var
+            };
             running_mean[j] = (1.0 - momentum) * running_mean[j] + momentum * mean as f32;
             running_var[j] = (1.0 - momentum) * running_var[j] + momentum * unbiased as f32;
             let mean = mean as f32;

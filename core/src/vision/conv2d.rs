@@ -45,8 +45,8 @@ impl Conv2d {
                         for kx in 0..k {
                             let (sy, sx) = (y + ky as isize - pad, x + kx as isize - pad);
                             let inside = (0..h).contains(&sy) && (0..w).contains(&sx);
-                            let src = inside
-                                .then(|| (b * self.h + sy as usize) * self.w + sx as usize);
+                            let src =
+                                inside.then(|| (b * self.h + sy as usize) * self.w + sx as usize);
                             f(row, ky * k + kx, src);
                         }
                     }
@@ -76,7 +76,17 @@ impl Conv2d {
                 row.copy_from_slice(b);
             }
         }
-        gemm_nn(m, co, self.col_width(), col, self.col_width(), w, y, co, b.is_some());
+        gemm_nn(
+            m,
+            co,
+            self.col_width(),
+            col,
+            self.col_width(),
+            w,
+            y,
+            co,
+            b.is_some(),
+        );
     }
 
     /// `dw += col^T dy`, `db += colsum(dy)`.
@@ -151,7 +161,16 @@ mod tests {
     fn vision_conv2d_gradients_match_finite_differences() {
         // c_out = 16 exercises the AVX-512 GEMM path, 5 the portable one.
         for (h, w, c_in, c_out, k) in [(4, 5, 3, 16, 3), (3, 3, 4, 5, 1), (5, 4, 2, 6, 5)] {
-            let (conv, batch) = (Conv2d { h, w, c_in, c_out, k }, 2);
+            let (conv, batch) = (
+                Conv2d {
+                    h,
+                    w,
+                    c_in,
+                    c_out,
+                    k,
+                },
+                2,
+            );
             let m = batch * h * w;
             let x = lcg(m * c_in, 1);
             let wt = lcg(conv.weight_len(), 2);

@@ -63,7 +63,10 @@ impl HeadShape {
 
     /// `[H, W]` of the label grid.
     pub fn label_grid(&self) -> [usize; 2] {
-        [self.grid[0] * self.label_scale, self.grid[1] * self.label_scale]
+        [
+            self.grid[0] * self.label_scale,
+            self.grid[1] * self.label_scale,
+        ]
     }
 
     pub fn label_positions(&self) -> usize {
@@ -81,9 +84,16 @@ impl HeadShape {
         }
     }
 
-    fn layout(&self) -> [Range<usize>; 5] {
+    /// Ranges of `[W1, gamma, beta, W2, b2]` in the flat parameter vector.
+    pub(crate) fn layout(&self) -> [Range<usize>; 5] {
         let c = self.channels;
-        let sizes = [self.conv(0).weight_len(), c, c, self.conv(1).weight_len(), c];
+        let sizes = [
+            self.conv(0).weight_len(),
+            c,
+            c,
+            self.conv(1).weight_len(),
+            c,
+        ];
         let mut start = 0;
         sizes.map(|n| {
             start += n;

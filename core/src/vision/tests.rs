@@ -1,11 +1,17 @@
 //! Shared test geometry and data for the vision stages (paper, "Visual Traversability
 //! Estimation Model"): a forward camera over flat ground, a down-looking one, and synthetic
-//! patch features of two terrains.
+//! patch features of two terrains; the head's whole-network gradient check and its learning
+//! test.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+use rand::SeedableRng;
 
 use crate::camera::CameraSpec;
-use crate::vae::tests::lcg;
+use crate::vae::tests::{check_grad_step, lcg};
+use crate::vision::{
+    alignment_loss, traversability_map, HeadParams, HeadShape, HeadTrainer, ReferenceFeature,
+    VisionConfig, VisualHead,
+};
 
 fn spec(translation: [f64; 3], rotation: [f64; 4]) -> CameraSpec {
     CameraSpec {
@@ -56,4 +62,148 @@ pub fn two_cluster_features(
         })
         .collect();
     (features, gt)
+}
+
+/// A small head: 4 x 5 grid, D = 6, C = 16 (the AVX-512 GEMM path), 3x3 then 1x1, labels at
+/// twice the grid.
+pub fn tiny_head_shape() -> HeadShape {
+    HeadShape {
+        grid: [4, 5],
+        dim: 6,
+        channels: 16,
+        kernels: [3, 1],
+        label_scale: 2,
+    }
+}
+
+/// Labels on `shape`'s label grid for `batch` maps: the terrain id of the patch under each
+/// label position (nearest) mapped through `t_v`, NaN where `labelled(position)` is false.
+pub fn expand_labels(
+    shape: &HeadShape,
+    gt: &[u32],
+    t_v: [f32; 2],
+    labelled: impl Fn(usize) -> bool,
+) -> Vec<f32> {
+    let ([_, w], s) = (shape.grid, shape.label_scale);
+    let [_, lw] = shape.label_grid();
+    (0..shape.label_positions())
+        .map(|q| {
+            let (y, x) = (q / lw / s, q % lw / s);
+            if labelled(q) {
+                t_v[gt[y * w + x] as usize]
+            } else {
+                f32::NAN
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn vision_head_gradients_of_every_parameter_match_finite_differences() {
+    let shape = tiny_head_shape();
+    let cfg = VisionConfig::default();
+    let mut params = HeadParams::init(shape, 5);
+    // Non-trivial batch-norm parameters and bias.
+    for (i, v) in params.data[shape.layout()[1].start..]
+        .iter_mut()
+        .enumerate()
+    {
+        if i < 2 * shape.channels {
+            *v += 0.3 * ((i as f32) * 0.7).sin();
+        }
+    }
+    let b2 = shape.layout()[4].clone();
+    params.data[b2].copy_from_slice(&lcg(shape.channels, 9));
+    let features = lcg(2 * shape.patches() * shape.dim, 6);
+    let labels: Vec<f32> = lcg(2 * shape.label_positions(), 7)
+        .iter()
+        .enumerate()
+        .map(|(i, v)| if i % 3 == 0 { f32::NAN } else { v.abs() })
+        .collect();
+    let f_a = lcg(shape.channels, 8);
+    let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
+    trainer
+        .gradient(&mut params, &features, &labels, &f_a)
+        .unwrap();
+    let grad = trainer.grad().to_vec();
+    let mut head = VisualHead::new(shape, 2);
+    let mut d = vec![0.0; 2 * shape.label_positions() * shape.channels];
+    for (name, range) in ["W1", "gamma", "beta", "W2", "b2"]
+        .into_iter()
+        .zip(shape.layout())
+    {
+        let mut probe = params.clone();
+        // A 0.1% step: 1% crosses ReLU kinks of the first layer (the gradient converges to
+        // the analytic one as the step shrinks).
+        let (x, g) = (&params.data[range.clone()], &grad[range.clone()]);
+        check_grad_step(name, x, g, 1e-3, |v| {
+            probe.data[range.clone()].copy_from_slice(v);
+            let out = head.forward(&mut probe, &features, Some(0.1)).unwrap();
+            alignment_loss(&f_a, out, &labels, 1.0, &mut d).0
+        });
+    }
+}
+
+#[test]
+fn vision_head_learns_two_terrains_apart() {
+    let cfg = VisionConfig {
+        head_channels: 16,
+        label_scale: 2,
+        ..VisionConfig::default()
+    };
+    let grid = [6, 6];
+    let shape = HeadShape::new(&cfg, grid, 8).unwrap();
+    let mut params = HeadParams::init(shape, 1);
+    // Two maps of the two terrains (different noise); terrain 0 is the reference.
+    let mut features = Vec::new();
+    let mut gts = Vec::new();
+    for seed in [1, 2] {
+        let (f, gt) = two_cluster_features(grid, 8, 0.2, seed);
+        features.extend(f);
+        gts.push(gt);
+    }
+    let mut labels = Vec::new();
+    for gt in &gts {
+        // Sparse labels: every third label position.
+        labels.extend(expand_labels(&shape, gt, [0.9, 0.2], |q| q % 3 == 0));
+    }
+    let mut head = VisualHead::new(shape, 2);
+    let out = head.forward(&mut params, &features, None).unwrap();
+    let mut reference = ReferenceFeature::new(shape.channels);
+    let terrain0 = expand_labels(&shape, &gts[0], [1.0, f32::NAN], |_| true);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let per_map = shape.label_positions() * shape.channels;
+    reference.add_samples(&out[..per_map], |q| terrain0[q] == 1.0, 100, &mut rng);
+    let mut f_a = vec![0.0; shape.channels];
+    reference.mean(&mut f_a).unwrap();
+    let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
+    let first = trainer.step(&mut params, &features, &labels, &f_a).unwrap();
+    let mut last = first;
+    for _ in 0..300 {
+        last = trainer.step(&mut params, &features, &labels, &f_a).unwrap();
+    }
+    assert!(
+        last.align_loss < 0.1 * first.align_loss,
+        "{first:?} -> {last:?}"
+    );
+    // Inference (running statistics) on a fresh map of the same terrains.
+    let (test, gt) = two_cluster_features(grid, 8, 0.2, 9);
+    let out = head.forward(&mut params, &test, None).unwrap();
+    let mut map = vec![0.0; shape.label_positions()];
+    traversability_map(&f_a, out, &mut map);
+    let terrain = expand_labels(&shape, &gt, [0.0, 1.0], |_| true);
+    let mean = |k: f32| {
+        let v: Vec<f32> = (0..map.len())
+            .filter(|&q| terrain[q] == k)
+            .map(|q| map[q])
+            .collect();
+        v.iter().sum::<f32>() / v.len() as f32
+    };
+    // T_V 0.9 -> cos 0.9 -> map 0.95; T_V 0.2 -> map 0.6. Measured 0.89 and 0.60: the
+    // bilinear border between the terrains and the running statistics pull terrain 0 down.
+    let (m0, m1) = (mean(0.0), mean(1.0));
+    assert!(
+        m0 > 0.85 && (m1 - 0.6).abs() < 0.05 && m0 - m1 > 0.25,
+        "{m0} {m1}"
+    );
 }

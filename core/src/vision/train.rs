@@ -65,7 +65,9 @@ impl HeadTrainer {
                 got: f_a.len(),
             });
         }
-        let out = self.head.forward(params, features, Some(self.bn_momentum))?;
+        let out = self
+            .head
+            .forward(params, features, Some(self.bn_momentum))?;
         let want = out.len() / shape.channels;
         if labels.len() != want {
             return Err(CoreError::Shape {

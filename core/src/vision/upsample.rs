@@ -61,7 +61,11 @@ impl Bilinear {
         let (r, c, n_in) = (&self.rows, &self.cols, self.h * self.w);
         for b in 0..batch {
             for y in 0..r.t.len() {
-                let (ty, lo, hi) = (r.t[y], b * n_in + r.lo[y] * self.w, b * n_in + r.hi[y] * self.w);
+                let (ty, lo, hi) = (
+                    r.t[y],
+                    b * n_in + r.lo[y] * self.w,
+                    b * n_in + r.hi[y] * self.w,
+                );
                 for x in 0..c.t.len() {
                     let tx = c.t[x];
                     let o = (b * r.t.len() + y) * c.t.len() + x;
@@ -130,7 +134,10 @@ mod tests {
         let mut y = vec![0.0; r.len()];
         check_grad("bilinear", &x, &dx, |x| {
             up.forward(x, &mut y, batch);
-            y.iter().zip(&r).map(|(a, b)| f64::from(*a) * f64::from(*b)).sum()
+            y.iter()
+                .zip(&r)
+                .map(|(a, b)| f64::from(*a) * f64::from(*b))
+                .sum()
         });
     }
 }
