@@ -1,0 +1,98 @@
+//! Zero-allocation proof for the vision path (paper, "Visual Traversability Estimation
+//! Model"; STYLE: "a counting allocator test proves it"): after `new`, pushing keyframes,
+//! projecting footprints, building terrain masks, head inference, sampling `F_A` and head
+//! training steps allocate nothing, frame after frame.
+
+mod common;
+
+use common::alloc::allocations_in;
+use common::scene::camera_overhead;
+use cotrate_core::vision::{
+    traversability_map, FootprintProjector, HeadParams, HeadShape, HeadTrainer, KeyframeStore,
+    PushOutcome, ReferenceFeature, TerrainMasks, VisionConfig, VisualHead,
+};
+use nalgebra::Isometry3;
+use rand::SeedableRng;
+
+common::alloc::install_counting_allocator!();
+
+#[test]
+fn vision_stages_allocate_nothing_after_new() {
+    let cfg = VisionConfig {
+        keyframe_capacity: 4,
+        ..VisionConfig::default()
+    };
+    let (grid, dim) = ([16, 16], 32);
+    let (camera, odom_from_camera) = camera_overhead();
+    let mut store = KeyframeStore::new(&cfg, &camera, [224, 224], grid, dim).unwrap();
+    let projector = FootprintProjector::new(&cfg).unwrap();
+    let mut masks = TerrainMasks::new(grid[0] * grid[1], dim);
+    let shape = HeadShape::new(&cfg, grid, dim).unwrap();
+    let mut params = HeadParams::init(shape, 1);
+    let mut head = VisualHead::new(shape, 1);
+    let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
+    let mut reference = ReferenceFeature::new(shape.channels);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    // Two terrains: the left half of the grid and the right half.
+    let features: Vec<f32> = (0..grid[0] * grid[1] * dim)
+        .map(|i| {
+            let (p, k) = (i / dim, i % dim);
+            f32::from(u8::from((p % grid[1] < grid[1] / 2) == (k < dim / 2)))
+                + 0.01 * ((i * 7919 % 101) as f32 / 101.0)
+        })
+        .collect();
+    let mut batch = vec![0.0; 2 * features.len()];
+    let mut labels = vec![f32::NAN; 2 * shape.label_positions()];
+    let mut f_a = vec![0.0; shape.channels];
+    let mut map = vec![0.0; shape.label_positions()];
+    let mut reports = Vec::with_capacity(16);
+
+    let mut frame = |k: usize| {
+        let stamp = k as f64;
+        let pushed = store.push(stamp, &odom_from_camera, &features).unwrap();
+        // The robot drives along -x on the left terrain (odom y > 0 is image left).
+        let pose = Isometry3::translation(-(k as f64), 10.0, 0.0);
+        let proj = projector
+            .project(&mut store, stamp + 0.5, &pose, 0.8)
+            .unwrap();
+        let kf = store.get(store.len() - 1).unwrap();
+        let mask = masks
+            .build(kf.features, kf.score_sum, kf.weight, cfg.mask_threshold)
+            .unwrap();
+        let out = head.forward(&mut params, kf.features, None).unwrap();
+        reference.add_samples(out, |q| q % 2 == 0, cfg.reference_samples, &mut rng);
+        reference.mean(&mut f_a).unwrap();
+        traversability_map(&f_a, out, &mut map);
+        batch[..features.len()].copy_from_slice(kf.features);
+        batch[features.len()..].copy_from_slice(kf.features);
+        // T_V at patch resolution, nearest up to the label grid.
+        let [_, lw] = shape.label_grid();
+        for (q, l) in labels.iter_mut().enumerate() {
+            let q = q % shape.label_positions();
+            let p = (q / lw / shape.label_scale) * grid[1] + q % lw / shape.label_scale;
+            *l = masks.t_v()[p];
+        }
+        let step = trainer.step(&mut params, &batch, &labels, &f_a).unwrap();
+        (pushed, proj, mask, step, map[0])
+    };
+    frame(0);
+    let counted = allocations_in(|| {
+        for k in 1..=8 {
+            reports.push(frame(k));
+        }
+    });
+    assert_eq!(counted, 0, "allocations on the vision path after new");
+    for (pushed, proj, mask, step, m) in &reports {
+        assert_eq!(*pushed, PushOutcome::Stored);
+        assert!(
+            proj.keyframes_labelled >= 1 && proj.samples_landed >= 64,
+            "{proj:?}"
+        );
+        assert!(
+            mask.footprint_patches >= 1 && mask.joined_patches > 50,
+            "{mask:?}"
+        );
+        assert!(step.labelled > 0 && step.align_loss.is_finite(), "{step:?}");
+        assert!((0.0..=1.0).contains(m));
+    }
+}
