@@ -1,15 +1,16 @@
 //! Zero-allocation proof for the vision path (paper, "Visual Traversability Estimation
 //! Model"; STYLE: "a counting allocator test proves it"): after `new`, pushing keyframes,
-//! projecting footprints, building terrain masks, head inference, sampling `F_A` and head
-//! training steps allocate nothing, frame after frame.
+//! projecting footprints, building terrain masks, head inference, sampling `F_A`, head
+//! training steps and the replay buffers (`B^T` pushes, FPS update) allocate nothing, frame
+//! after frame.
 
 mod common;
 
 use common::alloc::allocations_in;
 use common::scene::camera_overhead;
 use cotrate_core::vision::{
-    traversability_map, FootprintProjector, HeadParams, HeadShape, HeadTrainer, KeyframeStore,
-    PushOutcome, ReferenceFeature, TerrainMasks, VisionConfig, VisualHead,
+    traversability_map, FeatureReplay, FootprintProjector, HeadParams, HeadShape, HeadTrainer,
+    KeyframeStore, PushOutcome, ReferenceFeature, TerrainMasks, VisionConfig, VisualHead,
 };
 use nalgebra::Isometry3;
 use rand::SeedableRng;
@@ -32,6 +33,7 @@ fn vision_stages_allocate_nothing_after_new() {
     let mut head = VisualHead::new(shape, 1);
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
     let mut reference = ReferenceFeature::new(shape.channels);
+    let mut replay = FeatureReplay::new(&cfg, dim, shape.channels).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     // Two terrains: the left half of the grid and the right half.
     let features: Vec<f32> = (0..grid[0] * grid[1] * dim)
@@ -73,7 +75,13 @@ fn vision_stages_allocate_nothing_after_new() {
             *l = masks.t_v()[p];
         }
         let step = trainer.step(&mut params, &batch, &labels, &f_a).unwrap();
-        (pushed, proj, mask, step, map[0])
+        for p in (0..grid[0] * grid[1]).filter(|&p| masks.t_v()[p].is_finite()) {
+            replay
+                .push_temp(&kf.features[p * dim..(p + 1) * dim])
+                .unwrap();
+        }
+        let kept = replay.update();
+        (pushed, proj, mask, step, map[0], kept)
     };
     frame(0);
     let counted = allocations_in(|| {
@@ -82,7 +90,8 @@ fn vision_stages_allocate_nothing_after_new() {
         }
     });
     assert_eq!(counted, 0, "allocations on the vision path after new");
-    for (pushed, proj, mask, step, m) in &reports {
+    for (pushed, proj, mask, step, m, kept) in &reports {
+        assert!(*kept > 1, "FPS keeps more than one labelled feature");
         assert_eq!(*pushed, PushOutcome::Stored);
         assert!(
             proj.keyframes_labelled >= 1 && proj.samples_landed >= 64,

@@ -10,6 +10,7 @@
 //! | [`masks`] | terrain masks `T_M`, `T_V` = mean `T_F` per segment | [`TerrainMasks`], [`mask_quality`] |
 //! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
 //! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, `(cos + 1) / 2` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
+//! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}` | [`FeatureReplay`] |
 //! | [`train`] | SGD momentum 0.9, weight decay 1e-4, batch 2 | [`HeadTrainer`] with [`Sgd`] |
 //!
 //! ```
@@ -43,12 +44,14 @@ pub mod footprint;
 pub mod head;
 pub mod keyframe;
 pub mod masks;
+pub mod replay;
 pub mod sgd;
 pub mod train;
 pub mod upsample;
 
 pub use align::{alignment_loss, traversability_map, ReferenceFeature};
 pub use head::{HeadParams, HeadShape, VisualHead};
+pub use replay::FeatureReplay;
 pub use sgd::Sgd;
 pub use train::{HeadStepReport, HeadTrainer};
 
