@@ -41,3 +41,13 @@ pub enum CoreError {
         expanded: usize,
     },
 }
+
+impl CoreError {
+    /// `Err(InvalidProfile { field, reason })`, for `validate` methods.
+    pub(crate) fn invalid<T>(field: &'static str, reason: &str) -> Result<T, CoreError> {
+        Err(CoreError::InvalidProfile {
+            field,
+            reason: reason.into(),
+        })
+    }
+}

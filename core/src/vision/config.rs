@@ -104,12 +104,7 @@ impl Default for VisionConfig {
 impl VisionConfig {
     /// Checks every field; the error names the first bad one (`vision.<field>`).
     pub fn validate(&self) -> Result<(), CoreError> {
-        fn bad(field: &'static str, reason: &str) -> Result<(), CoreError> {
-            Err(CoreError::InvalidProfile {
-                field,
-                reason: reason.into(),
-            })
-        }
+        let bad = CoreError::invalid::<()>;
         let positive = |v: f64| v.is_finite() && v > 0.0;
         let unit = |v: f32| (0.0..1.0).contains(&v);
         if !positive(self.footprint_length_m) {

@@ -5,8 +5,8 @@
 //!
 //! On one keyframe's patch grid: the footprint patches (weight > 0) whose features have
 //! cosine > `c` to each other form one segment (union-find, so similarity chains join); an
-//! unlabelled patch joins the segment of its most similar footprint patch if that cosine is
-//! > `c`, else stays unlabelled. `T_V` of a segment is its area-weighted mean `T_F`
+//! unlabelled patch joins the segment of its most similar footprint patch if that cosine
+//! exceeds `c`, else stays unlabelled. `T_V` of a segment is its area-weighted mean `T_F`
 //! (`sum score_sum / sum weight` over its footprint patches). Cost `O(F * hw * D)` for `F`
 //! footprint patches; everything is preallocated for the full grid in `new`.
 //!
@@ -150,8 +150,8 @@ impl TerrainMasks {
             self.seg_sum[r] += score_sum[p as usize];
             self.seg_weight[r] += weight[p as usize];
         }
-        for p in 0..n {
-            let best = if weight[p] > 0.0 {
+        for (p, &wp) in weight.iter().enumerate() {
+            let best = if wp > 0.0 {
                 Some(p as u32)
             } else {
                 let mut best = (c, None);
@@ -231,8 +231,8 @@ mod tests {
         assert_eq!(stats.footprint_patches, 2);
         assert_eq!(stats.segments, 1, "both footprints are one terrain");
         let t_v = (0.9 * 0.3 + 0.6 * 0.1) / 0.4;
-        for p in 0..16 {
-            if gt[p] == 0 {
+        for (p, &terrain) in gt.iter().enumerate() {
+            if terrain == 0 {
                 assert!((masks.t_v()[p] - t_v).abs() < 1e-6, "patch {p}");
             } else {
                 assert!(masks.t_v()[p].is_nan(), "patch {p} of the other terrain");

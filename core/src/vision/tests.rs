@@ -122,8 +122,9 @@ fn vision_head_gradients_of_every_parameter_match_finite_differences() {
         .collect();
     let f_a = lcg(shape.channels, 8);
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
+    // The step's gradient is taken at `params`; the update goes to a copy.
     trainer
-        .gradient(&mut params, &features, &labels, &f_a)
+        .step(&mut params.clone(), &features, &labels, &f_a)
         .unwrap();
     let grad = trainer.grad().to_vec();
     let mut head = VisualHead::new(shape, 2);

@@ -47,10 +47,11 @@ impl HeadTrainer {
         &self.grad
     }
 
-    /// Forward, alignment loss and backward on `features` (`batch` maps `[h*w][D]`) against
-    /// `labels` (`T_V` on the label grid, `[batch][H*W]`, NaN = unlabelled); leaves the
-    /// gradient in [`HeadTrainer::grad`] without updating.
-    pub fn gradient(
+    /// Forward, alignment loss, backward and one SGD update on `features` (`batch` maps
+    /// `[h*w][D]`) against `labels` (`T_V` on the label grid, `[batch][H*W]`, NaN =
+    /// unlabelled). The gradient (at the parameters before the update) stays readable in
+    /// [`HeadTrainer::grad`].
+    pub fn step(
         &mut self,
         params: &mut HeadParams,
         features: &[f32],
@@ -87,21 +88,10 @@ impl HeadTrainer {
         }
         self.grad.fill(0.0);
         self.head.backward(params, d_out, &mut self.grad);
-        Ok(HeadStepReport {
+        let report = HeadStepReport {
             align_loss,
             labelled,
-        })
-    }
-
-    /// [`HeadTrainer::gradient`] then one SGD update.
-    pub fn step(
-        &mut self,
-        params: &mut HeadParams,
-        features: &[f32],
-        labels: &[f32],
-        f_a: &[f32],
-    ) -> Result<HeadStepReport, CoreError> {
-        let report = self.gradient(params, features, labels, f_a)?;
+        };
         if !(report.align_loss.is_finite() && self.grad.iter().all(|g| g.is_finite())) {
             return Err(CoreError::NonFinite {
                 what: "head training loss",
