@@ -1,8 +1,8 @@
 //! Zero-allocation proof for the vision path (paper, "Visual Traversability Estimation
 //! Model"; STYLE: "a counting allocator test proves it"): after `new`, pushing keyframes,
 //! projecting footprints, building terrain masks, head inference, sampling `F_A`, head
-//! training steps and the replay buffers (`B^T` pushes, FPS update) allocate nothing, frame
-//! after frame.
+//! training steps with replay loss, and the replay buffers (`B^T` pushes, FPS update, stored
+//! outputs, feature cut-mix) allocate nothing, frame after frame.
 
 mod common;
 
@@ -33,7 +33,8 @@ fn vision_stages_allocate_nothing_after_new() {
     let mut head = VisualHead::new(shape, 1);
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
     let mut reference = ReferenceFeature::new(shape.channels);
-    let mut replay = FeatureReplay::new(&cfg, dim, shape.channels).unwrap();
+    let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+    let mut targets = vec![0.0; 2 * shape.patches() * shape.channels];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     // Two terrains: the left half of the grid and the right half.
     let features: Vec<f32> = (0..grid[0] * grid[1] * dim)
@@ -67,6 +68,15 @@ fn vision_stages_allocate_nothing_after_new() {
         traversability_map(&f_a, out, &mut map);
         batch[..features.len()].copy_from_slice(kf.features);
         batch[features.len()..].copy_from_slice(kf.features);
+        // Feature cut-mix into the second map, with B^R's stored outputs as targets.
+        let n = shape.patches() * shape.channels;
+        targets[..n].fill(f32::NAN);
+        let pasted = replay.cut_mix(
+            &mut batch[features.len()..],
+            masks.t_v(),
+            &mut targets[n..],
+            k,
+        );
         // T_V at patch resolution, nearest up to the label grid.
         let [_, lw] = shape.label_grid();
         for (q, l) in labels.iter_mut().enumerate() {
@@ -74,13 +84,17 @@ fn vision_stages_allocate_nothing_after_new() {
             let p = (q / lw / shape.label_scale) * grid[1] + q % lw / shape.label_scale;
             *l = masks.t_v()[p];
         }
-        let step = trainer.step(&mut params, &batch, &labels, &f_a).unwrap();
+        let step = trainer
+            .step(&mut params, &batch, &labels, Some(&targets), &f_a)
+            .unwrap();
         for p in (0..grid[0] * grid[1]).filter(|&p| masks.t_v()[p].is_finite()) {
             replay
                 .push_temp(&kf.features[p * dim..(p + 1) * dim])
                 .unwrap();
         }
         let kept = replay.update();
+        replay.store_targets(&mut head, &mut params).unwrap();
+        assert!(k == 0 || pasted > 0, "cut-mix pastes once B^R is filled");
         (pushed, proj, mask, step, map[0], kept)
     };
     frame(0);
@@ -102,6 +116,10 @@ fn vision_stages_allocate_nothing_after_new() {
             "{mask:?}"
         );
         assert!(step.labelled > 0 && step.align_loss.is_finite(), "{step:?}");
+        assert!(
+            step.replayed > 0 && step.replay_loss.is_finite(),
+            "{step:?}"
+        );
         assert!((0.0..=1.0).contains(m));
     }
 }

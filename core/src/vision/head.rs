@@ -224,6 +224,12 @@ impl VisualHead {
         &self.out[..self.batch * self.shape.label_positions() * self.shape.channels]
     }
 
+    /// The head's features on the patch grid before up-sampling, `[batch][h*w][C]` (what
+    /// feature replay stores and compares).
+    pub fn patch_output(&self) -> &[f32] {
+        &self.z2[..self.batch * self.shape.patches() * self.shape.channels]
+    }
+
     /// Runs `x` (`batch` maps `[h*w][D]`) through the head; `train` uses (and updates the
     /// running) batch statistics with `bn_momentum`, otherwise the running ones.
     pub fn forward(
@@ -285,15 +291,26 @@ impl VisualHead {
         Ok(self.output())
     }
 
-    /// Backward of the last training forward: `d_out` = `dL/dF_t` (`[batch][H*W][C]`);
-    /// gradients are **added** into `grad` (the flat layout of [`HeadParams::data`]).
-    /// `d_out` is consumed as scratch.
-    pub fn backward(&mut self, params: &HeadParams, d_out: &[f32], grad: &mut [f32]) {
+    /// Backward of the last training forward: `d_out` = `dL/dF_t` (`[batch][H*W][C]`) plus,
+    /// if given, `d_patch` = `dL/d patch_output` (`[batch][h*w][C]`); gradients are
+    /// **added** into `grad` (the flat layout of [`HeadParams::data`]).
+    pub fn backward(
+        &mut self,
+        params: &HeadParams,
+        d_out: &[f32],
+        d_patch: Option<&[f32]>,
+        grad: &mut [f32],
+    ) {
         let (batch, c) = (self.batch, self.shape.channels);
         let m = batch * self.shape.patches();
         let [_, rg, _, r2, _] = params.ranges();
         let g = tensors(&self.shape, grad);
         self.up.backward(d_out, &mut self.dz, batch);
+        if let Some(d_patch) = d_patch {
+            for (d, g) in self.dz[..m * c].iter_mut().zip(d_patch) {
+                *d += g;
+            }
+        }
         self.conv[1].backward_params(m, &self.col2, &self.dz, g.w2, Some(g.b2));
         self.conv[1].transpose_weights(&params.data[r2], &mut self.w2_t);
         // da1 into z2's storage (z2 is not needed after the forward).

@@ -10,7 +10,7 @@
 //! | [`masks`] | terrain masks `T_M`, `T_V` = mean `T_F` per segment | [`TerrainMasks`], [`mask_quality`] |
 //! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
 //! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, `(cos + 1) / 2` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
-//! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}` | [`FeatureReplay`] |
+//! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}`, feature cut-mix, `L_replay` | [`FeatureReplay`], [`replay_loss`] |
 //! | [`train`] | SGD momentum 0.9, weight decay 1e-4, batch 2 | [`HeadTrainer`] with [`Sgd`] |
 //!
 //! ```
@@ -51,7 +51,7 @@ pub mod upsample;
 
 pub use align::{alignment_loss, traversability_map, ReferenceFeature};
 pub use head::{HeadParams, HeadShape, VisualHead};
-pub use replay::FeatureReplay;
+pub use replay::{replay_loss, FeatureReplay};
 pub use sgd::Sgd;
 pub use train::{HeadStepReport, HeadTrainer};
 

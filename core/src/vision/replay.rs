@@ -9,8 +9,16 @@
 //! deterministic: it starts from the oldest `B^R` feature (or the first `B^T` one) and adds
 //! the point furthest (squared Euclidean) from those chosen, ties to the lower index.
 //! A full `B^T` drops further features and counts them.
+//!
+//! `F^{B_R}` ([`FeatureReplay::store_targets`]) is the head's patch-grid output for each
+//! `B^R` feature seen as a uniform map (the feature at every patch, running statistics), read
+//! at the centre patch: a lone feature has no neighbours for the head's 3x3 layer, and a
+//! uniform map gives it its own. Feature cut-mix ([`FeatureReplay::cut_mix`]) pastes `B^R`
+//! features into the unlabelled patches of a training map with those stored outputs as
+//! their targets, and `L_replay` ([`replay_loss`]) is the MSE there: the replay loss is
+//! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
 
-use crate::vision::VisionConfig;
+use crate::vision::{HeadParams, HeadShape, VisionConfig, VisualHead};
 use crate::CoreError;
 
 /// `B^T`, `B^R` and the stored outputs `F^{B_R}`.
@@ -25,24 +33,16 @@ pub struct FeatureReplay {
     targets: Vec<f32>,
     pool: Vec<f32>,
     min_dist: Vec<f32>,
+    uniform: Vec<f32>,
     dropped: u64,
 }
 
 impl FeatureReplay {
-    /// Buffers for `dim`-wide backbone features and `channels`-wide head outputs.
-    pub fn new(
-        cfg: &VisionConfig,
-        dim: usize,
-        channels: usize,
-    ) -> Result<FeatureReplay, CoreError> {
+    /// Buffers for the backbone features and head outputs of `shape` (its `dim` and
+    /// `channels` are checked by [`HeadShape::new`]).
+    pub fn new(cfg: &VisionConfig, shape: &HeadShape) -> Result<FeatureReplay, CoreError> {
         cfg.validate()?;
-        if dim == 0 || channels == 0 {
-            return Err(CoreError::Shape {
-                what: "replay feature width",
-                expected: 1,
-                got: 0,
-            });
-        }
+        let (dim, channels) = (shape.dim, shape.channels);
         let (t, r) = (cfg.temp_features, cfg.replay_features);
         Ok(FeatureReplay {
             dim,
@@ -54,6 +54,7 @@ impl FeatureReplay {
             targets: vec![0.0; r * channels],
             pool: vec![0.0; (t + r) * dim],
             min_dist: vec![0.0; t + r],
+            uniform: vec![0.0; shape.patches() * dim],
             dropped: 0,
         })
     }
@@ -64,7 +65,8 @@ impl FeatureReplay {
             + self.replay.len()
             + self.targets.len()
             + self.pool.len()
-            + self.min_dist.len())
+            + self.min_dist.len()
+            + self.uniform.len())
     }
 
     /// Features dropped because `B^T` was full (or non-finite).
@@ -142,6 +144,93 @@ impl FeatureReplay {
     }
 }
 
+impl FeatureReplay {
+    /// Stores `F^{B_R}`: for each `B^R` feature, the head's patch output at the centre of a
+    /// uniform map of it (inference mode). Call right after [`FeatureReplay::update`].
+    pub fn store_targets(
+        &mut self,
+        head: &mut VisualHead,
+        params: &mut HeadParams,
+    ) -> Result<(), CoreError> {
+        let (d, c) = (self.dim, self.channels);
+        let [h, w] = head.shape().grid;
+        let centre = (h / 2) * w + w / 2;
+        for j in 0..self.replay_len {
+            let f = &self.replay[j * d..(j + 1) * d];
+            for patch in self.uniform.chunks_exact_mut(d) {
+                patch.copy_from_slice(f);
+            }
+            head.forward(params, &self.uniform, None)?;
+            let out = &head.patch_output()[centre * c..(centre + 1) * c];
+            self.targets[j * c..(j + 1) * c].copy_from_slice(out);
+        }
+        Ok(())
+    }
+
+    /// Feature cut-mix: every patch of `map` (`[h*w][D]`) whose `patch_labels` entry is NaN
+    /// takes the next `B^R` feature (cycling from `start`) and its stored output as target in
+    /// `targets` (`[h*w][C]`); all other rows of `targets` become NaN. Returns the pasted
+    /// count (0 while `B^R` is empty).
+    pub fn cut_mix(
+        &self,
+        map: &mut [f32],
+        patch_labels: &[f32],
+        targets: &mut [f32],
+        start: usize,
+    ) -> usize {
+        let (d, c) = (self.dim, self.channels);
+        let mut pasted = 0;
+        for (p, label) in patch_labels.iter().enumerate() {
+            let target = &mut targets[p * c..(p + 1) * c];
+            if !label.is_nan() || self.replay_len == 0 {
+                target.fill(f32::NAN);
+                continue;
+            }
+            let j = (start + pasted) % self.replay_len;
+            map[p * d..(p + 1) * d].copy_from_slice(&self.replay[j * d..(j + 1) * d]);
+            target.copy_from_slice(&self.targets[j * c..(j + 1) * c]);
+            pasted += 1;
+        }
+        pasted
+    }
+}
+
+/// `L_replay`: the mean squared error between the head's patch outputs `out` (`[n][C]`)
+/// and `targets` (`[n][C]`, NaN rows = no target), and its gradient times `scale` into `d`
+/// (zero where no target). Returns `(loss, positions with a target)`.
+pub fn replay_loss(
+    channels: usize,
+    out: &[f32],
+    targets: &[f32],
+    scale: f32,
+    d: &mut [f32],
+) -> (f64, usize) {
+    d[..out.len()].fill(0.0);
+    let with_target = targets
+        .chunks_exact(channels)
+        .filter(|t| !t[0].is_nan())
+        .count();
+    if with_target == 0 {
+        return (0.0, 0);
+    }
+    let inv = 1.0 / (with_target * channels) as f32;
+    let mut loss = 0.0f64;
+    let rows = out
+        .chunks_exact(channels)
+        .zip(targets.chunks_exact(channels));
+    for ((o, t), g) in rows.zip(d.chunks_exact_mut(channels)) {
+        if t[0].is_nan() {
+            continue;
+        }
+        for ((g, o), t) in g.iter_mut().zip(o).zip(t) {
+            let e = o - t;
+            loss += f64::from(e) * f64::from(e);
+            *g = 2.0 * e * inv * scale;
+        }
+    }
+    (loss * f64::from(inv), with_target)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -153,8 +242,18 @@ mod tests {
             temp_features: 7,
             ..VisionConfig::default()
         };
-        let mut replay = FeatureReplay::new(&cfg, 2, 4).unwrap();
-        assert_eq!(replay.bytes(), 4 * (7 * 2 + 3 * 2 + 3 * 4 + 10 * 2 + 10));
+        let shape = HeadShape {
+            grid: [1, 1],
+            dim: 2,
+            channels: 4,
+            kernels: [3, 1],
+            label_scale: 1,
+        };
+        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        assert_eq!(
+            replay.bytes(),
+            4 * (7 * 2 + 3 * 2 + 3 * 4 + 10 * 2 + 10 + 2)
+        );
         // Three tight clusters at (0, 0), (10, 0), (0, 10).
         let points = [
             [0.0, 0.0],
@@ -188,5 +287,56 @@ mod tests {
             .chunks(2)
             .any(|p| p == [-10.0, -10.0]));
         assert_eq!(replay.targets().len(), 12);
+    }
+
+    #[test]
+    fn vision_cut_mix_pastes_replay_features_into_unlabelled_patches() {
+        let cfg = VisionConfig {
+            replay_features: 2,
+            ..VisionConfig::default()
+        };
+        let shape = HeadShape {
+            grid: [2, 2],
+            dim: 2,
+            channels: 3,
+            kernels: [3, 1],
+            label_scale: 1,
+        };
+        let mut head = VisualHead::new(shape, 1);
+        let mut params = HeadParams::init(shape, 2);
+        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        let mut map = [0.0f32; 8];
+        let mut targets = [0.0f32; 12];
+        assert_eq!(replay.cut_mix(&mut map, &[f32::NAN; 4], &mut targets, 0), 0);
+        replay.push_temp(&[1.0, 0.0]).unwrap();
+        replay.push_temp(&[0.0, 1.0]).unwrap();
+        replay.update();
+        replay.store_targets(&mut head, &mut params).unwrap();
+        // The stored output of [1, 0] is the head's output on a uniform map of it.
+        head.forward(&mut params, &[1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0], None)
+            .unwrap();
+        assert_eq!(&replay.targets()[..3], &head.patch_output()[9..12]);
+        let labels = [0.5, f32::NAN, f32::NAN, 0.2];
+        assert_eq!(replay.cut_mix(&mut map, &labels, &mut targets, 1), 2);
+        assert_eq!(map, [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]);
+        assert!(targets[..3].iter().chain(&targets[9..]).all(|t| t.is_nan()));
+        assert_eq!(&targets[3..6], &replay.targets()[3..6]);
+        assert_eq!(&targets[6..9], &replay.targets()[..3]);
+    }
+
+    #[test]
+    fn vision_replay_loss_gradient_matches_finite_differences() {
+        let c = 4;
+        let out = crate::vae::tests::lcg(5 * c, 1);
+        let mut targets = crate::vae::tests::lcg(5 * c, 2);
+        targets[2 * c..3 * c].fill(f32::NAN);
+        let mut d = vec![0.0; out.len()];
+        let (loss, n) = replay_loss(c, &out, &targets, 1.0, &mut d);
+        assert!(loss > 0.0 && n == 4);
+        assert!(d[2 * c..3 * c].iter().all(|g| *g == 0.0));
+        let mut scratch = vec![0.0; out.len()];
+        crate::vae::tests::check_grad("replay dF", &out, &d, |o| {
+            replay_loss(c, o, &targets, 1.0, &mut scratch).0
+        });
     }
 }

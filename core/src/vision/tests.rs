@@ -1,7 +1,7 @@
 //! Shared test geometry and data for the vision stages (paper, "Visual Traversability
 //! Estimation Model"): a forward camera over flat ground, a down-looking one, and synthetic
-//! patch features of two terrains; the head's whole-network gradient check and its learning
-//! test.
+//! patch features of two terrains; the head's whole-network gradient check (alignment and
+//! replay loss) and its learning test.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 use rand::SeedableRng;
@@ -9,8 +9,8 @@ use rand::SeedableRng;
 use crate::camera::CameraSpec;
 use crate::vae::tests::{check_grad_step, lcg};
 use crate::vision::{
-    alignment_loss, traversability_map, HeadParams, HeadShape, HeadTrainer, ReferenceFeature,
-    VisionConfig, VisualHead,
+    alignment_loss, replay_loss, traversability_map, HeadParams, HeadShape, HeadTrainer,
+    ReferenceFeature, VisionConfig, VisualHead,
 };
 
 fn spec(translation: [f64; 3], rotation: [f64; 4]) -> CameraSpec {
@@ -99,7 +99,7 @@ pub fn expand_labels(
 }
 
 #[test]
-fn vision_head_gradients_of_every_parameter_match_finite_differences() {
+fn vision_head_gradients_of_every_parameter_match_finite_differences_through_both_losses() {
     let shape = tiny_head_shape();
     let cfg = VisionConfig::default();
     let mut params = HeadParams::init(shape, 5);
@@ -121,14 +121,28 @@ fn vision_head_gradients_of_every_parameter_match_finite_differences() {
         .map(|(i, v)| if i % 3 == 0 { f32::NAN } else { v.abs() })
         .collect();
     let f_a = lcg(shape.channels, 8);
+    // Replay targets on every other patch (the rest NaN), as cut-mix leaves them.
+    let c = shape.channels;
+    let mut targets = lcg(2 * shape.patches() * c, 10);
+    for row in targets.chunks_exact_mut(c).step_by(2) {
+        row.fill(f32::NAN);
+    }
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
     // The step's gradient is taken at `params`; the update goes to a copy.
-    trainer
-        .step(&mut params.clone(), &features, &labels, &f_a)
+    let report = trainer
+        .step(
+            &mut params.clone(),
+            &features,
+            &labels,
+            Some(&targets),
+            &f_a,
+        )
         .unwrap();
+    assert_eq!(report.replayed, shape.patches());
     let grad = trainer.grad().to_vec();
     let mut head = VisualHead::new(shape, 2);
     let mut d = vec![0.0; 2 * shape.label_positions() * shape.channels];
+    let mut d_patch = vec![0.0; targets.len()];
     for (name, range) in ["W1", "gamma", "beta", "W2", "b2"]
         .into_iter()
         .zip(shape.layout())
@@ -140,7 +154,9 @@ fn vision_head_gradients_of_every_parameter_match_finite_differences() {
         check_grad_step(name, x, g, 1e-3, |v| {
             probe.data[range.clone()].copy_from_slice(v);
             let out = head.forward(&mut probe, &features, Some(0.1)).unwrap();
-            alignment_loss(&f_a, out, &labels, 1.0, &mut d).0
+            let align = alignment_loss(&f_a, out, &labels, 1.0, &mut d).0;
+            let replay = replay_loss(c, head.patch_output(), &targets, 1.0, &mut d_patch).0;
+            align + f64::from(cfg.replay_weight) * replay
         });
     }
 }
@@ -178,10 +194,14 @@ fn vision_head_learns_two_terrains_apart() {
     let mut f_a = vec![0.0; shape.channels];
     reference.mean(&mut f_a).unwrap();
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
-    let first = trainer.step(&mut params, &features, &labels, &f_a).unwrap();
+    let first = trainer
+        .step(&mut params, &features, &labels, None, &f_a)
+        .unwrap();
     let mut last = first;
     for _ in 0..300 {
-        last = trainer.step(&mut params, &features, &labels, &f_a).unwrap();
+        last = trainer
+            .step(&mut params, &features, &labels, None, &f_a)
+            .unwrap();
     }
     assert!(
         last.align_loss < 0.1 * first.align_loss,

@@ -1,11 +1,13 @@
 //! One online training step of the visual head (paper, "Visual Traversability Estimation
-//! Model" and "Experimental Settings": alignment loss, SGD with momentum 0.9, weight decay
-//! 1e-4, batch 2): forward with batch statistics, [`alignment_loss`] over the labelled
-//! positions, backward, [`Sgd`] update. All buffers are made in `new`; `step` allocates
+//! Model", "Continual Terrain Learning" and "Experimental Settings": alignment loss, replay
+//! loss weighted 20, SGD with momentum 0.9, weight decay 1e-4, batch 2): forward with batch
+//! statistics, [`alignment_loss`] over the labelled positions plus `replay_weight` x
+//! [`replay_loss`] over the cut-mixed patches, backward, [`Sgd`] update. All buffers are made in `new`; `step` allocates
 //! nothing. A non-finite loss skips the update (the weights stay as they were).
 
 use crate::vision::align::alignment_loss;
 use crate::vision::head::{HeadParams, HeadShape, VisualHead};
+use crate::vision::replay::replay_loss;
 use crate::vision::sgd::Sgd;
 use crate::vision::VisionConfig;
 use crate::CoreError;
@@ -15,6 +17,9 @@ use crate::CoreError;
 pub struct HeadStepReport {
     pub align_loss: f64,
     pub labelled: usize,
+    /// `L_replay` (unweighted) over the patches with a replay target.
+    pub replay_loss: f64,
+    pub replayed: usize,
 }
 
 /// The head's trainer: buffers for one batch, the gradient and the momentum.
@@ -23,7 +28,9 @@ pub struct HeadTrainer {
     head: VisualHead,
     grad: Vec<f32>,
     d_out: Vec<f32>,
+    d_patch: Vec<f32>,
     sgd: Sgd,
+    replay_weight: f32,
     lr: f32,
     bn_momentum: f32,
 }
@@ -36,6 +43,8 @@ impl HeadTrainer {
             head: VisualHead::new(shape, cfg.batch),
             grad: vec![0.0; n],
             d_out: vec![0.0; cfg.batch * shape.label_positions() * shape.channels],
+            d_patch: vec![0.0; cfg.batch * shape.patches() * shape.channels],
+            replay_weight: cfg.replay_weight,
             sgd: Sgd::new(n, cfg.momentum, cfg.weight_decay),
             lr: cfg.lr,
             bn_momentum: cfg.bn_momentum,
@@ -49,13 +58,15 @@ impl HeadTrainer {
 
     /// Forward, alignment loss, backward and one SGD update on `features` (`batch` maps
     /// `[h*w][D]`) against `labels` (`T_V` on the label grid, `[batch][H*W]`, NaN =
-    /// unlabelled). The gradient (at the parameters before the update) stays readable in
-    /// [`HeadTrainer::grad`].
+    /// unlabelled), and `replay_targets` (`[batch][h*w][C]`, NaN rows = none: from
+    /// [`crate::vision::FeatureReplay::cut_mix`]). The gradient (at the parameters before
+    /// the update) stays readable in [`HeadTrainer::grad`].
     pub fn step(
         &mut self,
         params: &mut HeadParams,
         features: &[f32],
         labels: &[f32],
+        replay_targets: Option<&[f32]>,
         f_a: &[f32],
     ) -> Result<HeadStepReport, CoreError> {
         let shape = *self.head.shape();
@@ -79,20 +90,39 @@ impl HeadTrainer {
         }
         let d_out = &mut self.d_out[..out.len()];
         let (align_loss, labelled) = alignment_loss(f_a, out, labels, 1.0, d_out);
-        if labelled == 0 {
+        let patch = self.head.patch_output();
+        let d_patch = &mut self.d_patch[..patch.len()];
+        let (replay_loss, replayed) = match replay_targets {
+            Some(t) if t.len() == patch.len() => {
+                replay_loss(shape.channels, patch, t, self.replay_weight, d_patch)
+            }
+            Some(t) => {
+                return Err(CoreError::Shape {
+                    what: "replay targets (maps x h x w x C)",
+                    expected: patch.len(),
+                    got: t.len(),
+                })
+            }
+            None => (0.0, 0),
+        };
+        if labelled + replayed == 0 {
             return Err(CoreError::NotEnoughData {
-                what: "labelled positions",
+                what: "labelled or replayed positions",
                 have: 0,
                 need: 1,
             });
         }
         self.grad.fill(0.0);
-        self.head.backward(params, d_out, &mut self.grad);
+        let d_patch = (replayed > 0).then_some(&*d_patch);
+        self.head.backward(params, d_out, d_patch, &mut self.grad);
         let report = HeadStepReport {
             align_loss,
             labelled,
+            replay_loss,
+            replayed,
         };
-        if !(report.align_loss.is_finite() && self.grad.iter().all(|g| g.is_finite())) {
+        let total = align_loss + f64::from(self.replay_weight) * replay_loss;
+        if !(total.is_finite() && self.grad.iter().all(|g| g.is_finite())) {
             return Err(CoreError::NonFinite {
                 what: "head training loss",
             });
