@@ -235,6 +235,17 @@ pub fn replay_loss(
 mod tests {
     use super::*;
 
+    /// A head shape of `grid` with `dim`-wide features and `channels` outputs, 3x3 then 1x1.
+    fn shape(grid: [usize; 2], dim: usize, channels: usize) -> HeadShape {
+        HeadShape {
+            grid,
+            dim,
+            channels,
+            kernels: [3, 1],
+            label_scale: 1,
+        }
+    }
+
     #[test]
     fn vision_furthest_point_sampling_keeps_one_feature_per_cluster() {
         let cfg = VisionConfig {
@@ -242,14 +253,7 @@ mod tests {
             temp_features: 7,
             ..VisionConfig::default()
         };
-        let shape = HeadShape {
-            grid: [1, 1],
-            dim: 2,
-            channels: 4,
-            kernels: [3, 1],
-            label_scale: 1,
-        };
-        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        let mut replay = FeatureReplay::new(&cfg, &shape([1, 1], 2, 4)).unwrap();
         assert_eq!(
             replay.bytes(),
             4 * (7 * 2 + 3 * 2 + 3 * 4 + 10 * 2 + 10 + 2)
@@ -295,13 +299,7 @@ mod tests {
             replay_features: 2,
             ..VisionConfig::default()
         };
-        let shape = HeadShape {
-            grid: [2, 2],
-            dim: 2,
-            channels: 3,
-            kernels: [3, 1],
-            label_scale: 1,
-        };
+        let shape = shape([2, 2], 2, 3);
         let mut head = VisualHead::new(shape, 1);
         let mut params = HeadParams::init(shape, 2);
         let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
