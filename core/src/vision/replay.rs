@@ -1,0 +1,340 @@
+//! The feature buffers of continual learning (paper, "Continual Terrain Learning":
+//! "incoming visual terrain features are first stored in `B^T`. After a fixed time interval
+//! `t_b`, we update `B^R` as `B^R_new = FPS(B^R_old u B^T)`. Then, we perform a forward pass
+//! through our decoder and save their correlating current predictions `F^{B_R}`").
+//!
+//! [`FeatureReplay`] owns `B^T` (labelled backbone features, `temp_features` of them),
+//! `B^R` (`replay_features`) and the stored head outputs for `B^R`, all preallocated, so the
+//! whole buffer is bounded in bytes ([`FeatureReplay::bytes`]). Furthest-point sampling is
+//! deterministic: it starts from the oldest `B^R` feature (or the first `B^T` one) and adds
+//! the point furthest (squared Euclidean) from those chosen, ties to the lower index.
+//! A full `B^T` drops further features and counts them.
+//!
+//! `F^{B_R}` ([`FeatureReplay::store_targets`]) is the head's patch-grid output for each
+//! `B^R` feature seen as a uniform map (the feature at every patch, running statistics), read
+//! at the centre patch: a lone feature has no neighbours for the head's 3x3 layer, and a
+//! uniform map gives it its own. Feature cut-mix ([`FeatureReplay::cut_mix`]) pastes `B^R`
+//! features into the unlabelled patches of a training map with those stored outputs as
+//! their targets, and `L_replay` ([`replay_loss`]) is the MSE there: the replay loss is
+//! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
+
+use crate::vision::{HeadParams, HeadShape, VisionConfig, VisualHead};
+use crate::CoreError;
+
+/// `B^T`, `B^R` and the stored outputs `F^{B_R}`.
+#[derive(Debug, Clone)]
+pub struct FeatureReplay {
+    dim: usize,
+    channels: usize,
+    temp: Vec<f32>,
+    temp_len: usize,
+    replay: Vec<f32>,
+    replay_len: usize,
+    targets: Vec<f32>,
+    pool: Vec<f32>,
+    min_dist: Vec<f32>,
+    uniform: Vec<f32>,
+    dropped: u64,
+}
+
+impl FeatureReplay {
+    /// Buffers for the backbone features and head outputs of `shape` (its `dim` and
+    /// `channels` are checked by [`HeadShape::new`]).
+    pub fn new(cfg: &VisionConfig, shape: &HeadShape) -> Result<FeatureReplay, CoreError> {
+        cfg.validate()?;
+        let (dim, channels) = (shape.dim, shape.channels);
+        let (t, r) = (cfg.temp_features, cfg.replay_features);
+        Ok(FeatureReplay {
+            dim,
+            channels,
+            temp: vec![0.0; t * dim],
+            temp_len: 0,
+            replay: vec![0.0; r * dim],
+            replay_len: 0,
+            targets: vec![0.0; r * channels],
+            pool: vec![0.0; (t + r) * dim],
+            min_dist: vec![0.0; t + r],
+            uniform: vec![0.0; shape.patches() * dim],
+            dropped: 0,
+        })
+    }
+
+    /// Bytes held by all buffers (fixed at `new`).
+    pub fn bytes(&self) -> usize {
+        4 * (self.temp.len()
+            + self.replay.len()
+            + self.targets.len()
+            + self.pool.len()
+            + self.min_dist.len()
+            + self.uniform.len())
+    }
+
+    /// Features dropped because `B^T` was full (or non-finite).
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    pub fn temp_len(&self) -> usize {
+        self.temp_len
+    }
+
+    /// `B^R`: `[len][D]`.
+    pub fn replay_features(&self) -> &[f32] {
+        &self.replay[..self.replay_len * self.dim]
+    }
+
+    /// `F^{B_R}`: `[len][C]`, stored by the caller right after [`FeatureReplay::update`].
+    pub fn targets(&self) -> &[f32] {
+        &self.targets[..self.replay_len * self.channels]
+    }
+
+    pub fn targets_mut(&mut self) -> &mut [f32] {
+        &mut self.targets[..self.replay_len * self.channels]
+    }
+
+    /// Adds one labelled backbone feature to `B^T`; `false` (counted) if full or non-finite.
+    pub fn push_temp(&mut self, feature: &[f32]) -> Result<bool, CoreError> {
+        if feature.len() != self.dim {
+            return Err(CoreError::Shape {
+                what: "replay feature",
+                expected: self.dim,
+                got: feature.len(),
+            });
+        }
+        if self.temp_len * self.dim == self.temp.len() || !feature.iter().all(|v| v.is_finite()) {
+            self.dropped += 1;
+            return Ok(false);
+        }
+        let d = self.dim;
+        self.temp[self.temp_len * d..(self.temp_len + 1) * d].copy_from_slice(feature);
+        self.temp_len += 1;
+        Ok(true)
+    }
+
+    /// `B^R = FPS(B^R u B^T)`, then empties `B^T`; returns `|B^R|`. The stored outputs of
+    /// the new `B^R` are stale until the caller writes them ([`FeatureReplay::targets_mut`]).
+    pub fn update(&mut self) -> usize {
+        let d = self.dim;
+        let (r, t) = (self.replay_len * d, self.temp_len * d);
+        self.pool[..r].copy_from_slice(&self.replay[..r]);
+        self.pool[r..r + t].copy_from_slice(&self.temp[..t]);
+        let n = self.replay_len + self.temp_len;
+        let keep = n.min(self.replay.len() / d);
+        self.min_dist[..n].fill(f32::INFINITY);
+        let mut chosen = 0;
+        for slot in 0..keep {
+            self.replay[slot * d..(slot + 1) * d]
+                .copy_from_slice(&self.pool[chosen * d..(chosen + 1) * d]);
+            let (pool, min_dist) = (&self.pool, &mut self.min_dist);
+            let c = &pool[chosen * d..(chosen + 1) * d];
+            let mut best = (f32::NEG_INFINITY, 0);
+            for (i, m) in min_dist[..n].iter_mut().enumerate() {
+                let p = &pool[i * d..(i + 1) * d];
+                let dist: f32 = p.iter().zip(c).map(|(a, b)| (a - b) * (a - b)).sum();
+                *m = m.min(dist);
+                if *m > best.0 {
+                    best = (*m, i);
+                }
+            }
+            chosen = best.1;
+        }
+        self.replay_len = keep;
+        self.temp_len = 0;
+        keep
+    }
+}
+
+impl FeatureReplay {
+    /// Stores `F^{B_R}`: for each `B^R` feature, the head's patch output at the centre of a
+    /// uniform map of it (inference mode). Call right after [`FeatureReplay::update`].
+    pub fn store_targets(
+        &mut self,
+        head: &mut VisualHead,
+        params: &mut HeadParams,
+    ) -> Result<(), CoreError> {
+        let (d, c) = (self.dim, self.channels);
+        let [h, w] = head.shape().grid;
+        let centre = (h / 2) * w + w / 2;
+        for j in 0..self.replay_len {
+            let f = &self.replay[j * d..(j + 1) * d];
+            for patch in self.uniform.chunks_exact_mut(d) {
+                patch.copy_from_slice(f);
+            }
+            head.forward(params, &self.uniform, None)?;
+            let out = &head.patch_output()[centre * c..(centre + 1) * c];
+            self.targets[j * c..(j + 1) * c].copy_from_slice(out);
+        }
+        Ok(())
+    }
+
+    /// Feature cut-mix: every patch of `map` (`[h*w][D]`) whose `patch_labels` entry is NaN
+    /// takes the next `B^R` feature (cycling from `start`) and its stored output as target in
+    /// `targets` (`[h*w][C]`); all other rows of `targets` become NaN. Returns the pasted
+    /// count (0 while `B^R` is empty).
+    pub fn cut_mix(
+        &self,
+        map: &mut [f32],
+        patch_labels: &[f32],
+        targets: &mut [f32],
+        start: usize,
+    ) -> usize {
+        let (d, c) = (self.dim, self.channels);
+        let mut pasted = 0;
+        for (p, label) in patch_labels.iter().enumerate() {
+            let target = &mut targets[p * c..(p + 1) * c];
+            if !label.is_nan() || self.replay_len == 0 {
+                target.fill(f32::NAN);
+                continue;
+            }
+            let j = (start + pasted) % self.replay_len;
+            map[p * d..(p + 1) * d].copy_from_slice(&self.replay[j * d..(j + 1) * d]);
+            target.copy_from_slice(&self.targets[j * c..(j + 1) * c]);
+            pasted += 1;
+        }
+        pasted
+    }
+}
+
+/// `L_replay`: the mean squared error between the head's patch outputs `out` (`[n][C]`)
+/// and `targets` (`[n][C]`, NaN rows = no target), and its gradient times `scale` into `d`
+/// (zero where no target). Returns `(loss, positions with a target)`.
+pub fn replay_loss(
+    channels: usize,
+    out: &[f32],
+    targets: &[f32],
+    scale: f32,
+    d: &mut [f32],
+) -> (f64, usize) {
+    d[..out.len()].fill(0.0);
+    let with_target = targets
+        .chunks_exact(channels)
+        .filter(|t| !t[0].is_nan())
+        .count();
+    if with_target == 0 {
+        return (0.0, 0);
+    }
+    let inv = 1.0 / (with_target * channels) as f32;
+    let mut loss = 0.0f64;
+    let rows = out
+        .chunks_exact(channels)
+        .zip(targets.chunks_exact(channels));
+    for ((o, t), g) in rows.zip(d.chunks_exact_mut(channels)) {
+        if t[0].is_nan() {
+            continue;
+        }
+        for ((g, o), t) in g.iter_mut().zip(o).zip(t) {
+            let e = o - t;
+            loss += f64::from(e) * f64::from(e);
+            *g = 2.0 * e * inv * scale;
+        }
+    }
+    (loss * f64::from(inv), with_target)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A head shape of `grid` with `dim`-wide features and `channels` outputs, 3x3 then 1x1.
+    fn shape(grid: [usize; 2], dim: usize, channels: usize) -> HeadShape {
+        HeadShape {
+            grid,
+            dim,
+            channels,
+            kernels: [3, 1],
+            label_scale: 1,
+        }
+    }
+
+    #[test]
+    fn vision_furthest_point_sampling_keeps_one_feature_per_cluster() {
+        let cfg = VisionConfig {
+            replay_features: 3,
+            temp_features: 7,
+            ..VisionConfig::default()
+        };
+        let mut replay = FeatureReplay::new(&cfg, &shape([1, 1], 2, 4)).unwrap();
+        assert_eq!(
+            replay.bytes(),
+            4 * (7 * 2 + 3 * 2 + 3 * 4 + 10 * 2 + 10 + 2)
+        );
+        // Three tight clusters at (0, 0), (10, 0), (0, 10).
+        let points = [
+            [0.0, 0.0],
+            [0.1, 0.0],
+            [10.0, 0.1],
+            [0.0, 0.1],
+            [9.9, 0.0],
+            [0.1, 10.0],
+            [0.0, 9.9],
+        ];
+        for p in &points {
+            assert!(replay.push_temp(p).unwrap());
+        }
+        assert!(!replay.push_temp(&[1.0, 1.0]).unwrap(), "B^T is full");
+        assert!(replay.push_temp(&[1.0]).is_err());
+        assert_eq!(replay.dropped(), 1);
+        assert_eq!(replay.update(), 3);
+        assert_eq!(replay.temp_len(), 0);
+        let mut kept: Vec<[i32; 2]> = replay
+            .replay_features()
+            .chunks(2)
+            .map(|p| [(p[0] / 5.0).round() as i32, (p[1] / 5.0).round() as i32])
+            .collect();
+        kept.sort();
+        assert_eq!(kept, [[0, 0], [0, 2], [2, 0]]);
+        // A distant new feature enters B^R (FPS keeps the spread; B^R stays at 3).
+        replay.push_temp(&[-10.0, -10.0]).unwrap();
+        assert_eq!(replay.update(), 3);
+        assert!(replay
+            .replay_features()
+            .chunks(2)
+            .any(|p| p == [-10.0, -10.0]));
+        assert_eq!(replay.targets().len(), 12);
+    }
+
+    #[test]
+    fn vision_cut_mix_pastes_replay_features_into_unlabelled_patches() {
+        let cfg = VisionConfig {
+            replay_features: 2,
+            ..VisionConfig::default()
+        };
+        let shape = shape([2, 2], 2, 3);
+        let mut head = VisualHead::new(shape, 1);
+        let mut params = HeadParams::init(shape, 2);
+        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        let mut map = [0.0f32; 8];
+        let mut targets = [0.0f32; 12];
+        assert_eq!(replay.cut_mix(&mut map, &[f32::NAN; 4], &mut targets, 0), 0);
+        replay.push_temp(&[1.0, 0.0]).unwrap();
+        replay.push_temp(&[0.0, 1.0]).unwrap();
+        replay.update();
+        replay.store_targets(&mut head, &mut params).unwrap();
+        // The stored output of [1, 0] is the head's output on a uniform map of it.
+        head.forward(&mut params, &[1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0], None)
+            .unwrap();
+        assert_eq!(&replay.targets()[..3], &head.patch_output()[9..12]);
+        let labels = [0.5, f32::NAN, f32::NAN, 0.2];
+        assert_eq!(replay.cut_mix(&mut map, &labels, &mut targets, 1), 2);
+        assert_eq!(map, [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]);
+        assert!(targets[..3].iter().chain(&targets[9..]).all(|t| t.is_nan()));
+        assert_eq!(&targets[3..6], &replay.targets()[3..6]);
+        assert_eq!(&targets[6..9], &replay.targets()[..3]);
+    }
+
+    #[test]
+    fn vision_replay_loss_gradient_matches_finite_differences() {
+        let c = 4;
+        let out = crate::vae::tests::lcg(5 * c, 1);
+        let mut targets = crate::vae::tests::lcg(5 * c, 2);
+        targets[2 * c..3 * c].fill(f32::NAN);
+        let mut d = vec![0.0; out.len()];
+        let (loss, n) = replay_loss(c, &out, &targets, 1.0, &mut d);
+        assert!(loss > 0.0 && n == 4);
+        assert!(d[2 * c..3 * c].iter().all(|g| *g == 0.0));
+        let mut scratch = vec![0.0; out.len()];
+        crate::vae::tests::check_grad("replay dF", &out, &d, |o| {
+            replay_loss(c, o, &targets, 1.0, &mut scratch).0
+        });
+    }
+}
