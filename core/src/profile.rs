@@ -174,7 +174,7 @@ pub struct ScoreSpec {
     pub scale: f64,
     /// Re-encode the stored reference windows under the new encoder after every training
     /// job, so `P_A` and its spread follow the weights the scores are computed with
-    /// (`false`, the default: `P_A` is fixed after base training). BENCHMARKS.md,
+    /// (the default; `false`: `P_A` is fixed after base training). BENCHMARKS.md,
     /// "Reference refresh".
     pub refresh_reference: bool,
 }
@@ -184,9 +184,9 @@ impl Default for ScoreSpec {
         ScoreSpec {
             metric: ScoreMetric::Cosine,
             scale: 3.0,
-            // Off until BENCHMARKS.md "Reference refresh" has the numbers for both settings
-            // on all three datasets; off is the behaviour every earlier number was made with.
-            refresh_reference: false,
+            // On: a reference under the encoder the scores are computed with. Measured on
+            // BorealTC and both sim robots (two worlds each): BENCHMARKS.md "Reference refresh".
+            refresh_reference: true,
         }
     }
 }
@@ -226,6 +226,10 @@ pub struct Profile {
     /// A* planning (optional: the defaults of [`crate::plan::PlanConfig`]).
     #[serde(default)]
     pub plan: crate::plan::PlanConfig,
+    /// Footprints, terrain masks, the visual head and its replay (optional: the defaults of
+    /// [`crate::vision::VisionConfig`]).
+    #[serde(default)]
+    pub vision: crate::vision::VisionConfig,
 }
 
 impl Profile {
@@ -341,6 +345,7 @@ impl Profile {
         }
         self.map.validate()?;
         self.plan.validate()?;
+        self.vision.validate()?;
         let s = &self.schedule;
         if !(s.reference_end_s.is_finite() && s.reference_end_s > s.reference_start_s) {
             return Err(bad(

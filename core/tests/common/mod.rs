@@ -77,6 +77,7 @@ pub fn husky_borealtc() -> Profile {
         lidar: None,
         map: Default::default(),
         plan: Default::default(),
+        vision: Default::default(),
     };
     p.validate().expect("husky-borealtc profile");
     p
@@ -113,6 +114,7 @@ pub fn wvn_twist() -> Profile {
         lidar: None,
         map: Default::default(),
         plan: Default::default(),
+        vision: Default::default(),
     };
     p.validate().expect("wvn-twist profile");
     p
