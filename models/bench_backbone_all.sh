@@ -5,9 +5,10 @@
 #   bash models/bench_backbone_all.sh DIR ROUNDS
 #
 # DIR holds vits16_224x224.onnx and vits16_448x448.onnx (models/MODEL_CARD.md says how to
-# make them) and the two release builds of the example stand-in for `cotrate`:
-#   cotrate_backbone_st  cargo build --release -p cotrate-backbone --example cotrate_backbone
-#   cotrate_backbone_mt  ... --features multithread
+# make them) and two release builds of `cotrate` (`bench backbone` is the same code):
+#   cotrate_backbone_st  cargo build --release -p cotrate --no-default-features
+#                        (single-threaded, rayon-free backbone)
+#   cotrate_backbone_mt  cargo build --release -p cotrate (default: `multithread` on)
 # PYTHON (default python3) must have onnxruntime (models/requirements.txt).
 set -euo pipefail
 dir=${1:?model dir}

@@ -56,7 +56,7 @@ pub struct BackboneOptions {
     /// Input (height, width) in pixels, multiples of 16. Required when the model's input
     /// size is symbolic; must match when it is fixed (`None` takes the model's).
     pub input_size: Option<(usize, usize)>,
-    /// Threads tract's kernels run on. Above 1 needs the `multithread` cargo feature.
+    /// Threads tract's kernels run on. Above 1 needs the `multithread` cargo feature (on by default).
     pub threads: usize,
     /// Apply tract's `transformers_detect_all` rewrite (RoPE, scaled-masked softmax, SDPA
     /// detection) before optimising.

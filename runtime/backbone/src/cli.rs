@@ -44,7 +44,7 @@ pub struct FeaturesArgs {
     /// Output .npy file.
     #[arg(long, value_name = "OUT.npy")]
     pub out: PathBuf,
-    /// Threads for tract's kernels (above 1 needs the `multithread` feature).
+    /// Threads for tract's kernels (above 1 needs the `multithread` feature, on by default).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
     /// Apply tract's transformers_detect_all rewrite before optimising.
@@ -70,7 +70,7 @@ pub struct BenchBackboneArgs {
     /// Input width in pixels (multiple of 16).
     #[arg(long, default_value_t = 224)]
     pub width: usize,
-    /// Threads for tract's kernels (above 1 needs the `multithread` feature).
+    /// Threads for tract's kernels (above 1 needs the `multithread` feature, on by default).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
     /// Timed runs after warm-up.

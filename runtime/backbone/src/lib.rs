@@ -18,8 +18,9 @@
 //! `models/MODEL_CARD.md`; `models/export_dinov3.py` makes conforming files.
 //!
 //! Depends on `tract-onnx` (inference), `image` (PNG decoding in the CLI), `clap`,
-//! `serde_json`, `anyhow` (CLI only) and `thiserror`. The optional `multithread` feature
-//! turns on tract-linalg's rayon executor so `threads > 1` works.
+//! `serde_json`, `anyhow` (CLI only) and `thiserror`. The `multithread` feature (on by
+//! default) turns on tract-linalg's rayon executor so `threads > 1` works;
+//! `--no-default-features` builds a single-threaded, rayon-free backbone.
 
 pub mod backbone;
 pub mod cli;
