@@ -119,12 +119,12 @@ fn score_metric_defaults_to_cosine_and_is_validated() {
     for name in ["spot-sim", "husky-sim"] {
         let p = load_profile(name).unwrap();
         assert_eq!(p.score.metric, ScoreMetric::Distance, "{name}");
-        assert_eq!(p.score.scale, 3.0, "{name}");
+        assert_eq!(p.score.scale, 5.0, "{name}");
     }
     let sim = bundled_profile_text("spot-sim").unwrap();
     // The score scale and the sensor geometry are validated too.
     for (from, to, field) in [
-        ("scale = 3.0", "scale = 0.0", "score.scale"),
+        ("scale = 5.0", "scale = 0.0", "score.scale"),
         (
             "rotation = [0.0, 0.0, 0.0, 1.0]",
             "rotation = [0.0, 0.0, 0.0, 2.0]",
