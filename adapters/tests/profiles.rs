@@ -249,7 +249,8 @@ fn map_and_plan_tables_default_and_are_checked() {
     assert_eq!(p.plan, PlanConfig::default());
     assert_eq!(p.vision, cotrate_core::vision::VisionConfig::default());
     let base = bundled_profile_text("jackal").unwrap();
-    let with = format!("{base}\n[map]\nresolution_m = 0.1\nh_max_m = 0.8\n\n[plan]\nw_trav = 4.0\n");
+    let with =
+        format!("{base}\n[map]\nresolution_m = 0.1\nh_max_m = 0.8\n\n[plan]\nw_trav = 4.0\n");
     let p = parse_profile_str(&with, "with-map").unwrap();
     assert_eq!((p.map.resolution_m, p.map.h_max_m), (0.1, 0.8));
     assert_eq!(p.map.extent_xy_m, MapConfig::default().extent_xy_m);
