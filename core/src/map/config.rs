@@ -79,12 +79,7 @@ impl MapConfig {
 
     /// Checks every field; the error names the first bad one (`map.<field>`).
     pub fn validate(&self) -> Result<(), CoreError> {
-        fn bad(field: &'static str, reason: &str) -> Result<(), CoreError> {
-            Err(CoreError::InvalidProfile {
-                field,
-                reason: reason.into(),
-            })
-        }
+        let bad = CoreError::invalid::<()>;
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !positive(self.resolution_m) {
             return bad("map.resolution_m", "must be finite and > 0");

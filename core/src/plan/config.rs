@@ -52,12 +52,7 @@ impl Default for PlanConfig {
 impl PlanConfig {
     /// Checks every field; the error names the first bad one (`plan.<field>`).
     pub fn validate(&self) -> Result<(), CoreError> {
-        let bad = |field: &'static str, reason: &str| {
-            Err(CoreError::InvalidProfile {
-                field,
-                reason: reason.into(),
-            })
-        };
+        let bad = CoreError::invalid::<()>;
         if !(self.w_trav.is_finite() && self.w_trav >= 0.0) {
             return bad("plan.w_trav", "must be finite and >= 0");
         }
