@@ -137,6 +137,13 @@ pub enum AdapterError {
         topic: String,
         reason: String,
     },
+    /// An MCAP record (schema, channel, message header) does not parse.
+    #[error("{}: bad {record} record: {reason}", path.display())]
+    BadRecord {
+        path: PathBuf,
+        record: &'static str,
+        reason: String,
+    },
     /// The `mcap` crate's reader refused the file (bad magic, CRC, damaged record).
     #[error("{}: MCAP read failed: {source}", path.display())]
     McapRead {

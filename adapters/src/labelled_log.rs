@@ -38,14 +38,11 @@ use std::fs::File;
 use std::io::Read;
 use std::path::Path;
 
-use mcap::records::op;
-use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-
 use cotrate_core::profile::Profile;
 
+use crate::bulk_reader::TopicStream;
 use crate::csv_runs::LabelledRun;
 use crate::mcap_reader::McapLog;
-use crate::mcap_records::{self, MESSAGE_HEADER_LEN};
 use crate::ros2_msgs::{Ros2Message, TerrainEffortTable, UInt8};
 use crate::AdapterError;
 
@@ -65,9 +62,6 @@ pub fn min_visit_s(profile: &Profile) -> f64 {
 
 /// Longest time a terrain label stays valid after it was published (labels come at 10 Hz).
 const LABEL_GAP_NS: u64 = 500_000_000;
-
-/// Longest record the ground-truth pass accepts (bounds memory on a damaged length field).
-const RECORD_LIMIT: usize = 1 << 30;
 
 /// A log cut into labelled terrain blocks, with its ground truth.
 #[derive(Debug, Clone, PartialEq)]
@@ -242,93 +236,38 @@ fn labelled(
 }
 
 /// Stream the file once for `/gt/terrain_id` and the first `/gt/effort_table`.
-fn read_ground_truth(mut src: impl Read, path: &Path) -> Result<GroundTruth, AdapterError> {
-    let io = |source| AdapterError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let mcap_err = |source| AdapterError::McapRead {
-        path: path.to_path_buf(),
-        source,
-    };
+fn read_ground_truth(src: impl Read + Send, path: &Path) -> Result<GroundTruth, AdapterError> {
     let bad = |topic: &str, reason: String| AdapterError::BadGroundTruth {
         path: path.to_path_buf(),
         topic: topic.to_string(),
         reason,
     };
-    let mut reader = LinearReader::new_with_options(
-        LinearReaderOptions::default().with_record_length_limit(RECORD_LIMIT),
-    );
-    let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
-    let mut id_channel: Option<u16> = None;
-    let mut table_channel: Option<u16> = None;
+    let wanted = vec![
+        (TERRAIN_ID_TOPIC.to_string(), vec![UInt8::DEF]),
+        (
+            EFFORT_TABLE_TOPIC.to_string(),
+            vec![TerrainEffortTable::DEF],
+        ),
+    ];
+    let mut stream = TopicStream::from_reader(path, Box::new(src), wanted);
     let mut labels: Vec<(u64, u8)> = Vec::new();
     let mut table: Option<TerrainEffortTable> = None;
-    while let Some(event) = reader.next_event() {
-        let event = match event {
-            Ok(e) => e,
+    loop {
+        let m = match stream.next_message() {
+            Ok(Some(m)) => m,
+            Ok(None) => break,
             // A cut or damaged file: keep the ground truth read so far (the sample reader
             // keeps its own intact prefix and counts the damage); nothing read: an error.
-            Err(_) if table.is_some() || !labels.is_empty() => break,
-            Err(e) => return Err(mcap_err(e)),
+            Err(AdapterError::McapRead { .. }) if table.is_some() || !labels.is_empty() => break,
+            Err(e) => return Err(e),
         };
-        match event {
-            LinearReadEvent::ReadRequest(need) => {
-                let n = src.read(reader.insert(need)).map_err(io)?;
-                reader.notify_read(n);
-            }
-            LinearReadEvent::Record { opcode, data } => match opcode {
-                op::SCHEMA => {
-                    let rec = mcap_records::schema(data).map_err(|e| {
-                        bad("<schema record>", format!("{} at byte {}", e.what, e.at))
-                    })?;
-                    schemas.insert(rec.id, rec.name);
-                }
-                op::CHANNEL => {
-                    let rec = mcap_records::channel(data).map_err(|e| {
-                        bad("<channel record>", format!("{} at byte {}", e.what, e.at))
-                    })?;
-                    let (slot, want) = match rec.topic.as_str() {
-                        TERRAIN_ID_TOPIC => (&mut id_channel, UInt8::DEF),
-                        EFFORT_TABLE_TOPIC => (&mut table_channel, TerrainEffortTable::DEF),
-                        _ => continue,
-                    };
-                    // Canonical `pkg/msg/Type`; the ROS 1 style `pkg/Type` is accepted too.
-                    let got = schemas.get(&rec.schema_id).cloned().unwrap_or_default();
-                    if got != want.name && got != want.short_name() {
-                        return Err(AdapterError::WrongSchema {
-                            path: path.to_path_buf(),
-                            topic: rec.topic,
-                            expected: want.name.to_string(),
-                            got,
-                        });
-                    }
-                    if rec.message_encoding != "cdr" {
-                        return Err(AdapterError::WrongEncoding {
-                            path: path.to_path_buf(),
-                            topic: rec.topic,
-                            got: rec.message_encoding,
-                        });
-                    }
-                    *slot = Some(rec.id);
-                }
-                op::MESSAGE => {
-                    let (channel, log_ns) = mcap_records::message_header(data).map_err(|e| {
-                        bad("<message record>", format!("{} at byte {}", e.what, e.at))
-                    })?;
-                    let payload = &data[MESSAGE_HEADER_LEN.min(data.len())..];
-                    if Some(channel) == id_channel {
-                        let m = UInt8::decode(payload)
-                            .map_err(|e| bad(TERRAIN_ID_TOPIC, e.to_string()))?;
-                        labels.push((log_ns, m.data));
-                    } else if Some(channel) == table_channel && table.is_none() {
-                        let m = TerrainEffortTable::decode(payload)
-                            .map_err(|e| bad(EFFORT_TABLE_TOPIC, e.to_string()))?;
-                        table = Some(m);
-                    }
-                }
-                _ => {}
-            },
+        if m.topic == 0 {
+            let id = UInt8::decode(m.payload).map_err(|e| bad(TERRAIN_ID_TOPIC, e.to_string()))?;
+            labels.push((m.log_time_ns, id.data));
+        } else if table.is_none() {
+            let t = TerrainEffortTable::decode(m.payload)
+                .map_err(|e| bad(EFFORT_TABLE_TOPIC, e.to_string()))?;
+            table = Some(t);
         }
     }
     let missing = |topic: &str| AdapterError::MissingGroundTruth {

@@ -10,6 +10,7 @@
 //! |---|---|
 //! | [`profile`] | bundled and file profiles: parse (`deny_unknown_fields`) + validate |
 //! | [`mcap_reader`] | [`mcap_reader::McapLog`]: profile channels from a ROS 2 MCAP log, in log-time order |
+//! | [`bulk_reader`] | [`bulk_reader::BulkReader`]: images, clouds, poses and goals streamed in file order, bounded memory |
 //! | [`mcap_scan`] | damage-tolerant MCAP record walk, [`mcap_scan::Damage`], [`mcap_scan::DropReason`] |
 //! | [`mcap_records`] | bounds-checked MCAP record body parsers |
 //! | [`mcap_writer`] | [`mcap_writer::Ros2McapWriter`]: ROS 2 CDR messages into zstd-chunked MCAP, rosbag2 style |
@@ -21,6 +22,7 @@
 //! | [`csv_runs`] | labelled BorealTC-style CSV runs |
 //! | [`labelled_log`] | labelled terrain blocks, visit order and effort from a log's ground truth (`/gt/*`) |
 
+pub mod bulk_reader;
 pub mod cdr;
 pub mod csv_runs;
 pub mod error;

@@ -59,6 +59,50 @@ pub struct LidarSpec {
     pub rotation: [f64; 4],
 }
 
+/// Where the robot's pose comes from: a `nav_msgs/msg/Odometry` topic whose `pose.pose` is
+/// `odom <- base_link` (REP-105). Vision (keyframe and footprint poses) and mapping (cloud
+/// poses) need it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    /// `nav_msgs/msg/Odometry` topic.
+    pub topic: String,
+    /// Poses kept for interpolation (default 512: 10 s at 50 Hz).
+    #[serde(default = "PoseSpec::default_capacity")]
+    pub capacity: usize,
+    /// How long after the newest pose it still answers for a stamp, s (default 0.1).
+    #[serde(default = "PoseSpec::default_max_hold_s")]
+    pub max_hold_s: f64,
+}
+
+impl PoseSpec {
+    fn default_capacity() -> usize {
+        512
+    }
+
+    fn default_max_hold_s() -> f64 {
+        0.1
+    }
+
+    /// The pose buffer this spec describes.
+    pub fn buffer(&self) -> crate::pose::PoseBuffer {
+        crate::pose::PoseBuffer::new(self.capacity, self.max_hold_s)
+    }
+
+    pub fn validate(&self) -> Result<(), crate::CoreError> {
+        if self.topic.is_empty() {
+            return crate::CoreError::invalid("pose.topic", "must name an Odometry topic");
+        }
+        if !(2..=1 << 20).contains(&self.capacity) {
+            return crate::CoreError::invalid("pose.capacity", "must lie in 2..=2^20");
+        }
+        if !(self.max_hold_s.is_finite() && self.max_hold_s >= 0.0) {
+            return crate::CoreError::invalid("pose.max_hold_s", "must be finite and >= 0");
+        }
+        Ok(())
+    }
+}
+
 /// `base_link <- sensor` as an isometry (the quaternion is normalised).
 fn pose(translation: [f64; 3], rotation: [f64; 4]) -> Isometry3<f64> {
     let [x, y, z, w] = rotation;

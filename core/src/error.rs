@@ -34,6 +34,13 @@ pub enum CoreError {
     /// update is skipped and the weights stay as they were).
     #[error("{what} is not finite")]
     NonFinite { what: &'static str },
+    /// A stamped input is not after the previous one of its stream (`t` <= `last`, s).
+    #[error("{what} at t = {t:.6} s is not after the previous one ({last:.6} s)")]
+    TimeBackwards {
+        what: &'static str,
+        t: f64,
+        last: f64,
+    },
     /// A position handed to the map or the planner lies outside the grid (metres in `odom`).
     #[error("{what} ({x:.3}, {y:.3}) is outside the map")]
     OutsideMap { what: &'static str, x: f64, y: f64 },

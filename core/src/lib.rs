@@ -20,6 +20,7 @@
 //! | [`window_set`] | the new data of one training job | [`window_set::WindowSet`] |
 //! | [`learner`] | base training, online learning with replay and `L_INC` | [`learner::VaeLearner`] |
 //! | [`camera`] | pinhole footprint projection, LiDAR-to-camera transform | [`camera::CameraSpec`], [`camera::LidarSpec`] (profile sensor geometry) |
+//! | [`pose`] | odometry poses at keyframe, window and cloud stamps | [`pose::PoseBuffer`] |
 //! | [`map`] | "Traversability-Aware Navigation": LiDAR points take the projected prediction, voxel map with recursive moving average, RANSAC ground, 2.5-D map up to `h_max` | [`map::PointTraversability`], [`map::VoxelMap`], [`map::GroundPlane`], [`map::ElevationMap`], [`map::MapConfig`] |
 //! | [`plan`] | "Path Evaluation": A* with `R_edge = sqrt(l^2 + dz^2) (1 + (1 - T_G) w_trav)` | [`plan::AStar`], [`plan::CostModel`], [`plan::GridView`], [`plan::PlanConfig`] |
 //! | [`vision`] | "Visual Traversability Estimation Model", "Continual Terrain Learning": keyframes, footprints `T_F`, terrain masks `T_M` / `T_V`, conv-BN-ReLU-conv head with bilinear up-sampling, `F_A` and the alignment loss, SGD, `B^T` / `B^R` by furthest-point sampling | [`vision::KeyframeStore`], [`vision::FootprintProjector`], [`vision::TerrainMasks`], [`vision::VisualHead`], [`vision::HeadTrainer`], [`vision::FeatureReplay`], [`vision::VisionConfig`] |
@@ -34,6 +35,7 @@ pub mod map;
 pub mod metrics;
 pub mod normalize;
 pub mod plan;
+pub mod pose;
 pub mod profile;
 pub mod replay;
 pub mod score;

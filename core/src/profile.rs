@@ -9,7 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::camera::{CameraSpec, LidarSpec};
+use crate::camera::{CameraSpec, LidarSpec, PoseSpec};
 use crate::CoreError;
 
 /// One proprioceptive or inertial scalar channel.
@@ -220,6 +220,9 @@ pub struct Profile {
     /// LiDAR: topic and extrinsics (optional).
     #[serde(default)]
     pub lidar: Option<LidarSpec>,
+    /// Odometry pose source (optional: needed by vision and mapping).
+    #[serde(default)]
+    pub pose: Option<PoseSpec>,
     /// Voxel and 2.5-D map (optional: the defaults of [`crate::map::MapConfig`]).
     #[serde(default)]
     pub map: crate::map::MapConfig,
@@ -342,6 +345,9 @@ impl Profile {
             .or_else(|| self.lidar.as_ref().and_then(LidarSpec::problem));
         if let Some((field, reason)) = sensor_problem {
             return Err(bad(field, reason));
+        }
+        if let Some(pose) = &self.pose {
+            pose.validate()?;
         }
         self.map.validate()?;
         self.plan.validate()?;

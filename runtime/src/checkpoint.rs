@@ -14,7 +14,7 @@ use crate::executive::Snapshot;
 use crate::RuntimeError;
 
 const MAGIC: &[u8; 8] = b"COTRATE\0";
-const VERSION: u32 = 3;
+const VERSION: u32 = 4;
 
 fn ck_err(path: &Path, reason: impl Into<String>) -> RuntimeError {
     RuntimeError::Checkpoint {

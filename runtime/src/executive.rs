@@ -20,11 +20,13 @@
 //! ([`Executive::last_train_failure`]); the weights in use stay, the next job goes on.
 
 use heapless::Deque;
+use nalgebra::Isometry3;
 use serde::{Deserialize, Serialize};
 
 use cotrate_core::frames::{Frame, StridedFrames};
 use cotrate_core::learner::{normalize_window, LearnerState, Phase};
 use cotrate_core::normalize::RunningNorm;
+use cotrate_core::pose::PoseBuffer;
 use cotrate_core::profile::Profile;
 use cotrate_core::score::{ReferenceLatent, TrailingMin};
 use cotrate_core::sync::ChannelSync;
@@ -127,6 +129,11 @@ pub struct Counters {
     pub train_steps: u64,
     pub weight_adoptions: u64,
     pub outputs_overrun: u64,
+    /// Odometry poses received for the pose buffer.
+    pub poses_in: u64,
+    /// Poses refused (non-finite, not after the previous one), or sent to a profile
+    /// without `[pose]`.
+    pub poses_dropped: u64,
 }
 
 /// Where the schedule stands.
@@ -156,6 +163,8 @@ pub struct ExecState {
     reference: ReferenceLatent,
     scoring: bool,
     counters: Counters,
+    /// Odometry poses (`odom <- base_link`) by stamp, when the profile has `[pose]`.
+    poses: Option<PoseBuffer>,
     digest: Digest,
     cycle: u64,
     t0: Option<f64>,
@@ -249,6 +258,7 @@ impl Executive {
             reference: ReferenceLatent::new(shape.latent),
             scoring: false,
             counters: Counters::default(),
+            poses: profile.pose.as_ref().map(|p| p.buffer()),
             digest: Digest::default(),
             cycle: 0,
             t0: None,
@@ -354,6 +364,28 @@ impl Executive {
             return false;
         }
         true
+    }
+
+    /// Record the odometry pose `odom <- base_link` at stamp `t` (s). Poses go straight into
+    /// the bounded pose buffer (they are read by stamp, not by cycle); a refused pose is
+    /// counted (`poses_dropped`) and the buffer keeps what it had.
+    pub fn push_pose(&mut self, t: f64, pose: &Isometry3<f64>) -> bool {
+        let c = &mut self.st.counters;
+        c.poses_in += 1;
+        let ok = self
+            .st
+            .poses
+            .as_mut()
+            .is_some_and(|b| b.push(t, pose).is_ok());
+        if !ok {
+            c.poses_dropped += 1;
+        }
+        ok
+    }
+
+    /// The odometry pose at stamp `t` (interpolated), if the buffer spans it.
+    pub fn pose_at(&self, t: f64) -> Option<Isometry3<f64>> {
+        self.st.poses.as_ref()?.at(t)
     }
 
     /// Hand every published `(t, score)` to `f`, oldest first.

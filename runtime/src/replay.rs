@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use cotrate_adapters::bulk_reader::{self, BulkKind, BulkMessage, BulkReader};
 use cotrate_adapters::mcap_reader::McapLog;
+use cotrate_adapters::AdapterError;
 use cotrate_core::profile::Profile;
 
 use crate::checkpoint;
@@ -59,6 +61,7 @@ pub fn run_log(
     progress: &mut dyn FnMut(f64),
 ) -> Result<RunReport, RuntimeError> {
     let mut reader = McapLog::open(log, profile)?;
+    let mut bulk = BulkInput::open(log, profile)?;
     let mut exec = Executive::new(profile, opts.exec.clone())?;
     let mut skip = 0u64;
     if let Some(ck) = &opts.checkpoint_in {
@@ -72,12 +75,14 @@ pub fn run_log(
     let mut seen = 0u64;
     let mut consumed = 0u64;
     let mut stopped_early = false;
-    while let Some((_, t_ns)) = reader.next_stamped(&mut values) {
+    while let Some((log_ns, t_ns)) = reader.next_stamped(&mut values) {
         seen += 1;
         if seen.is_multiple_of(1024) {
             progress(seen as f64 / total);
         }
         if seen <= skip {
+            // Resume: the bulk messages before this one were consumed before the snapshot.
+            bulk.until(log_ns, &mut |_| Ok(()))?;
             consumed = seen;
             continue;
         }
@@ -87,6 +92,8 @@ pub fn run_log(
             break;
         }
         consumed = seen;
+        // Bulk messages (poses, images, clouds, goals) logged up to this one go first.
+        bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &m))?;
         exec.advance_to(t)?;
         for &(channel, value) in &values {
             exec.push_sample(Sample { channel, t, value });
@@ -94,6 +101,7 @@ pub fn run_log(
         exec.drain_outputs(|t, s| scores.push([t, s as f64]));
     }
     if !stopped_early {
+        bulk.until(u64::MAX, &mut |m| feed_bulk(&mut exec, &m))?;
         exec.finish()?;
     }
     exec.drain_outputs(|t, s| scores.push([t, s as f64]));
@@ -118,6 +126,11 @@ pub fn run_log(
     drops.push(("sync_unknown_channel".into(), sd.unknown_channel));
     drops.push(("job_set_full".into(), c.job_windows_dropped));
     drops.push(("outputs_overrun".into(), c.outputs_overrun));
+    drops.push(("poses_dropped".into(), c.poses_dropped));
+    drops.push(("bulk_undecodable".into(), bulk.undecodable));
+    if let Some(damage) = &bulk.damage {
+        drops.push((format!("bulk_stream_ended: {damage}"), 1));
+    }
     Ok(RunReport {
         scores,
         counters: RunCounters {
@@ -135,4 +148,92 @@ pub fn run_log(
         digest: exec.digest_hex(),
         drops,
     })
+}
+
+/// The log's bulk topics (poses, images, clouds, goals) streamed beside the scalar messages
+/// and merged by log time: every bulk message logged at or before a scalar message is fed
+/// first. A wrong schema on a bulk topic is an error (as on a scalar topic); damage ends the
+/// bulk stream (noted in the drops) while the scalar messages go on.
+struct BulkInput {
+    reader: Option<BulkReader>,
+    /// A message read but not yet due: (log time, kind, topic index); its payload is in `buf`.
+    pending: Option<(u64, BulkKind, usize)>,
+    buf: Vec<u8>,
+    undecodable: u64,
+    damage: Option<String>,
+}
+
+impl BulkInput {
+    fn open(log: &Path, profile: &Profile) -> Result<BulkInput, RuntimeError> {
+        let topics = bulk_reader::bulk_topics(profile);
+        Ok(BulkInput {
+            reader: Some(BulkReader::open(log, &topics)?),
+            pending: None,
+            buf: Vec::new(),
+            undecodable: 0,
+            damage: None,
+        })
+    }
+
+    /// Feed every bulk message with log time <= `log_ns` to `f`, in file order.
+    fn until(
+        &mut self,
+        log_ns: u64,
+        f: &mut dyn FnMut(BulkMessage<'_>) -> Result<(), RuntimeError>,
+    ) -> Result<(), RuntimeError> {
+        loop {
+            if let Some((t, kind, topic)) = self.pending {
+                if t > log_ns {
+                    return Ok(());
+                }
+                let m = BulkMessage {
+                    topic,
+                    kind,
+                    log_time_ns: t,
+                    payload: &self.buf,
+                };
+                match f(m) {
+                    Err(RuntimeError::Adapter(_)) => self.undecodable += 1,
+                    other => other?,
+                }
+                self.pending = None;
+            }
+            let Some(reader) = self.reader.as_mut() else {
+                return Ok(());
+            };
+            match reader.next() {
+                Ok(Some(m)) => {
+                    self.buf.clear();
+                    self.buf.extend_from_slice(m.payload);
+                    self.pending = Some((m.log_time_ns, m.kind, m.topic));
+                }
+                Ok(None) => self.reader = None,
+                Err(
+                    e @ (AdapterError::WrongSchema { .. } | AdapterError::WrongEncoding { .. }),
+                ) => return Err(e.into()),
+                Err(e) => {
+                    self.damage = Some(e.to_string());
+                    self.reader = None;
+                }
+            }
+        }
+    }
+}
+
+/// Decode one bulk message and hand it to the executive's stage for it. An undecodable
+/// message is an adapter error, counted by the caller.
+fn feed_bulk(exec: &mut Executive, m: &BulkMessage<'_>) -> Result<(), RuntimeError> {
+    match m.kind {
+        BulkKind::Odometry => {
+            let (t, pose) = bulk_reader::decode_odometry_pose(m.payload, m.log_time_ns)?;
+            exec.push_pose(t, &pose);
+        }
+        // Images, camera info, clouds and goals: the vision and map stages (issues 9, 10).
+        BulkKind::Image
+        | BulkKind::CompressedImage
+        | BulkKind::CameraInfo
+        | BulkKind::PointCloud
+        | BulkKind::GoalPose => {}
+    }
+    Ok(())
 }
