@@ -388,6 +388,11 @@ impl Executive {
         self.st.poses.as_ref()?.at(t)
     }
 
+    /// The oldest published `(t, score)` not yet taken.
+    pub fn pop_output(&mut self) -> Option<(f64, f32)> {
+        self.outputs.pop_front()
+    }
+
     /// Hand every published `(t, score)` to `f`, oldest first.
     pub fn drain_outputs(&mut self, mut f: impl FnMut(f64, f32)) {
         while let Some((t, s)) = self.outputs.pop_front() {

@@ -1,0 +1,87 @@
+//! `examples/host.c`, compiled with the system C compiler against `include/cotrate.h` and the
+//! static library, prints exactly the scores `cotrate run` gives on the Jackal log.
+
+mod common;
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::Command;
+
+use cotrate::replay::{run_log, RunOptions};
+use cotrate_adapters::profile::load_profile;
+
+/// `target/<profile>/` of this test binary (`target/<profile>/deps/<test>`).
+fn target_profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    exe.parent().unwrap().parent().unwrap().to_path_buf()
+}
+
+#[test]
+fn the_c_host_prints_the_scores_of_cotrate_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = target_profile_dir().join("libcotrate_ffi.a");
+    assert!(lib.exists(), "{} not built", lib.display());
+    let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let host = dir.path().join("host");
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let out = Command::new(&cc)
+        .arg("-std=c99")
+        .arg("-Wall")
+        .arg("-Werror")
+        .arg("-I")
+        .arg(crate_dir.join("include"))
+        .arg(crate_dir.join("examples/host.c"))
+        .arg(&lib)
+        // Unused parts of the runtime (plot fonts) drop out; what the core needs stays.
+        .args(["-Wl,--gc-sections", "-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&host)
+        .output()
+        .expect("a C compiler (cc)");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    // The log as the host's input: one line per message, stamps and values exact.
+    let mut text = String::new();
+    for (t, samples) in common::jackal_messages() {
+        write!(text, "{t:e} {}", samples.len()).unwrap();
+        for (ch, v) in samples {
+            write!(text, " {ch} {:e}", v as f64).unwrap();
+        }
+        text.push('\n');
+    }
+    let samples = dir.path().join("samples.txt");
+    std::fs::write(&samples, text).unwrap();
+    let run = Command::new(&host)
+        .arg(crate_dir.join("../../profiles/jackal.toml"))
+        .arg(&samples)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    eprintln!("host: {}", String::from_utf8_lossy(&run.stderr));
+    let printed: Vec<(f64, f32)> = String::from_utf8(run.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let (t, s) = l.split_once(' ').unwrap();
+            (t.parse().unwrap(), s.parse().unwrap())
+        })
+        .collect();
+
+    let profile = load_profile("jackal").unwrap();
+    let expected = run_log(
+        &profile,
+        &common::jackal_log(),
+        &RunOptions::default(),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert!(expected.scores.len() > 100);
+    common::same_scores(&printed, &expected.scores);
+}
