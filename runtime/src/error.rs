@@ -27,6 +27,9 @@ pub enum RuntimeError {
     /// The evaluation protocol cannot run on the given data or arguments.
     #[error("score-eval: {reason}")]
     Eval { reason: String },
+    /// A benchmark cannot run or its two implementations disagree.
+    #[error("bench: {reason}")]
+    Bench { reason: String },
     #[error("io error on {path}: {source}")]
     Io {
         path: PathBuf,

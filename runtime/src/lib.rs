@@ -5,6 +5,8 @@
 //! | [`executive`] | the cyclic executive: rate groups, bounded queues, weight hand-over |
 //! | [`trainer`] | the score-VAE trainer on its own lower-priority thread |
 //! | [`bench`] | timed training steps for `cotrate bench vae-step` |
+//! | [`bench_map`], [`bench_plan`] | `cotrate bench map` (voxel fusion) and `bench plan` (A* vs `pathfinding`, map + plan cycle) |
+//! | [`map_group`] | the LiDAR and planning rate groups: voxel map, 2.5-D map, A* |
 //! | [`checkpoint`] | atomic checkpoints of all learned and executive state |
 //! | [`digest`] | the output digest that proves replay determinism |
 //! | [`replay`] | driving the executive from a log (`cotrate run`) |
@@ -12,10 +14,13 @@
 //! | [`plot`] | PNG pictures of score distributions |
 
 pub mod bench;
+pub mod bench_map;
+pub mod bench_plan;
 pub mod checkpoint;
 pub mod digest;
 pub mod error;
 pub mod executive;
+pub mod map_group;
 pub mod plot;
 pub mod replay;
 pub mod score_eval;

@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use cotrate::executive::{ExecutiveConfig, Mode};
 use cotrate::replay::{run_log, RunOptions};
 use cotrate::score_eval::{evaluate, prepare_run, EvalConfig, EvalReport, SourceKind};
-use cotrate::{bench, plot};
+use cotrate::{bench, bench_map, bench_plan, plot};
 use cotrate_adapters::csv_runs::read_csv_runs;
 use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
@@ -152,6 +152,38 @@ enum BenchCmd {
     },
     /// One backbone inference through tract.
     Backbone(cotrate_backbone::BenchBackboneArgs),
+    /// Voxel fusion of Ouster-like clouds on one core (points/s), optionally beside Open3D.
+    Map(BenchMapArgs),
+    /// A* on a SIZE x SIZE grid vs the `pathfinding` crate, and the map + plan cycle.
+    Plan(BenchPlanArgs),
+}
+
+#[derive(Args)]
+struct BenchMapArgs {
+    #[arg(long)]
+    json: PathBuf,
+    /// Distinct clouds (0.1 s apart along a drive).
+    #[arg(long, default_value_t = 30)]
+    clouds: usize,
+    /// Times each cloud is fused.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
+    /// Run this Open3D script (bench/open3d_voxel.py) on the same clouds in the same run.
+    #[arg(long)]
+    open3d: Option<PathBuf>,
+    /// Where the clouds go for the Open3D script (default: next to --json).
+    #[arg(long)]
+    clouds_out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct BenchPlanArgs {
+    #[arg(long, default_value_t = 400)]
+    size: usize,
+    #[arg(long)]
+    json: PathBuf,
+    #[arg(long, default_value_t = 20)]
+    runs: usize,
 }
 
 fn main() {
@@ -168,6 +200,8 @@ fn main() {
             threads,
         }) => bench_vae_cmd(&profile, &json, runs, warmup, threads),
         Cmd::Bench(BenchCmd::Backbone(a)) => cotrate_backbone::run_bench_backbone(&a),
+        Cmd::Bench(BenchCmd::Map(a)) => bench_map_cmd(&a),
+        Cmd::Bench(BenchCmd::Plan(a)) => bench_plan_cmd(&a),
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
         Cmd::Sim(a) => sim_cmd(&a),
     };
@@ -411,4 +445,77 @@ fn bench_vae_cmd(
         r.runs
     );
     write_json(json, &r)
+}
+
+fn bench_map_cmd(a: &BenchMapArgs) -> Result<()> {
+    let pb = bar(1, "fuse");
+    let (mut r, clouds) = bench_map::bench_map(a.clouds, a.rounds, &mut |done, total| {
+        pb.set_length(total);
+        pb.set_position(done);
+    })?;
+    pb.finish_and_clear();
+    println!(
+        "bench map: {:.2} M points/s on one core ({} clouds of {:.0} points, median {:.2} ms per cloud, {:.0} % with traversability)",
+        r.points_per_s / 1e6,
+        r.clouds,
+        r.points_per_cloud,
+        r.median_ms_per_cloud,
+        100.0 * r.with_traversability
+    );
+    if let Some(script) = &a.open3d {
+        let path = a
+            .clouds_out
+            .clone()
+            .unwrap_or_else(|| a.json.with_extension("clouds.bin"));
+        bench_map::write_clouds(&path, &clouds)?;
+        let o3d_json = a.json.with_extension("open3d.json");
+        let status = std::process::Command::new("python3")
+            .arg(script)
+            .args(["--clouds", &path.to_string_lossy()])
+            .args(["--voxel", &r.voxel_m.to_string()])
+            .args(["--json", &o3d_json.to_string_lossy()])
+            .status()
+            .with_context(|| format!("running python3 {}", script.display()))?;
+        if !status.success() {
+            bail!("{} failed ({status})", script.display());
+        }
+        let o3d: serde_json::Value = serde_json::from_str(
+            &fs::read_to_string(&o3d_json)
+                .with_context(|| format!("reading {}", o3d_json.display()))?,
+        )?;
+        let pps = o3d["points_per_s"]
+            .as_f64()
+            .context("open3d JSON has no points_per_s")?;
+        r.open3d_points_per_s = Some(pps);
+        r.open3d_version = o3d["version"].as_str().map(String::from);
+        r.ratio_vs_open3d = Some(r.points_per_s / pps);
+        println!(
+            "open3d voxel_down_sample: {:.2} M points/s; ratio {:.2}",
+            pps / 1e6,
+            r.points_per_s / pps
+        );
+    }
+    write_json(&a.json, &r)
+}
+
+fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
+    let pb = bar(1, "plan");
+    let r = bench_plan::bench_plan(a.size, a.runs, &mut |done, total| {
+        pb.set_length(total);
+        pb.set_position(done);
+    })?;
+    pb.finish_and_clear();
+    println!(
+        "bench plan {0}x{0}: ours {1:.2} ms, pathfinding {2:.2} ms (median of {3}; equal cost {4:.4}); map + plan cycle {5:.2} ms (fuse {6:.2}, 2.5-D {7:.2}, plan {8:.2})",
+        r.size,
+        r.median_ms,
+        r.pathfinding_median_ms,
+        r.runs,
+        r.check.cost,
+        r.cycle_median_ms,
+        r.cycle_insert_median_ms,
+        r.cycle_elevation_median_ms,
+        r.cycle_plan_median_ms
+    );
+    write_json(&a.json, &r)
 }

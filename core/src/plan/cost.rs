@@ -9,7 +9,7 @@
 //! admissible heuristic.
 //!
 //! The planner, the brute-force check in the tests and the `pathfinding` comparison of
-//! `benches/plan.rs` all take their costs from here.
+//! `runtime/benches/plan.rs` (`cotrate::bench_plan`) all take their costs from here.
 
 use super::{GridView, PlanConfig, UnknownCells};
 use crate::CoreError;

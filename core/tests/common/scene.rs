@@ -1,4 +1,4 @@
-//! Synthetic LiDAR scenes and camera predictions for the mapping tests and `benches/plan.rs`
+//! Synthetic LiDAR scenes and camera predictions for the mapping tests and `benches/voxel.rs`
 //! (included there with `#[path]`): an Ouster-like spinning scan of flat ground inside a
 //! cylindrical wall, and a camera high above `odom` looking straight down, so that every
 //! point of a test scene projects into its (constant or linear) prediction image.
