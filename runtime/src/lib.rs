@@ -6,6 +6,8 @@
 //! | [`trainer`] | the score-VAE trainer on its own lower-priority thread |
 //! | [`bench`] | timed training steps for `cotrate bench vae-step` |
 //! | [`bench_map`], [`bench_plan`] | `cotrate bench map` (voxel fusion) and `bench plan` (A* vs `pathfinding`, map + plan cycle) |
+//! | [`eval`] | `cotrate eval`: E1-E3 navigation drives, methods, effort / EPL / mIoU, pictures |
+//! | [`out_mcap`] | `run --out-mcap`: /cotrate/map (GridMap), /cotrate/costmap, /cotrate/path |
 //! | [`map_group`] | the LiDAR and planning rate groups: voxel map, 2.5-D map, A* |
 //! | [`checkpoint`] | atomic checkpoints of all learned and executive state |
 //! | [`digest`] | the output digest that proves replay determinism |
@@ -19,8 +21,10 @@ pub mod bench_plan;
 pub mod checkpoint;
 pub mod digest;
 pub mod error;
+pub mod eval;
 pub mod executive;
 pub mod map_group;
+pub mod out_mcap;
 pub mod plot;
 pub mod replay;
 pub mod score_eval;

@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use crate::RuntimeError;
 
-const PALETTE: [RGBColor; 12] = [
+pub(crate) const PALETTE: [RGBColor; 12] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -22,7 +22,7 @@ const PALETTE: [RGBColor; 12] = [
     RGBColor(255, 215, 0),
 ];
 
-fn plot_err(path: &Path, e: impl std::fmt::Display) -> RuntimeError {
+pub(crate) fn plot_err(path: &Path, e: impl std::fmt::Display) -> RuntimeError {
     RuntimeError::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e.to_string()),

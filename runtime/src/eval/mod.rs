@@ -1,0 +1,159 @@
+//! `cotrate eval` (paper, "Experimental Settings" and Table I): for each test environment
+//! E1, E2, E3 of a seed the simulator writes the robot's drive along its start/goal pairs as
+//! an ordinary ROS 2 log; per method the log is replayed through the LiDAR and planning rate
+//! groups ([`crate::map_group::MapGroup`]: every point takes the method's traversability of
+//! the camera frame closest in time), and every start/goal pair of `/gt/goals` is planned on
+//! the resulting 2.5-D map. Per method and environment: `effort`, `epl`, `miou_25d` and the
+//! `paths` ([`metrics`], against [`truth`]); pictures of each environment with every
+//! method's paths ([`plot`]).
+//!
+//! Methods here: `euclidean` (the map from geometry only, A* with `w_trav = 0`) and `oracle`
+//! ([`oracle::Oracle`]: traversability from the ground-truth label images and the effort
+//! table, the upper bound). Learned methods plug in through [`TravSource`]; their 2-D keys
+//! (`miou_2d`, `iou_2d`, `forgetting`) are `Option`s, absent from the JSON when not given.
+//!
+//! The map of an evaluation is anchored on the environment (extent [`EVAL_EXTENT_M`]) so
+//! every start and goal lies on it; unknown cells follow the profile's `[plan] unknown`
+//! policy (default: free at geometry-only cost with `unknown_traversability`).
+
+pub mod metrics;
+
+pub mod oracle;
+pub mod plot;
+pub mod truth;
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use cotrate_core::map::TravImage;
+use cotrate_core::CoreError;
+
+/// Side of the evaluation map (m): the 50 m test environments with their walls and a margin.
+pub const EVAL_EXTENT_M: f64 = 64.0;
+
+/// An owned traversability image a [`TravSource`] writes (allocated once; the size may
+/// change up to its capacity, e.g. a patch-level prediction smaller than the camera).
+#[derive(Debug, Clone)]
+pub struct PredictionBuffer {
+    data: Vec<f32>,
+    width: usize,
+    height: usize,
+}
+
+impl PredictionBuffer {
+    /// Room for `pixels` values.
+    pub fn with_capacity(pixels: usize) -> Self {
+        PredictionBuffer {
+            data: Vec::with_capacity(pixels),
+            width: 0,
+            height: 0,
+        }
+    }
+
+    /// Sizes the image `width x height` (NaN-filled) and returns its row-major values.
+    pub fn reset(&mut self, width: usize, height: usize) -> Result<&mut [f32], CoreError> {
+        let n = width * height;
+        if n == 0 || n > self.data.capacity() {
+            return Err(CoreError::Shape {
+                what: "prediction image pixels (0 < n <= capacity)",
+                expected: self.data.capacity(),
+                got: n,
+            });
+        }
+        self.data.clear();
+        self.data.resize(n, f32::NAN);
+        self.width = width;
+        self.height = height;
+        Ok(&mut self.data)
+    }
+
+    /// The image as the map reads it.
+    pub fn image(&self) -> Result<TravImage<'_>, CoreError> {
+        TravImage::new(&self.data, self.width, self.height)
+    }
+}
+
+/// A method's traversability for the navigation drives (the camera prediction the LiDAR
+/// points take).
+pub trait TravSource {
+    /// Traversability for one camera frame of an E log: `rgb` is rgb8 (`width x height`),
+    /// `label` the `/gt/terrain_label` image (mono8, terrain id per pixel) of the same stamp
+    /// when present. Writes `out` (values in [0, 1], NaN = not predicted; any size up to its
+    /// capacity, the camera's pixels: the map scales pixel coordinates per axis). Returns
+    /// `Ok(false)` when it predicts nothing for this frame.
+    fn predict(
+        &mut self,
+        stamp: f64,
+        rgb: &[u8],
+        width: usize,
+        height: usize,
+        label: Option<&[u8]>,
+        out: &mut PredictionBuffer,
+    ) -> Result<bool, CoreError>;
+}
+
+/// One planned start/goal pair (exact keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct PathResult {
+    pub start: [f64; 2],
+    pub goal: [f64; 2],
+    pub length_m: f64,
+    /// `U = sum u_i ds_i` along the path.
+    pub effort: f64,
+    /// The planner found a path to the goal's cell.
+    pub reached: bool,
+    /// Length over ground-truth obstacle cells (rocks the map let through).
+    pub obstacle_m: f64,
+}
+
+/// One method in one environment (exact keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct EnvResult {
+    /// Mean `U` over the environment's paths.
+    pub effort: f64,
+    /// Total `U` over total length of the environment's paths.
+    pub epl: f64,
+    /// 2.5-D map traversability vs the terrain grid (+-2 std rule); null without a
+    /// traversability layer (`euclidean`).
+    pub miou_25d: Option<f64>,
+    pub paths: Vec<PathResult>,
+    /// 2-D segmentation mIoU of the method's camera predictions (learned methods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub miou_2d: Option<f64>,
+    /// 2-D IoU per terrain (learned methods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iou_2d: Option<BTreeMap<String, f64>>,
+    /// Map and replay counters of the drive.
+    pub map: crate::map_group::MapCounters,
+}
+
+/// One method over the environments (exact keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodResult {
+    /// `E1`, `E2`, `E3`.
+    pub envs: BTreeMap<String, EnvResult>,
+    /// Forgetting of a continually learned method (learned methods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forgetting: Option<f64>,
+}
+
+/// Wall-clock parts of the run (s).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct Timing {
+    pub wall_s: f64,
+    pub simulate_s: f64,
+    pub map_s: f64,
+    pub plan_s: f64,
+}
+
+/// `DIR/eval.json` (exact keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    pub robot: String,
+    pub seed: u64,
+    /// The visual backbone of learned methods (`--model`), null for geometry and oracle.
+    pub backbone: Option<String>,
+    pub methods: BTreeMap<String, MethodResult>,
+    pub timing: Timing,
+}
