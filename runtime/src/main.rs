@@ -42,6 +42,31 @@ enum Cmd {
     Features(cotrate_backbone::FeaturesArgs),
     /// Write a simulated world's log as ROS 2 MCAP with ground truth.
     Sim(SimArgs),
+    /// Navigation evaluation (Table I): map E1-E3 per method, plan /gt/goals, score.
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// spot | husky
+    #[arg(long)]
+    robot: String,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    out_dir: PathBuf,
+    /// Methods, comma separated (euclidean, oracle).
+    #[arg(long, value_delimiter = ',', default_value = "euclidean,oracle")]
+    methods: Vec<String>,
+    /// Backbone model of learned methods.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Length of each environment's drive (s).
+    #[arg(long, default_value_t = 200.0)]
+    seconds: f64,
+    /// Keep the simulated logs DIR/E1.mcap ...
+    #[arg(long)]
+    keep_logs: bool,
 }
 
 #[derive(Args)]
@@ -204,6 +229,7 @@ fn main() {
         Cmd::Bench(BenchCmd::Plan(a)) => bench_plan_cmd(&a),
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
         Cmd::Sim(a) => sim_cmd(&a),
+        Cmd::Eval(a) => eval_cmd(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -518,4 +544,46 @@ fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
         r.cycle_plan_median_ms
     );
     write_json(&a.json, &r)
+}
+
+fn eval_cmd(a: &EvalArgs) -> Result<()> {
+    use cotrate::eval::{robot_profile, run_eval, EvalConfig};
+    let robot = a.robot.parse::<cotrate_sim::Robot>()?;
+    let profile = load_profile(robot_profile(robot))?;
+    let cfg = EvalConfig {
+        robot,
+        seed: a.seed,
+        out_dir: a.out_dir.clone(),
+        methods: a.methods.clone(),
+        model: a.model.clone(),
+        seconds: a.seconds,
+        keep_logs: a.keep_logs,
+    };
+    let pb = bar(1, "eval");
+    let report = run_eval(&cfg, &profile, &mut |done, total, what| {
+        pb.set_length(total);
+        pb.set_position(done);
+        pb.set_message(what.to_string());
+    })?;
+    pb.finish_and_clear();
+    println!("| method | env | effort | epl | miou_25d | reached |");
+    println!("|---|---|---|---|---|---|");
+    for (name, m) in &report.methods {
+        for (env, r) in &m.envs {
+            let reached = r.paths.iter().filter(|p| p.reached).count();
+            println!(
+                "| {name} | {env} | {:.2} | {:.3} | {} | {reached}/{} |",
+                r.effort,
+                r.epl,
+                r.miou_25d.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)),
+                r.paths.len()
+            );
+        }
+    }
+    println!(
+        "eval.json and E1.png, E2.png, E3.png in {} ({:.0} s)",
+        a.out_dir.display(),
+        report.timing.wall_s
+    );
+    Ok(())
 }

@@ -17,17 +17,24 @@
 //! policy (default: free at geometry-only cost with `unknown_traversability`).
 
 pub mod metrics;
-
+pub mod nav;
 pub mod oracle;
 pub mod plot;
 pub mod truth;
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use serde::Serialize;
 
 use cotrate_core::map::TravImage;
+use cotrate_core::plan::PlanConfig;
+use cotrate_core::profile::Profile;
 use cotrate_core::CoreError;
+use cotrate_sim::{Robot, Scenario, SimConfig};
+
+use crate::RuntimeError;
 
 /// Side of the evaluation map (m): the 50 m test environments with their walls and a margin.
 pub const EVAL_EXTENT_M: f64 = 64.0;
@@ -156,4 +163,157 @@ pub struct EvalReport {
     pub backbone: Option<String>,
     pub methods: BTreeMap<String, MethodResult>,
     pub timing: Timing,
+}
+
+/// The methods `cotrate eval` knows without a model.
+pub const METHODS: [&str; 2] = ["euclidean", "oracle"];
+
+/// Settings of one `cotrate eval`.
+#[derive(Debug, Clone)]
+pub struct EvalConfig {
+    pub robot: Robot,
+    pub seed: u64,
+    pub out_dir: PathBuf,
+    pub methods: Vec<String>,
+    /// Backbone of learned methods (recorded; the methods here need none).
+    pub model: Option<PathBuf>,
+    /// Length of each environment's drive (s of simulated time).
+    pub seconds: f64,
+    /// Keep the simulated logs `DIR/E1.mcap` ... (default: removed after scoring).
+    pub keep_logs: bool,
+}
+
+/// The environments, in order.
+pub const ENVS: [Scenario; 3] = [Scenario::E1, Scenario::E2, Scenario::E3];
+
+/// The simulated-robot profile of `robot`.
+pub fn robot_profile(robot: Robot) -> &'static str {
+    match robot {
+        Robot::Spot => "spot-sim",
+        Robot::Husky => "husky-sim",
+    }
+}
+
+/// Simulates, maps, plans and scores every environment for every method; writes
+/// `DIR/eval.json`, `DIR/E1.png` ... (ground truth with every method's paths) and
+/// `DIR/map-E1-METHOD.png` ... (each method's 2.5-D map). `progress(done, total, what)` after
+/// each step.
+pub fn run_eval(
+    cfg: &EvalConfig,
+    profile: &Profile,
+    progress: &mut dyn FnMut(u64, u64, &str),
+) -> Result<EvalReport, RuntimeError> {
+    for m in &cfg.methods {
+        if !METHODS.contains(&m.as_str()) {
+            return Err(RuntimeError::Eval {
+                reason: format!(
+                    "unknown method `{m}` (known: {}; learned methods plug in as a TravSource)",
+                    METHODS.join(", ")
+                ),
+            });
+        }
+    }
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| RuntimeError::Io { path, source }
+    };
+    std::fs::create_dir_all(&cfg.out_dir).map_err(io(&cfg.out_dir))?;
+    let wall = Instant::now();
+    let mut timing = Timing::default();
+    let mut methods: BTreeMap<String, MethodResult> = cfg
+        .methods
+        .iter()
+        .map(|m| {
+            let r = MethodResult {
+                envs: BTreeMap::new(),
+                forgetting: None,
+            };
+            (m.clone(), r)
+        })
+        .collect();
+    let total = (ENVS.len() * (1 + cfg.methods.len())) as u64;
+    let mut done = 0u64;
+    for env in ENVS {
+        let log = cfg.out_dir.join(format!("{}.mcap", env.name()));
+        progress(done, total, &format!("{} simulate", env.name()));
+        let t0 = Instant::now();
+        let sim = SimConfig {
+            robot: cfg.robot,
+            scenario: env,
+            seconds: cfg.seconds,
+            seed: cfg.seed,
+            ..SimConfig::default()
+        };
+        cotrate_sim::simulate(&sim, &log, &mut |_| {}).map_err(|e| RuntimeError::Eval {
+            reason: format!("simulating {}: {e}", env.name()),
+        })?;
+        timing.simulate_s += t0.elapsed().as_secs_f64();
+        let gt = nav::read_truth(&log)?;
+        done += 1;
+        let mut pictures = Vec::new();
+        for name in &cfg.methods {
+            progress(done, total, &format!("{} {name}", env.name()));
+            let t0 = Instant::now();
+            let euclidean = name == "euclidean";
+            let plan = if euclidean {
+                PlanConfig {
+                    w_trav: 0.0,
+                    ..profile.plan
+                }
+            } else {
+                profile.plan
+            };
+            let mut oracle = oracle::Oracle::new(&gt);
+            let source: Option<&mut dyn TravSource> = (!euclidean).then_some(&mut oracle);
+            let mut drive = nav::drive(&log, profile, &plan, source)?;
+            timing.map_s += t0.elapsed().as_secs_f64();
+            let t0 = Instant::now();
+            let (result, points) = nav::score(&mut drive, &gt, !euclidean);
+            timing.plan_s += t0.elapsed().as_secs_f64();
+            let png = cfg.out_dir.join(format!("map-{}-{name}.png", env.name()));
+            let title = format!(
+                "{} {} seed {}: 2.5-D map of the {:.0} s drive, {name} paths",
+                cfg.robot.name(),
+                env.name(),
+                cfg.seed,
+                cfg.seconds
+            );
+            plot::map_png(&png, &title, drive.group.elevation(), &points)?;
+            pictures.push((name.clone(), points));
+            if let Some(m) = methods.get_mut(name) {
+                m.envs.insert(env.name().to_string(), result);
+            }
+            done += 1;
+        }
+        let drawn: Vec<plot::MethodPaths> = pictures
+            .iter()
+            .map(|(name, paths)| plot::MethodPaths {
+                name,
+                paths: paths.clone(),
+            })
+            .collect();
+        let png = cfg.out_dir.join(format!("{}.png", env.name()));
+        plot::env_png(&png, env, cfg.seed, &drawn)?;
+        if !cfg.keep_logs {
+            std::fs::remove_file(&log).map_err(io(&log))?;
+        }
+    }
+    progress(total, total, "done");
+    timing.wall_s = wall.elapsed().as_secs_f64();
+    let report = EvalReport {
+        robot: cfg.robot.name().to_string(),
+        seed: cfg.seed,
+        backbone: cfg
+            .model
+            .as_ref()
+            .map(|m| m.display().to_string()),
+        methods,
+        timing,
+    };
+    let json = cfg.out_dir.join("eval.json");
+    let text = serde_json::to_string_pretty(&report).map_err(|e| RuntimeError::Eval {
+        reason: format!("eval.json: {e}"),
+    })?;
+    std::fs::write(&json, text + "\n").map_err(io(&json))?;
+    Ok(report)
 }

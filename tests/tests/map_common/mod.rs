@@ -6,6 +6,10 @@
 #[path = "../../../core/tests/common/alloc.rs"]
 pub mod alloc;
 
+/// The adapters' runner of the independent Python decoders (`map_run.rs`).
+#[path = "../../../adapters/tests/common/python.rs"]
+pub mod python;
+
 use cotrate::map_group::MapGroup;
 use cotrate_adapters::ros2_msgs::{PointCloud2, PointField};
 use cotrate_core::camera::CameraSpec;
