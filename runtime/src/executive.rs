@@ -35,6 +35,7 @@ use cotrate_core::window_set::{WindowMeta, WindowSet};
 use cotrate_core::CoreError;
 
 use crate::digest::Digest;
+use crate::map_group::MapGroup;
 use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
 use crate::RuntimeError;
 
@@ -90,9 +91,10 @@ impl RateGroup {
     }
 }
 
-/// The rate groups, in the order a cycle runs them. Vision (10 Hz), LiDAR (10 Hz) and
-/// planning (1 Hz) join here as those stages land.
-pub const RATE_GROUPS: [RateGroup; 2] = [
+/// The rate groups, in the order a cycle runs them. Vision (10 Hz) joins here as that stage
+/// lands. `lidar` and `planning` run only for profiles with a `[lidar]`
+/// ([`crate::map_group::MapGroup`]).
+pub const RATE_GROUPS: [RateGroup; 4] = [
     RateGroup {
         name: "proprio",
         rate_hz: None,
@@ -100,6 +102,14 @@ pub const RATE_GROUPS: [RateGroup; 2] = [
     RateGroup {
         name: "learning",
         rate_hz: Some(10.0),
+    },
+    RateGroup {
+        name: "lidar",
+        rate_hz: Some(10.0),
+    },
+    RateGroup {
+        name: "planning",
+        rate_hz: Some(1.0),
     },
 ];
 
@@ -229,6 +239,9 @@ pub struct Executive {
     window: Vec<f32>,
     normed: Vec<f32>,
     mu: Vec<f32>,
+    /// The LiDAR and planning rate groups (profiles with a `[lidar]`). Not part of
+    /// checkpoints: a resumed run rebuilds the map from the clouds after the resume point.
+    map: Option<MapGroup>,
 }
 
 impl Executive {
@@ -290,6 +303,7 @@ impl Executive {
             window: vec![0.0; wl],
             normed: vec![0.0; wl],
             mu: vec![0.0; shape.latent],
+            map: MapGroup::for_profile(profile, &profile.map, &profile.plan)?,
             st,
         })
     }
@@ -429,9 +443,54 @@ impl Executive {
             self.adopt_due()?;
             self.schedule(now)?;
         }
+        self.map_groups(now);
         self.st.cycle += 1;
         self.st.counters.cycles += 1;
         Ok(())
+    }
+
+    /// The LiDAR group (clouds into the voxel map) and the planning group (2.5-D map cut, A*
+    /// to the goal, map and path folded into the digest), when the profile has a `[lidar]`.
+    fn map_groups(&mut self, now: f64) {
+        let Some(map) = self.map.as_mut() else {
+            return;
+        };
+        let rate = self.profile.window.base_rate_hz;
+        let poses = &self.st.poses;
+        let pose_at = |t: f64| poses.as_ref()?.at(t);
+        if self
+            .st
+            .cycle
+            .is_multiple_of(RATE_GROUPS[2].period_cycles(rate))
+        {
+            map.lidar_cycle(&pose_at);
+        }
+        if self
+            .st
+            .cycle
+            .is_multiple_of(RATE_GROUPS[3].period_cycles(rate))
+        {
+            let robot = pose_at(now).or_else(|| poses.as_ref()?.latest().map(|(_, p)| p));
+            map.planning_cycle(now, robot);
+            map.fold_digest(&mut self.st.digest);
+        }
+    }
+
+    /// Queue a decoded `sensor_msgs/PointCloud2` stamped `t` (s) for the LiDAR group; a bad
+    /// layout or a full queue is counted ([`MapGroup::counters`]). False without a `[lidar]`.
+    pub fn push_cloud(&mut self, t: f64, cloud: &cotrate_adapters::ros2_msgs::PointCloud2) -> bool {
+        self.map.as_mut().is_some_and(|m| m.push_cloud(t, cloud))
+    }
+
+    /// Set (or clear) the planning goal (m, `odom`). False without a `[lidar]` or for a
+    /// non-finite goal (counted).
+    pub fn set_goal(&mut self, goal: Option<[f64; 2]>) -> bool {
+        self.map.as_mut().is_some_and(|m| m.set_goal(goal))
+    }
+
+    /// The LiDAR and planning groups (map, path, counters), if the profile has a `[lidar]`.
+    pub fn map(&self) -> Option<&MapGroup> {
+        self.map.as_ref()
     }
 
     fn proprio_row(&mut self, t: f64, valid: bool) {

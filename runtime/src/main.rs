@@ -147,6 +147,15 @@ struct RunArgs {
     /// Score time series as PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Planning goal X,Y (m, odom); without it the log's /goal_pose, if any.
+    #[arg(long, value_delimiter = ',', num_args = 2)]
+    goal: Option<Vec<f64>>,
+    /// Write /cotrate/map, /cotrate/costmap and /cotrate/path as ROS 2 MCAP.
+    #[arg(long)]
+    out_mcap: Option<PathBuf>,
+    /// PNG of the final 2.5-D map with the last planned path.
+    #[arg(long)]
+    map_png: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -341,6 +350,9 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         checkpoint_in: a.checkpoint.clone(),
         save: a.save.clone(),
         until_s: a.until,
+        goal: a.goal.as_ref().map(|g| [g[0], g[1]]),
+        out_mcap: a.out_mcap.clone(),
+        map_png: a.map_png.clone(),
     };
     let pb = bar(1000, "replay");
     let report = run_log(&profile, &a.log, &opts, &mut |f| {
@@ -360,6 +372,14 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         "messages read {} dropped {} | windows scored {} | train steps {} | adoptions {} | digest {}",
         c.messages_read, c.messages_dropped, c.windows_scored, c.train_steps, c.weight_adoptions, report.digest
     );
+    if let Some(m) = report.map {
+        println!(
+            "map: clouds fused {} (bad layout {}, no pose {}, queue full {}) | points {} | 2.5-D updates {} | plans {} (goal outside map {}, unreachable {}) | last plan {:?}",
+            m.clouds_fused, m.clouds_bad_layout, m.clouds_no_pose, m.clouds_queue_full,
+            m.points_fused, m.map_updates, m.plans, m.plans_goal_outside_map, m.plans_unreachable,
+            report.plan
+        );
+    }
     Ok(())
 }
 
@@ -575,7 +595,8 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
                 "| {name} | {env} | {:.2} | {:.3} | {} | {reached}/{} |",
                 r.effort,
                 r.epl,
-                r.miou_25d.map_or("-".into(), |v| format!("{:.1}", 100.0 * v)),
+                r.miou_25d
+                    .map_or("-".into(), |v| format!("{:.1}", 100.0 * v)),
                 r.paths.len()
             );
         }

@@ -8,11 +8,13 @@ use serde::Serialize;
 
 use cotrate_adapters::bulk_reader::{self, BulkKind, BulkMessage, BulkReader};
 use cotrate_adapters::mcap_reader::McapLog;
+use cotrate_adapters::ros2_msgs::{PointCloud2, Ros2Message};
 use cotrate_adapters::AdapterError;
 use cotrate_core::profile::Profile;
 
 use crate::checkpoint;
 use crate::executive::{Executive, ExecutiveConfig, Sample};
+use crate::out_mcap::OutMcap;
 use crate::RuntimeError;
 
 /// Options of one replay.
@@ -24,6 +26,12 @@ pub struct RunOptions {
     /// Stop after the last message at or before this log time (s, absolute); with `save`,
     /// this makes a checkpoint in the middle of a log.
     pub until_s: Option<f64>,
+    /// Planning goal (m, `odom`) from the start; a `/goal_pose` in the log replaces it.
+    pub goal: Option<[f64; 2]>,
+    /// Write the outputs as ROS 2 MCAP ([`crate::out_mcap`]).
+    pub out_mcap: Option<PathBuf>,
+    /// PNG of the final 2.5-D map with the last planned path.
+    pub map_png: Option<PathBuf>,
 }
 
 /// Counters of the `run` JSON (exact keys: other tools read them).
@@ -51,6 +59,10 @@ pub struct RunReport {
     pub digest: String,
     /// Drops by reason (reader and executive), for humans.
     pub drops: Vec<(String, u64)>,
+    /// LiDAR and planning group counters (profiles with a `[lidar]`).
+    pub map: Option<crate::map_group::MapCounters>,
+    /// What the last plan found (null: no goal was ever planned to).
+    pub plan: Option<crate::map_group::PlanStatus>,
 }
 
 /// Replay `log` through a fresh executive. `progress(fraction)` is called now and then.
@@ -63,6 +75,14 @@ pub fn run_log(
     let mut reader = McapLog::open(log, profile)?;
     let mut bulk = BulkInput::open(log, profile)?;
     let mut exec = Executive::new(profile, opts.exec.clone())?;
+    if opts.goal.is_some() {
+        exec.set_goal(opts.goal);
+    }
+    let mut out = match &opts.out_mcap {
+        Some(p) => Some(OutMcap::create(p)?),
+        None => None,
+    };
+    let mut written = (0u64, 0u64);
     let mut skip = 0u64;
     if let Some(ck) = &opts.checkpoint_in {
         let snap = checkpoint::load(ck, &profile.name)?;
@@ -95,6 +115,9 @@ pub fn run_log(
         // Bulk messages (poses, images, clouds, goals) logged up to this one go first.
         bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &m))?;
         exec.advance_to(t)?;
+        if let Some(out) = out.as_mut() {
+            write_outputs(out, &exec, t_ns, &mut written)?;
+        }
         for &(channel, value) in &values {
             exec.push_sample(Sample { channel, t, value });
         }
@@ -103,6 +126,15 @@ pub fn run_log(
     if !stopped_early {
         bulk.until(u64::MAX, &mut |m| feed_bulk(&mut exec, &m))?;
         exec.finish()?;
+    }
+    if let Some(out) = out {
+        out.finish()?;
+    }
+    if let (Some(png), Some(map)) = (&opts.map_png, exec.map()) {
+        let grid = map.elevation().grid();
+        let path: Vec<[f64; 2]> = map.path().iter().map(|&c| grid.center_of(c)).collect();
+        let title = format!("{}: 2.5-D map, {}", profile.name, log.display());
+        crate::eval::plot::map_png(png, &title, map.elevation(), &[path])?;
     }
     exec.drain_outputs(|t, s| scores.push([t, s as f64]));
     if let Some(path) = &opts.save {
@@ -147,6 +179,8 @@ pub fn run_log(
         last_train_failure: exec.last_train_failure().map(|e| e.to_string()),
         digest: exec.digest_hex(),
         drops,
+        map: exec.map().map(|m| m.counters()),
+        plan: exec.map().and_then(|m| m.plan_status()),
     })
 }
 
@@ -229,11 +263,37 @@ fn feed_bulk(exec: &mut Executive, m: &BulkMessage<'_>) -> Result<(), RuntimeErr
             exec.push_pose(t, &pose);
         }
         // Images, camera info, clouds and goals: the vision and map stages (issues 9, 10).
-        BulkKind::Image
-        | BulkKind::CompressedImage
-        | BulkKind::CameraInfo
-        | BulkKind::PointCloud
-        | BulkKind::GoalPose => {}
+        BulkKind::PointCloud => {
+            let cloud = PointCloud2::decode(m.payload)?;
+            exec.push_cloud(bulk_reader::stamp_s(&cloud.header, m.log_time_ns), &cloud);
+        }
+        BulkKind::GoalPose => {
+            let (_, goal) = bulk_reader::decode_goal_pose(m.payload, m.log_time_ns)?;
+            exec.set_goal(Some(goal));
+        }
+        BulkKind::Image | BulkKind::CompressedImage | BulkKind::CameraInfo => {}
     }
+    Ok(())
+}
+
+/// After the cycles up to `t_ns`: `/cotrate/map` and `/cotrate/costmap` when the planning
+/// group re-cut the map, `/cotrate/path` when it planned (`written`: the counts seen last).
+fn write_outputs(
+    out: &mut OutMcap,
+    exec: &Executive,
+    t_ns: u64,
+    written: &mut (u64, u64),
+) -> Result<(), RuntimeError> {
+    let Some(map) = exec.map() else {
+        return Ok(());
+    };
+    let c = map.counters();
+    if c.map_updates != written.0 {
+        out.write_map(t_ns, map.elevation(), &exec.profile().plan)?;
+    }
+    if c.plans != written.1 && !map.path().is_empty() {
+        out.write_path(t_ns, map.elevation(), map.path())?;
+    }
+    *written = (c.map_updates, c.plans);
     Ok(())
 }

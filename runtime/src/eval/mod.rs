@@ -303,10 +303,7 @@ pub fn run_eval(
     let report = EvalReport {
         robot: cfg.robot.name().to_string(),
         seed: cfg.seed,
-        backbone: cfg
-            .model
-            .as_ref()
-            .map(|m| m.display().to_string()),
+        backbone: cfg.model.as_ref().map(|m| m.display().to_string()),
         methods,
         timing,
     };

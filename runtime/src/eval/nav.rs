@@ -1,7 +1,7 @@
 //! One method's navigation run on one environment's log (paper, "Traversability-Aware
 //! Navigation" and "Path Evaluation"): the log is streamed once in file order
-//! ([`TopicStream`]: odometry, camera, label image and LiDAR); poses go into the profile's
-//! pose buffer (`[pose]`), each camera frame through the method's [`TravSource`] into the
+//! ([`TopicStream`]: the true pose [`POSE_TOPIC`], camera, label image and LiDAR); poses go
+//! into a pose buffer of the profile's `[pose]` size, each camera frame through the method's [`TravSource`] into the
 //! map group's predictions, each cloud through the LiDAR group into the voxel map (anchored
 //! on the environment). At the end the planning group cuts the 2.5-D map and every start/goal
 //! pair of `/gt/goals` is planned on it; paths and the map are scored against the ground
@@ -14,13 +14,15 @@
 
 use std::path::Path;
 
-use cotrate_adapters::bulk_reader::{decode_odometry_pose, stamp_s, TopicStream};
+use cotrate_adapters::bulk_reader::{stamp_s, TopicStream};
 use cotrate_adapters::ros2_msgs::{
-    Image, MsgDef, PointCloud2, PoseArray, Ros2Message, TerrainEffortTable, TerrainGrid,
+    Image, MsgDef, PointCloud2, PoseArray, PoseStamped, Ros2Message, TerrainEffortTable,
+    TerrainGrid,
 };
 use cotrate_core::map::MapConfig;
 use cotrate_core::plan::PlanConfig;
 use cotrate_core::profile::Profile;
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 use super::metrics::{miou_25d, path_effort};
 use super::truth::GroundTruth;
@@ -30,6 +32,12 @@ use crate::RuntimeError;
 
 /// Ground-truth label images.
 pub const LABEL_TOPIC: &str = "/gt/terrain_label";
+/// The true pose in `world` (10 Hz): the evaluation's stand-in for the paper's LiDAR
+/// odometry. The simulator's leg / wheel odometry drifts by design (about 0.2 deg/s of yaw:
+/// 25 deg and metres of position after two minutes), which smears a map of a whole
+/// environment; the paper maps "using LiDAR odometry", which does not drift like that. With
+/// it `odom` = `world`, so maps and paths are scored in the ground truth's frame.
+pub const POSE_TOPIC: &str = "/gt/pose";
 const GRID_TOPIC: &str = "/gt/terrain_grid";
 const EFFORT_TOPIC: &str = "/gt/effort_table";
 const GOALS_TOPIC: &str = "/gt/goals";
@@ -89,6 +97,15 @@ pub fn eval_map_config(profile: &Profile) -> MapConfig {
     }
 }
 
+/// `world <- base_link` of a ground-truth pose.
+fn isometry(m: &PoseStamped) -> Isometry3<f64> {
+    let (p, q) = (m.pose.position, m.pose.orientation);
+    Isometry3::from_parts(
+        Translation3::new(p.x, p.y, p.z),
+        UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z)),
+    )
+}
+
 /// A held camera frame waiting for its label.
 struct Frame {
     stamp: f64,
@@ -120,7 +137,10 @@ pub fn drive(
         (camera.image_topic.clone(), defs(Image::DEF)),
         (LABEL_TOPIC.to_string(), defs(Image::DEF)),
         (lidar.topic.clone(), defs(PointCloud2::DEF)),
-        (pose.topic.clone(), defs(cotrate_adapters::ros2_msgs::Odometry::DEF)),
+        (
+            pose.topic.clone(),
+            defs(cotrate_adapters::ros2_msgs::Odometry::DEF),
+        ),
     ];
     let mut stream = TopicStream::open(log, wanted)?;
     let mut group = MapGroup::new(
@@ -176,7 +196,9 @@ pub fn drive(
                     frame.rgb.extend_from_slice(&img.data[..3 * w * h]);
                     (frame.stamp, frame.width, frame.height) = (t, w, h);
                     frame.predicted = false;
-                } else if !frame.predicted && t == frame.stamp && (w, h) == (frame.width, frame.height)
+                } else if !frame.predicted
+                    && t == frame.stamp
+                    && (w, h) == (frame.width, frame.height)
                 {
                     let label = img.data.get(..w * h);
                     predict(&mut frame, label, &mut group)?;
@@ -191,8 +213,9 @@ pub fn drive(
                 }
                 Err(_) => undecodable += 1,
             },
-            ODOMETRY => match decode_odometry_pose(payload, log_ns) {
-                Ok((t, pose)) => {
+            ODOMETRY => match PoseStamped::decode(payload) {
+                Ok(m) => {
+                    let (t, pose) = (stamp_s(&m.header, log_ns), isometry(&m));
                     if poses.push(t, &pose).is_err() {
                         poses_dropped += 1;
                     }

@@ -2,8 +2,10 @@
 //! ground-truth label image (`/gt/terrain_label`, terrain id per pixel) and the effort table,
 //! the upper bound a learned method can reach with this map and planner.
 //!
-//! `T = (u_max - u) / (u_max - u_min)` over the table's terrains (the easiest terrain 1,
-//! the hardest 0), obstacle pixels 0, sky pixels NaN (not predicted).
+//! `T = 1 - u` (`u` the table's normalised effort in (0, 1]), obstacle pixels 0, sky pixels
+//! NaN (not predicted). With it the edge cost `sqrt(l^2 + dz^2) (1 + (1 - T) w_trav)` is, on
+//! flat ground, `ds (1 + w_trav u)`: the planner minimises `length + w_trav U` on the map,
+//! while `euclidean` minimises the length alone.
 
 use cotrate_core::CoreError;
 
@@ -18,13 +20,9 @@ pub struct Oracle {
 
 impl Oracle {
     pub fn new(gt: &GroundTruth) -> Self {
-        let efforts: Vec<f64> = gt.terrain_ids().map(|i| gt.effort_of(i)).collect();
-        let lo = efforts.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = efforts.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let span = (hi - lo).max(1e-9);
         let mut table = [f32::NAN; 256];
         for id in gt.terrain_ids() {
-            table[id as usize] = ((hi - gt.effort_of(id)) / span) as f32;
+            table[id as usize] = (1.0 - gt.effort_of(id)).clamp(0.0, 1.0) as f32;
         }
         table[OBSTACLE_ID as usize] = 0.0;
         Oracle { table }
