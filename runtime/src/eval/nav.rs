@@ -137,10 +137,7 @@ pub fn drive(
         (camera.image_topic.clone(), defs(Image::DEF)),
         (LABEL_TOPIC.to_string(), defs(Image::DEF)),
         (lidar.topic.clone(), defs(PointCloud2::DEF)),
-        (
-            pose.topic.clone(),
-            defs(cotrate_adapters::ros2_msgs::Odometry::DEF),
-        ),
+        (POSE_TOPIC.to_string(), defs(PoseStamped::DEF)),
     ];
     let mut stream = TopicStream::open(log, wanted)?;
     let mut group = MapGroup::new(
