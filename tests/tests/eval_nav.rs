@@ -79,7 +79,11 @@ fn euclidean_and_oracle_map_plan_and_score_a_drive() {
             continue;
         }
         let mean = t.iter().sum::<f32>() / t.len() as f32;
-        assert!((mean - oracle.of(id)).abs() < 0.05, "{}: {mean}", gt.names[id as usize]);
+        assert!(
+            (mean - oracle.of(id)).abs() < 0.05,
+            "{}: {mean}",
+            gt.names[id as usize]
+        );
         checked += 1;
     }
     assert!(checked >= 2, "{checked}");
