@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use cotrate::executive::{ExecutiveConfig, Mode};
 use cotrate::replay::{run_log, RunOptions};
 use cotrate::score_eval::{evaluate, prepare_run, EvalConfig, EvalReport, SourceKind};
-use cotrate::{bench, plot};
+use cotrate::{bench, bench_map, bench_plan, plot};
 use cotrate_adapters::csv_runs::read_csv_runs;
 use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
@@ -42,6 +42,31 @@ enum Cmd {
     Features(cotrate_backbone::FeaturesArgs),
     /// Write a simulated world's log as ROS 2 MCAP with ground truth.
     Sim(SimArgs),
+    /// Navigation evaluation (Table I): map E1-E3 per method, plan /gt/goals, score.
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// spot | husky
+    #[arg(long)]
+    robot: String,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    out_dir: PathBuf,
+    /// Methods, comma separated (euclidean, oracle).
+    #[arg(long, value_delimiter = ',', default_value = "euclidean,oracle")]
+    methods: Vec<String>,
+    /// Backbone model of learned methods.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Length of each environment's drive (s).
+    #[arg(long, default_value_t = 200.0)]
+    seconds: f64,
+    /// Keep the simulated logs DIR/E1.mcap ...
+    #[arg(long)]
+    keep_logs: bool,
 }
 
 #[derive(Args)]
@@ -122,6 +147,15 @@ struct RunArgs {
     /// Score time series as PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Planning goal X,Y (m, odom); without it the log's /goal_pose, if any.
+    #[arg(long, value_delimiter = ',', num_args = 2)]
+    goal: Option<Vec<f64>>,
+    /// Write /cotrate/map, /cotrate/costmap and /cotrate/path as ROS 2 MCAP.
+    #[arg(long)]
+    out_mcap: Option<PathBuf>,
+    /// PNG of the final 2.5-D map with the last planned path.
+    #[arg(long)]
+    map_png: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -152,6 +186,38 @@ enum BenchCmd {
     },
     /// One backbone inference through tract.
     Backbone(cotrate_backbone::BenchBackboneArgs),
+    /// Voxel fusion of Ouster-like clouds on one core (points/s), optionally beside Open3D.
+    Map(BenchMapArgs),
+    /// A* on a SIZE x SIZE grid vs the `pathfinding` crate, and the map + plan cycle.
+    Plan(BenchPlanArgs),
+}
+
+#[derive(Args)]
+struct BenchMapArgs {
+    #[arg(long)]
+    json: PathBuf,
+    /// Distinct clouds (0.1 s apart along a drive).
+    #[arg(long, default_value_t = 30)]
+    clouds: usize,
+    /// Times each cloud is fused.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
+    /// Run this Open3D script (bench/open3d_voxel.py) on the same clouds in the same run.
+    #[arg(long)]
+    open3d: Option<PathBuf>,
+    /// Where the clouds go for the Open3D script (default: next to --json).
+    #[arg(long)]
+    clouds_out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct BenchPlanArgs {
+    #[arg(long, default_value_t = 400)]
+    size: usize,
+    #[arg(long)]
+    json: PathBuf,
+    #[arg(long, default_value_t = 20)]
+    runs: usize,
 }
 
 fn main() {
@@ -168,8 +234,11 @@ fn main() {
             threads,
         }) => bench_vae_cmd(&profile, &json, runs, warmup, threads),
         Cmd::Bench(BenchCmd::Backbone(a)) => cotrate_backbone::run_bench_backbone(&a),
+        Cmd::Bench(BenchCmd::Map(a)) => bench_map_cmd(&a),
+        Cmd::Bench(BenchCmd::Plan(a)) => bench_plan_cmd(&a),
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
         Cmd::Sim(a) => sim_cmd(&a),
+        Cmd::Eval(a) => eval_cmd(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -281,6 +350,9 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         checkpoint_in: a.checkpoint.clone(),
         save: a.save.clone(),
         until_s: a.until,
+        goal: a.goal.as_ref().map(|g| [g[0], g[1]]),
+        out_mcap: a.out_mcap.clone(),
+        map_png: a.map_png.clone(),
     };
     let pb = bar(1000, "replay");
     let report = run_log(&profile, &a.log, &opts, &mut |f| {
@@ -300,6 +372,14 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         "messages read {} dropped {} | windows scored {} | train steps {} | adoptions {} | digest {}",
         c.messages_read, c.messages_dropped, c.windows_scored, c.train_steps, c.weight_adoptions, report.digest
     );
+    if let Some(m) = report.map {
+        println!(
+            "map: clouds fused {} (bad layout {}, no pose {}, queue full {}) | points {} | 2.5-D updates {} | plans {} (goal outside map {}, unreachable {}) | last plan {:?}",
+            m.clouds_fused, m.clouds_bad_layout, m.clouds_no_pose, m.clouds_queue_full,
+            m.points_fused, m.map_updates, m.plans, m.plans_goal_outside_map, m.plans_unreachable,
+            report.plan
+        );
+    }
     Ok(())
 }
 
@@ -411,4 +491,120 @@ fn bench_vae_cmd(
         r.runs
     );
     write_json(json, &r)
+}
+
+fn bench_map_cmd(a: &BenchMapArgs) -> Result<()> {
+    let pb = bar(1, "fuse");
+    let (mut r, clouds) = bench_map::bench_map(a.clouds, a.rounds, &mut |done, total| {
+        pb.set_length(total);
+        pb.set_position(done);
+    })?;
+    pb.finish_and_clear();
+    println!(
+        "bench map: {:.2} M points/s on one core ({} clouds of {:.0} points, median {:.2} ms per cloud, {:.0} % with traversability)",
+        r.points_per_s / 1e6,
+        r.clouds,
+        r.points_per_cloud,
+        r.median_ms_per_cloud,
+        100.0 * r.with_traversability
+    );
+    if let Some(script) = &a.open3d {
+        let path = a
+            .clouds_out
+            .clone()
+            .unwrap_or_else(|| a.json.with_extension("clouds.bin"));
+        bench_map::write_clouds(&path, &clouds)?;
+        let o3d_json = a.json.with_extension("open3d.json");
+        let status = std::process::Command::new("python3")
+            .arg(script)
+            .args(["--clouds", &path.to_string_lossy()])
+            .args(["--voxel", &r.voxel_m.to_string()])
+            .args(["--json", &o3d_json.to_string_lossy()])
+            .status()
+            .with_context(|| format!("running python3 {}", script.display()))?;
+        if !status.success() {
+            bail!("{} failed ({status})", script.display());
+        }
+        let o3d: serde_json::Value = serde_json::from_str(
+            &fs::read_to_string(&o3d_json)
+                .with_context(|| format!("reading {}", o3d_json.display()))?,
+        )?;
+        let pps = o3d["points_per_s"]
+            .as_f64()
+            .context("open3d JSON has no points_per_s")?;
+        r.open3d_points_per_s = Some(pps);
+        r.open3d_version = o3d["version"].as_str().map(String::from);
+        r.ratio_vs_open3d = Some(r.points_per_s / pps);
+        println!(
+            "open3d voxel_down_sample: {:.2} M points/s; ratio {:.2}",
+            pps / 1e6,
+            r.points_per_s / pps
+        );
+    }
+    write_json(&a.json, &r)
+}
+
+fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
+    let pb = bar(1, "plan");
+    let r = bench_plan::bench_plan(a.size, a.runs, &mut |done, total| {
+        pb.set_length(total);
+        pb.set_position(done);
+    })?;
+    pb.finish_and_clear();
+    println!(
+        "bench plan {0}x{0}: ours {1:.2} ms, pathfinding {2:.2} ms (median of {3}; equal cost {4:.4}); map + plan cycle {5:.2} ms (fuse {6:.2}, 2.5-D {7:.2}, plan {8:.2})",
+        r.size,
+        r.median_ms,
+        r.pathfinding_median_ms,
+        r.runs,
+        r.check.cost,
+        r.cycle_median_ms,
+        r.cycle_insert_median_ms,
+        r.cycle_elevation_median_ms,
+        r.cycle_plan_median_ms
+    );
+    write_json(&a.json, &r)
+}
+
+fn eval_cmd(a: &EvalArgs) -> Result<()> {
+    use cotrate::eval::{robot_profile, run_eval, EvalConfig};
+    let robot = a.robot.parse::<cotrate_sim::Robot>()?;
+    let profile = load_profile(robot_profile(robot))?;
+    let cfg = EvalConfig {
+        robot,
+        seed: a.seed,
+        out_dir: a.out_dir.clone(),
+        methods: a.methods.clone(),
+        model: a.model.clone(),
+        seconds: a.seconds,
+        keep_logs: a.keep_logs,
+    };
+    let pb = bar(1, "eval");
+    let report = run_eval(&cfg, &profile, &mut |done, total, what| {
+        pb.set_length(total);
+        pb.set_position(done);
+        pb.set_message(what.to_string());
+    })?;
+    pb.finish_and_clear();
+    println!("| method | env | effort | epl | miou_25d | reached |");
+    println!("|---|---|---|---|---|---|");
+    for (name, m) in &report.methods {
+        for (env, r) in &m.envs {
+            let reached = r.paths.iter().filter(|p| p.reached).count();
+            println!(
+                "| {name} | {env} | {:.2} | {:.3} | {} | {reached}/{} |",
+                r.effort,
+                r.epl,
+                r.miou_25d
+                    .map_or("-".into(), |v| format!("{:.1}", 100.0 * v)),
+                r.paths.len()
+            );
+        }
+    }
+    println!(
+        "eval.json and E1.png, E2.png, E3.png in {} ({:.0} s)",
+        a.out_dir.display(),
+        report.timing.wall_s
+    );
+    Ok(())
 }
