@@ -182,4 +182,19 @@ pub enum AdapterError {
         #[source]
         source: CoreError,
     },
+    /// A camera image's encoding (raw) or format (compressed) is not one the decoder reads.
+    #[error(
+        "image encoding `{encoding}` is not supported (rgb8, bgr8, rgba8, bgra8, mono8; jpeg, png)"
+    )]
+    UnknownImageEncoding { encoding: String },
+    /// A raw image's data is shorter than its rows.
+    #[error("image ({encoding}): data has {len} bytes, {needed} needed")]
+    ImageTruncated {
+        encoding: String,
+        len: usize,
+        needed: usize,
+    },
+    /// An image's size or step is impossible, or a compressed stream does not decode.
+    #[error("image ({format}) does not decode: {reason}")]
+    ImageDecode { format: String, reason: String },
 }

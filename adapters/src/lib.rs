@@ -17,6 +17,7 @@
 //! | [`ros2_msgs`] | the ROS 2 message types (one file per package) as CDR serde structs, with schema texts |
 //! | [`point_cloud`] | [`point_cloud::PointCloudView`]: PointCloud2 points by their `fields`, checked, into caller buffers |
 //! | [`cdr`] | bounded CDR (de)serialisation helpers |
+//! | [`image_decode`] | camera images (raw rgb8/bgr8/rgba8/mono8, JPEG, PNG) into reused rgb8 buffers |
 //! | [`field_path`] | profile field paths (`twist.twist.linear.x`, `effort[3]`) to message scalars |
 //! | [`csv_runs`] | labelled BorealTC-style CSV runs |
 //! | [`labelled_log`] | labelled terrain blocks, visit order and effort from a log's ground truth (`/gt/*`) |
@@ -25,6 +26,7 @@ pub mod cdr;
 pub mod csv_runs;
 pub mod error;
 pub mod field_path;
+pub mod image_decode;
 pub mod labelled_log;
 pub mod mcap_reader;
 pub mod mcap_records;
