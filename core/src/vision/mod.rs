@@ -11,6 +11,9 @@
 //! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
 //! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, `(cos + 1) / 2` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
 //! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}`, feature cut-mix, `L_replay` | [`FeatureReplay`], [`replay_loss`] |
+//! | [`labeller`] | finished keyframes with `T_V`: store + footprints + masks | [`FrameLabeller`], [`LabelledFrame`] |
+//! | [`learner`] | `F_A` from `N_A` reference frames, one epoch per frame, replay modes | [`HeadLearner`], [`HeadPredictor`] |
+//! | [`miou`] | Table I's 2-D mIoU (mean +- 2 std bands) over (values, labels) | [`miou_2d`] |
 //! | [`train`] | SGD momentum 0.9, weight decay 1e-4, batch 2 | [`HeadTrainer`] with [`Sgd`] |
 //!
 //! ```
@@ -43,7 +46,10 @@ pub mod conv2d;
 pub mod footprint;
 pub mod head;
 pub mod keyframe;
+pub mod labeller;
+pub mod learner;
 pub mod masks;
+pub mod miou;
 pub mod replay;
 pub mod sgd;
 pub mod train;
@@ -58,7 +64,10 @@ pub use train::{HeadStepReport, HeadTrainer};
 pub use config::VisionConfig;
 pub use footprint::{FootprintProjector, ProjectionStats};
 pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
+pub use labeller::{FrameLabeller, LabelledFrame};
+pub use learner::{HeadLearner, HeadPredictor, ReplayMode, IMAGE_BANK};
 pub use masks::{mask_quality, MaskQuality, MaskStats, TerrainMasks, UNLABELLED};
+pub use miou::{miou_2d, Miou2d, IGNORE_LABEL};
 
 #[cfg(test)]
 pub(crate) mod tests;

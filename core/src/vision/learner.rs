@@ -1,0 +1,301 @@
+//! Online learning of the visual head from finished keyframes (paper, "Visual
+//! Traversability Estimation Model", "Continual Terrain Learning", "Experimental Settings").
+//!
+//! [`HeadLearner`] takes [`LabelledFrame`]s in time order, one epoch (each frame once):
+//!
+//! * `F_A`: the first `N_A` (= `reference_images`) frames flagged as reference (the VAE's
+//!   reference interval) contribute `reference_samples` head features each from their
+//!   terrain region (positions with a label); `F_A` is their mean, fixed afterwards. Before
+//!   the first reference frame nothing is trained (there is nothing to align with).
+//! * Batches of `batch` = 2 maps ([`HeadTrainer::step`]): by [`ReplayMode`],
+//!   * `Features` (COTRATE): two consecutive frames; feature cut-mix pastes `B^R` features
+//!     into their unlabelled patches with the stored outputs `F^{B_R}` as replay targets
+//!     (loss weight `replay_weight`, every step); labelled patch features go to `B^T`, and
+//!     every `replay_interval` steps `B^R = FPS(B^R u B^T)` and `F^{B_R}` is re-stored;
+//!   * `Off` (no replay): two consecutive frames, nothing else;
+//!   * `Images` (image replay): the new frame and one of `IMAGE_BANK` past frames
+//!     (reservoir-sampled uniformly over everything seen, seeded).
+//!
+//! [`HeadPredictor`] is inference: head forward with running statistics and the map
+//! `(cos(F_A, F_t) + 1) / 2` on the label grid. Everything is allocated in `new`.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::vision::{
+    traversability_map, FeatureReplay, HeadParams, HeadShape, HeadStepReport, HeadTrainer,
+    LabelledFrame, ReferenceFeature, VisionConfig, VisualHead,
+};
+use crate::CoreError;
+
+/// Past frames the image-replay baseline keeps.
+pub const IMAGE_BANK: usize = 5;
+
+/// How the learner fights forgetting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReplayMode {
+    /// `B^R`, cut-mix and `L_replay` (the paper's method).
+    Features,
+    /// Nothing.
+    Off,
+    /// A bank of [`IMAGE_BANK`] past frames replayed as the second map of each batch.
+    Images,
+}
+
+/// The patch of label-grid position `q` (nearest up-sampling of the patch grid).
+pub fn patch_of(shape: &HeadShape, q: usize) -> usize {
+    let [_, lw] = shape.label_grid();
+    let s = shape.label_scale;
+    (q / lw / s) * shape.grid[1] + (q % lw) / s
+}
+
+/// Head inference with the adopted weights and `F_A`.
+#[derive(Debug, Clone)]
+pub struct HeadPredictor {
+    pub params: HeadParams,
+    pub f_a: Vec<f32>,
+    /// `F_A` exists (a reference frame was seen).
+    pub ready: bool,
+    head: VisualHead,
+}
+
+impl HeadPredictor {
+    pub fn new(shape: HeadShape, seed: u64) -> HeadPredictor {
+        HeadPredictor {
+            params: HeadParams::init(shape, seed),
+            f_a: vec![0.0; shape.channels],
+            ready: false,
+            head: VisualHead::new(shape, 1),
+        }
+    }
+
+    pub fn shape(&self) -> &HeadShape {
+        self.head.shape()
+    }
+
+    /// Takes `other`'s weights, statistics and `F_A` (same shape; no allocation).
+    pub fn copy_from(&mut self, other: &HeadPredictor) {
+        self.params.data.copy_from_slice(&other.params.data);
+        self.params
+            .running_mean
+            .copy_from_slice(&other.params.running_mean);
+        self.params
+            .running_var
+            .copy_from_slice(&other.params.running_var);
+        self.f_a.copy_from_slice(&other.f_a);
+        self.ready = other.ready;
+    }
+
+    /// Traversability on the label grid (`label_positions` values in [0, 1]) of one map of
+    /// backbone `features`; `false` (and `out` NaN) before `F_A` exists.
+    pub fn predict(&mut self, features: &[f32], out: &mut [f32]) -> Result<bool, CoreError> {
+        if !self.ready {
+            out.fill(f32::NAN);
+            return Ok(false);
+        }
+        let f = self.head.forward(&mut self.params, features, None)?;
+        traversability_map(&self.f_a, f, out);
+        Ok(true)
+    }
+}
+
+/// The head's online learner (see the module docs).
+#[derive(Debug, Clone)]
+pub struct HeadLearner {
+    mode: ReplayMode,
+    shape: HeadShape,
+    reference_images: usize,
+    reference_samples: usize,
+    replay_interval: u64,
+    pub predictor: HeadPredictor,
+    trainer: HeadTrainer,
+    replay: FeatureReplay,
+    reference: ReferenceFeature,
+    references_used: usize,
+    pending: LabelledFrame,
+    has_pending: bool,
+    bank: Vec<LabelledFrame>,
+    bank_len: usize,
+    seen: u64,
+    batch: Vec<f32>,
+    labels: Vec<f32>,
+    targets: Vec<f32>,
+    patch_labels: Vec<f32>,
+    steps: u64,
+    rng: ChaCha8Rng,
+}
+
+impl HeadLearner {
+    pub fn new(
+        cfg: &VisionConfig,
+        shape: HeadShape,
+        mode: ReplayMode,
+        seed: u64,
+    ) -> Result<HeadLearner, CoreError> {
+        if cfg.batch != 2 {
+            return CoreError::invalid("vision.batch", "the learner pairs frames: must be 2");
+        }
+        let (p, d, c) = (shape.patches(), shape.dim, shape.channels);
+        Ok(HeadLearner {
+            mode,
+            shape,
+            reference_images: cfg.reference_images,
+            reference_samples: cfg.reference_samples,
+            replay_interval: cfg.replay_interval as u64,
+            predictor: HeadPredictor::new(shape, seed),
+            trainer: HeadTrainer::new(cfg, shape)?,
+            replay: FeatureReplay::new(cfg, &shape)?,
+            reference: ReferenceFeature::new(c),
+            references_used: 0,
+            pending: LabelledFrame::new(p, d),
+            has_pending: false,
+            bank: (0..IMAGE_BANK).map(|_| LabelledFrame::new(p, d)).collect(),
+            bank_len: 0,
+            seen: 0,
+            batch: vec![0.0; 2 * p * d],
+            labels: vec![f32::NAN; 2 * shape.label_positions()],
+            targets: vec![f32::NAN; 2 * p * c],
+            patch_labels: vec![f32::NAN; 2 * p],
+            steps: 0,
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0F_A0),
+        })
+    }
+
+    pub fn mode(&self) -> ReplayMode {
+        self.mode
+    }
+
+    /// Training steps so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// `|B^R|` and the bytes the replay buffers hold.
+    pub fn replay_stats(&self) -> (usize, usize) {
+        (
+            self.replay.replay_features().len() / self.shape.dim,
+            self.replay.bytes(),
+        )
+    }
+
+    fn add_reference(&mut self, frame: &LabelledFrame) -> Result<(), CoreError> {
+        let out = self
+            .predictor
+            .head
+            .forward(&mut self.predictor.params, &frame.features, None)?;
+        let shape = self.shape;
+        let t_v = &frame.t_v;
+        let added = self.reference.add_samples(
+            out,
+            |q| t_v[patch_of(&shape, q)].is_finite(),
+            self.reference_samples,
+            &mut self.rng,
+        );
+        if added > 0 {
+            self.references_used += 1;
+            self.reference.mean(&mut self.predictor.f_a)?;
+            self.predictor.ready = true;
+        }
+        Ok(())
+    }
+
+    /// Learns from one finished frame (`reference`: taken in the reference interval).
+    /// Returns the step report when a batch was trained.
+    pub fn learn(
+        &mut self,
+        frame: &LabelledFrame,
+        reference: bool,
+    ) -> Result<Option<HeadStepReport>, CoreError> {
+        if reference && self.references_used < self.reference_images {
+            self.add_reference(frame)?;
+        }
+        if !self.predictor.ready {
+            return Ok(None);
+        }
+        self.seen += 1;
+        match self.mode {
+            ReplayMode::Features | ReplayMode::Off => {
+                if !self.has_pending {
+                    self.pending.copy_from(frame);
+                    self.has_pending = true;
+                    return Ok(None);
+                }
+                self.has_pending = false;
+            }
+            ReplayMode::Images => {
+                let pick = (self.bank_len > 0).then(|| self.rng.gen_range(0..self.bank_len));
+                // Reservoir sampling over every frame seen.
+                let slot = if self.bank_len < IMAGE_BANK {
+                    self.bank_len += 1;
+                    Some(self.bank_len - 1)
+                } else {
+                    let j = self.rng.gen_range(0..self.seen) as usize;
+                    (j < IMAGE_BANK).then_some(j)
+                };
+                let Some(pick) = pick else {
+                    if let Some(s) = slot {
+                        self.bank[s].copy_from(frame);
+                    }
+                    return Ok(None);
+                };
+                self.pending.copy_from(&self.bank[pick]);
+                if let Some(s) = slot {
+                    self.bank[s].copy_from(frame);
+                }
+            }
+        }
+        self.step_pair(frame).map(Some)
+    }
+
+    /// One step on `[pending, frame]`.
+    fn step_pair(&mut self, frame: &LabelledFrame) -> Result<HeadStepReport, CoreError> {
+        let (p, d, c) = (self.shape.patches(), self.shape.dim, self.shape.channels);
+        let lp = self.shape.label_positions();
+        for (k, f) in [&self.pending, frame].into_iter().enumerate() {
+            self.batch[k * p * d..(k + 1) * p * d].copy_from_slice(&f.features);
+            self.patch_labels[k * p..(k + 1) * p].copy_from_slice(&f.t_v);
+        }
+        let mut replay_targets = None;
+        if self.mode == ReplayMode::Features {
+            let mut pasted = 0;
+            for k in 0..2 {
+                pasted += self.replay.cut_mix(
+                    &mut self.batch[k * p * d..(k + 1) * p * d],
+                    &self.patch_labels[k * p..(k + 1) * p],
+                    &mut self.targets[k * p * c..(k + 1) * p * c],
+                    (self.steps as usize * 2 + k) * p,
+                );
+            }
+            if pasted > 0 {
+                replay_targets = Some(&self.targets[..]);
+            }
+        }
+        for (q, l) in self.labels.iter_mut().enumerate() {
+            let (k, q) = (q / lp, q % lp);
+            *l = self.patch_labels[k * p + patch_of(&self.shape, q)];
+        }
+        let report = self.trainer.step(
+            &mut self.predictor.params,
+            &self.batch,
+            &self.labels,
+            replay_targets,
+            &self.predictor.f_a,
+        )?;
+        self.steps += 1;
+        if self.mode == ReplayMode::Features {
+            for f in [&self.pending, frame] {
+                for (pi, t) in f.t_v.iter().enumerate() {
+                    if t.is_finite() {
+                        self.replay.push_temp(&f.features[pi * d..(pi + 1) * d])?;
+                    }
+                }
+            }
+            if self.steps.is_multiple_of(self.replay_interval) {
+                self.replay.update();
+                self.replay
+                    .store_targets(&mut self.predictor.head, &mut self.predictor.params)?;
+            }
+        }
+        Ok(report)
+    }
+}
