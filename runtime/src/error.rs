@@ -10,6 +10,9 @@ pub enum RuntimeError {
     Core(#[from] cotrate_core::CoreError),
     #[error(transparent)]
     Adapter(#[from] cotrate_adapters::error::AdapterError),
+    /// The visual backbone failed to load or run.
+    #[error(transparent)]
+    Backbone(#[from] cotrate_backbone::BackboneError),
     /// The trainer thread is gone (it panicked or its channel closed).
     #[error("trainer thread stopped: {what}")]
     TrainerGone { what: &'static str },

@@ -36,6 +36,7 @@ use cotrate_core::CoreError;
 
 use crate::digest::Digest;
 use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
+use crate::vision_group::{VisionCounters, VisionGroup};
 use crate::RuntimeError;
 
 /// How the executive treats a late trainer.
@@ -53,6 +54,8 @@ pub struct ExecutiveConfig {
     pub mode: Mode,
     pub seed: u64,
     pub trainer: TrainerOptions,
+    /// Backbone ONNX file: with a profile camera, the vision rate group runs.
+    pub vision_model: Option<std::path::PathBuf>,
 }
 
 impl Default for ExecutiveConfig {
@@ -61,6 +64,7 @@ impl Default for ExecutiveConfig {
             mode: Mode::Deterministic,
             seed: 0,
             trainer: TrainerOptions::default(),
+            vision_model: None,
         }
     }
 }
@@ -90,15 +94,19 @@ impl RateGroup {
     }
 }
 
-/// The rate groups, in the order a cycle runs them. Vision (10 Hz), LiDAR (10 Hz) and
-/// planning (1 Hz) join here as those stages land.
-pub const RATE_GROUPS: [RateGroup; 2] = [
+/// The rate groups, in the order a cycle runs them. LiDAR (10 Hz) and planning (1 Hz)
+/// join here as those stages land.
+pub const RATE_GROUPS: [RateGroup; 3] = [
     RateGroup {
         name: "proprio",
         rate_hz: None,
     },
     RateGroup {
         name: "learning",
+        rate_hz: Some(10.0),
+    },
+    RateGroup {
+        name: "vision",
         rate_hz: Some(10.0),
     },
 ];
@@ -229,6 +237,8 @@ pub struct Executive {
     window: Vec<f32>,
     normed: Vec<f32>,
     mu: Vec<f32>,
+    /// The vision rate group (a backbone model and a profile camera given).
+    vision: Option<VisionGroup>,
 }
 
 impl Executive {
@@ -270,6 +280,7 @@ impl Executive {
             in_flight: None,
         };
         let trainer = TrainerThread::spawn(profile, job_cap, cfg.seed, cfg.trainer.clone())?;
+        let vision = crate::vision_group::load(profile, &cfg)?;
         Ok(Executive {
             profile: profile.clone(),
             mode: cfg.mode,
@@ -290,6 +301,7 @@ impl Executive {
             window: vec![0.0; wl],
             normed: vec![0.0; wl],
             mu: vec![0.0; shape.latent],
+            vision,
             st,
         })
     }
@@ -341,9 +353,50 @@ impl Executive {
         self.cycle(start + self.st.cycle as f64 * self.period())
     }
 
+    /// The vision group's counters (`None` without vision).
+    pub fn vision_counters(&self) -> Option<VisionCounters> {
+        self.vision.as_ref().map(|v| v.counters())
+    }
+
+    /// Time of the first proprio row (`None` before it).
+    pub fn start_time(&self) -> Option<f64> {
+        self.st.t0
+    }
+
+    /// The vision group, if vision runs.
+    pub fn vision_mut(&mut self) -> Option<&mut VisionGroup> {
+        self.vision.as_mut()
+    }
+
+    /// Queue a decoded rgb8 camera frame for the vision group (ignored without vision).
+    pub fn push_image(
+        &mut self,
+        stamp_ns: u64,
+        frame_id: &str,
+        width: usize,
+        height: usize,
+        rgb: &[u8],
+    ) {
+        if let Some(v) = self.vision.as_mut() {
+            v.push_frame(stamp_ns, frame_id, width, height, rgb);
+        }
+    }
+
     /// Running output digest (hex), counters folded in.
     pub fn digest_hex(&self) -> String {
         let mut d = self.st.digest;
+        if let Some(v) = &self.vision {
+            let c = v.counters();
+            d.u64(v.digest().value());
+            for x in [
+                c.maps,
+                c.footprint_labels,
+                c.head_train_steps,
+                c.head_adoptions,
+            ] {
+                d.u64(x);
+            }
+        }
         let c = self.st.counters;
         for x in [
             c.windows_scored,
@@ -429,6 +482,18 @@ impl Executive {
             self.adopt_due()?;
             self.schedule(now)?;
         }
+        // Vision rate group: after the proprio outputs of this cycle are out.
+        if self
+            .st
+            .cycle
+            .is_multiple_of(RATE_GROUPS[2].period_cycles(self.profile.window.base_rate_hz))
+        {
+            if let Some(v) = self.vision.as_mut() {
+                let poses = &self.st.poses;
+                let pose_at = |t: f64| poses.as_ref()?.at(t);
+                v.run(self.st.cycle, now, self.st.t0, self.mode, &pose_at)?;
+            }
+        }
         self.st.cycle += 1;
         self.st.counters.cycles += 1;
         Ok(())
@@ -487,6 +552,9 @@ impl Executive {
                 .score(&self.profile.score, &self.mu)
                 .unwrap_or(f32::NAN);
             let score = st.tmin.push(t, raw);
+            if let Some(v) = self.vision.as_mut() {
+                v.push_window(t, score);
+            }
             st.counters.windows_scored += 1;
             st.digest.f64(t);
             st.digest.f32(score);

@@ -4,21 +4,29 @@
 //! |---|---|
 //! | [`executive`] | the cyclic executive: rate groups, bounded queues, weight hand-over |
 //! | [`trainer`] | the score-VAE trainer on its own lower-priority thread |
+//! | [`vision_group`] | the vision rate group: backbone, keyframes, footprints, masks, head inference, head jobs |
+//! | [`eval_vision`] | `cotrate eval`: the four continual methods, 2-D mIoU, forgetting curves |
+//! | [`head_trainer`] | the visual head's trainer on its own lower-priority thread |
 //! | [`bench`] | timed training steps for `cotrate bench vae-step` |
 //! | [`checkpoint`] | atomic checkpoints of all learned and executive state |
 //! | [`digest`] | the output digest that proves replay determinism |
 //! | [`replay`] | driving the executive from a log (`cotrate run`) |
 //! | [`score_eval`] | the paper's score-quality protocol on labelled runs |
+//! | [`out_vision`] | `--out-mcap`: `/cotrate/traversability` (32FC1) and `/cotrate/score` |
 //! | [`plot`] | PNG pictures of score distributions |
 
 pub mod bench;
 pub mod checkpoint;
 pub mod digest;
 pub mod error;
+pub mod eval_vision;
 pub mod executive;
+pub mod head_trainer;
+pub mod out_vision;
 pub mod plot;
 pub mod replay;
 pub mod score_eval;
 pub mod trainer;
+pub mod vision_group;
 
 pub use error::RuntimeError;

@@ -42,6 +42,32 @@ enum Cmd {
     Features(cotrate_backbone::FeaturesArgs),
     /// Write a simulated world's log as ROS 2 MCAP with ground truth.
     Sim(SimArgs),
+    /// Vision evaluation on simulated continual worlds (2-D mIoU, forgetting curves).
+    Eval(EvalArgs),
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// spot | husky
+    #[arg(long)]
+    robot: String,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long)]
+    out_dir: PathBuf,
+    /// Comma-separated: cotrate, no-replay, image-replay, joint.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "cotrate,no-replay,image-replay,joint"
+    )]
+    methods: Vec<String>,
+    /// Backbone ONNX (default: the committed tiny model).
+    #[arg(long, default_value = "models/tiny_dinov3.onnx")]
+    model: PathBuf,
+    /// Length of each simulated log (s).
+    #[arg(long, default_value_t = cotrate::eval_vision::DEFAULT_SECONDS)]
+    seconds: f64,
 }
 
 #[derive(Args)]
@@ -122,6 +148,12 @@ struct RunArgs {
     /// Score time series as PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
+    /// Backbone ONNX: with a profile camera, the vision rate group runs.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Write /cotrate/traversability and /cotrate/score to this MCAP file.
+    #[arg(long)]
+    out_mcap: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -170,6 +202,7 @@ fn main() {
         Cmd::Bench(BenchCmd::Backbone(a)) => cotrate_backbone::run_bench_backbone(&a),
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
         Cmd::Sim(a) => sim_cmd(&a),
+        Cmd::Eval(a) => eval_cmd(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -276,11 +309,14 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
                 Mode::Deterministic
             },
             seed: a.seed,
+            vision_model: a.model.clone(),
             ..ExecutiveConfig::default()
         },
         checkpoint_in: a.checkpoint.clone(),
         save: a.save.clone(),
         until_s: a.until,
+        out_mcap: a.out_mcap.clone(),
+        ..RunOptions::default()
     };
     let pb = bar(1000, "replay");
     let report = run_log(&profile, &a.log, &opts, &mut |f| {
@@ -299,6 +335,39 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
     println!(
         "messages read {} dropped {} | windows scored {} | train steps {} | adoptions {} | digest {}",
         c.messages_read, c.messages_dropped, c.windows_scored, c.train_steps, c.weight_adoptions, report.digest
+    );
+    Ok(())
+}
+
+fn eval_cmd(a: &EvalArgs) -> Result<()> {
+    use cotrate::eval_vision::{evaluate, EvalOptions, Method};
+    let opts = EvalOptions {
+        robot: a.robot.parse::<cotrate_sim::Robot>()?,
+        seed: a.seed,
+        out_dir: a.out_dir.clone(),
+        methods: a
+            .methods
+            .iter()
+            .map(|m| Method::parse(m))
+            .collect::<Result<_, _>>()?,
+        model: a.model.clone(),
+        seconds: a.seconds,
+    };
+    let pb = bar(1000, "eval");
+    let report = evaluate(&opts, &mut |stage, f| {
+        pb.set_message(stage.to_string());
+        pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    })?;
+    pb.finish_and_clear();
+    for (name, m) in &report.methods {
+        println!(
+            "{name:>13}: 2-D mIoU {:.3}, {} steps",
+            m.miou_2d, m.train_steps
+        );
+    }
+    println!(
+        "{} train frames, {} test frames, {:.1} s",
+        report.train_frames, report.test_frames, report.timing["wall_s"]
     );
     Ok(())
 }

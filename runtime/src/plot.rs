@@ -129,3 +129,57 @@ pub fn score_timeline(path: &Path, title: &str, scores: &[[f64; 2]]) -> Result<(
     root.present().map_err(|e| plot_err(path, e))?;
     Ok(())
 }
+
+/// Forgetting curves of the vision evaluation: 2-D mIoU over all test terrains after every
+/// increment, one line per method (`series`: name, mIoU per increment); `names` label the
+/// increments on the x axis.
+pub fn forgetting_curves(
+    path: &Path,
+    title: &str,
+    names: &[String],
+    series: &[(String, Vec<f64>)],
+) -> Result<(), RuntimeError> {
+    let root = BitMapBackend::new(path, (1000, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let n = names.len().max(2);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(60)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0..(n - 1) as f64, 0.0f64..1.0)
+        .map_err(|e| plot_err(path, e))?;
+    let label = |x: &f64| names.get(x.round() as usize).cloned().unwrap_or_default();
+    chart
+        .configure_mesh()
+        .x_labels(n)
+        .x_label_formatter(&label)
+        .x_desc("after training on terrain")
+        .y_desc("2-D mIoU, all test terrains")
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    for (k, (name, ys)) in series.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        let offset = names.len().saturating_sub(ys.len());
+        chart
+            .draw_series(LineSeries::new(
+                ys.iter()
+                    .enumerate()
+                    .map(|(i, &y)| ((i + offset) as f64, y)),
+                color.stroke_width(2),
+            ))
+            .map_err(|e| plot_err(path, e))?
+            .label(name.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| plot_err(path, e))?;
+    root.present().map_err(|e| plot_err(path, e))?;
+    Ok(())
+}

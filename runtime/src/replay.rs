@@ -13,6 +13,7 @@ use cotrate_core::profile::Profile;
 
 use crate::checkpoint;
 use crate::executive::{Executive, ExecutiveConfig, Sample};
+use crate::vision_group::ImageInput;
 use crate::RuntimeError;
 
 /// Options of one replay.
@@ -24,6 +25,10 @@ pub struct RunOptions {
     /// Stop after the last message at or before this log time (s, absolute); with `save`,
     /// this makes a checkpoint in the middle of a log.
     pub until_s: Option<f64>,
+    /// Keep every finished keyframe of the vision group in [`RunReport::frames`] (eval).
+    pub record_frames: bool,
+    /// Write `/cotrate/traversability` and `/cotrate/score` here (`--out-mcap`).
+    pub out_mcap: Option<PathBuf>,
 }
 
 /// Counters of the `run` JSON (exact keys: other tools read them).
@@ -39,6 +44,13 @@ pub struct RunCounters {
     pub samples_dropped: u64,
     pub windows_invalid: u64,
     pub cycles: u64,
+    /// Camera frames received / dropped (undecodable, no pose, replaced before processing).
+    pub frames_read: u64,
+    pub frames_dropped: u64,
+    /// Keyframes labelled by footprints, summed over scored windows.
+    pub footprint_labels: u64,
+    pub head_train_steps: u64,
+    pub head_adoptions: u64,
 }
 
 /// The `run` JSON.
@@ -51,6 +63,9 @@ pub struct RunReport {
     pub digest: String,
     /// Drops by reason (reader and executive), for humans.
     pub drops: Vec<(String, u64)>,
+    /// Finished keyframes `(frame, reference, s after the first row)` with `record_frames`.
+    #[serde(skip)]
+    pub frames: Vec<(cotrate_core::vision::LabelledFrame, bool, f64)>,
 }
 
 /// Replay `log` through a fresh executive. `progress(fraction)` is called now and then.
@@ -63,6 +78,18 @@ pub fn run_log(
     let mut reader = McapLog::open(log, profile)?;
     let mut bulk = BulkInput::open(log, profile)?;
     let mut exec = Executive::new(profile, opts.exec.clone())?;
+    let mut images = ImageInput::default();
+    let mut out = match &opts.out_mcap {
+        Some(p) => {
+            let mut w = crate::out_vision::create(p)?;
+            let topics = crate::out_vision::VisionOutputs::register(&mut w)?;
+            Some((w, topics))
+        }
+        None => None,
+    };
+    if let (true, Some(v)) = (opts.record_frames, exec.vision_mut()) {
+        v.record_finished();
+    }
     let mut skip = 0u64;
     if let Some(ck) = &opts.checkpoint_in {
         let snap = checkpoint::load(ck, &profile.name)?;
@@ -93,18 +120,33 @@ pub fn run_log(
         }
         consumed = seen;
         // Bulk messages (poses, images, clouds, goals) logged up to this one go first.
-        bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &m))?;
+        bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &mut images, &m))?;
         exec.advance_to(t)?;
         for &(channel, value) in &values {
             exec.push_sample(Sample { channel, t, value });
         }
+        let first = scores.len();
         exec.drain_outputs(|t, s| scores.push([t, s as f64]));
+        write_outputs(&mut exec, &mut out, &scores[first..])?;
     }
     if !stopped_early {
-        bulk.until(u64::MAX, &mut |m| feed_bulk(&mut exec, &m))?;
+        bulk.until(u64::MAX, &mut |m| feed_bulk(&mut exec, &mut images, &m))?;
         exec.finish()?;
     }
+    let first = scores.len();
     exec.drain_outputs(|t, s| scores.push([t, s as f64]));
+    write_outputs(&mut exec, &mut out, &scores[first..])?;
+    if let Some((w, _)) = out {
+        w.finish()?;
+    }
+    let t0 = exec.start_time();
+    let frames = match exec.vision_mut() {
+        Some(v) if opts.record_frames => {
+            v.finish_recording(t0)?;
+            v.take_recorded()
+        }
+        _ => Vec::new(),
+    };
     if let Some(path) = &opts.save {
         let mut snap = exec.snapshot()?;
         snap.input_position = consumed;
@@ -128,9 +170,11 @@ pub fn run_log(
     drops.push(("outputs_overrun".into(), c.outputs_overrun));
     drops.push(("poses_dropped".into(), c.poses_dropped));
     drops.push(("bulk_undecodable".into(), bulk.undecodable));
+    drops.extend(images.drops());
     if let Some(damage) = &bulk.damage {
         drops.push((format!("bulk_stream_ended: {damage}"), 1));
     }
+    let vc = exec.vision_counters().unwrap_or_default();
     Ok(RunReport {
         scores,
         counters: RunCounters {
@@ -143,11 +187,38 @@ pub fn run_log(
             samples_dropped: c.input_queue_dropped + c.sync_dropped,
             windows_invalid: c.windows_invalid,
             cycles: c.cycles,
+            frames_read: vc.frames_read,
+            frames_dropped: vc.frames_dropped,
+            footprint_labels: vc.footprint_labels,
+            head_train_steps: vc.head_train_steps,
+            head_adoptions: vc.head_adoptions,
         },
         last_train_failure: exec.last_train_failure().map(|e| e.to_string()),
         digest: exec.digest_hex(),
         drops,
+        frames,
     })
+}
+
+/// `--out-mcap`: the new scores and the newest traversability map.
+fn write_outputs(
+    exec: &mut Executive,
+    out: &mut Option<(
+        cotrate_adapters::mcap_writer::Ros2McapWriter<std::io::BufWriter<std::fs::File>>,
+        crate::out_vision::VisionOutputs,
+    )>,
+    scores: &[[f64; 2]],
+) -> Result<(), RuntimeError> {
+    let Some((w, topics)) = out.as_mut() else {
+        return Ok(());
+    };
+    for s in scores {
+        topics.write_score(w, s[0], s[1] as f32)?;
+    }
+    if let Some(map) = exec.vision_mut().and_then(|v| v.take_map()) {
+        topics.write_map(w, map)?;
+    }
+    Ok(())
 }
 
 /// The log's bulk topics (poses, images, clouds, goals) streamed beside the scalar messages
@@ -222,18 +293,22 @@ impl BulkInput {
 
 /// Decode one bulk message and hand it to the executive's stage for it. An undecodable
 /// message is an adapter error, counted by the caller.
-fn feed_bulk(exec: &mut Executive, m: &BulkMessage<'_>) -> Result<(), RuntimeError> {
+fn feed_bulk(
+    exec: &mut Executive,
+    images: &mut ImageInput,
+    m: &BulkMessage<'_>,
+) -> Result<(), RuntimeError> {
     match m.kind {
         BulkKind::Odometry => {
             let (t, pose) = bulk_reader::decode_odometry_pose(m.payload, m.log_time_ns)?;
             exec.push_pose(t, &pose);
         }
-        // Images, camera info, clouds and goals: the vision and map stages (issues 9, 10).
-        BulkKind::Image
-        | BulkKind::CompressedImage
-        | BulkKind::CameraInfo
-        | BulkKind::PointCloud
-        | BulkKind::GoalPose => {}
+        // Camera frames: decoded (counted drops with the reason) into the vision group.
+        BulkKind::Image | BulkKind::CompressedImage => images.feed(exec, m),
+        // The profile's intrinsics are used (rescaled to the backbone input).
+        BulkKind::CameraInfo => {}
+        // Clouds and goals: the map stage (issue 10).
+        BulkKind::PointCloud | BulkKind::GoalPose => {}
     }
     Ok(())
 }

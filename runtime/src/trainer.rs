@@ -257,7 +257,7 @@ fn train(learner: &mut VaeLearner, mut job: TrainJob) -> Result<TrainResult, Cor
 }
 
 /// Nice the calling thread on Linux so the executive keeps priority; elsewhere a no-op.
-fn lower_priority() {
+pub(crate) fn lower_priority() {
     #[cfg(target_os = "linux")]
     // SAFETY: setpriority on the calling thread's tid has no memory-safety preconditions.
     unsafe {

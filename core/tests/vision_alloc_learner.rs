@@ -1,0 +1,76 @@
+//! Zero-allocation proof for the vision stages the runtime drives (paper, "Visual
+//! Traversability Estimation Model", "Continual Terrain Learning"): after warm-up, the
+//! [`FrameLabeller`] (keyframes, footprints, finished frames with masks), the
+//! [`HeadLearner`] in every replay mode (steps, `B^T` pushes, FPS updates, stored outputs,
+//! cut-mix, the image bank) and [`HeadPredictor::predict`] allocate nothing, frame after frame.
+
+mod common;
+
+use common::alloc::allocations_in;
+use common::scene::camera_overhead;
+use cotrate_core::vision::{
+    FrameLabeller, HeadLearner, HeadShape, LabelledFrame, ReplayMode, VisionConfig,
+};
+use nalgebra::Isometry3;
+
+common::alloc::install_counting_allocator!();
+
+#[test]
+fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
+    let cfg = VisionConfig {
+        keyframe_capacity: 8,
+        keyframe_spacing_s: 0.0,
+        label_horizon_s: 2.0,
+        replay_interval: 3,
+        temp_features: 64,
+        replay_features: 16,
+        ..VisionConfig::default()
+    };
+    let (grid, dim) = ([8, 8], 16);
+    let (camera, odom_from_camera) = camera_overhead();
+    let shape = HeadShape::new(&cfg, grid, dim).unwrap();
+    // Two terrains: the left half of the grid and the right half.
+    let features: Vec<f32> = (0..grid[0] * grid[1] * dim)
+        .map(|i| {
+            let (p, k) = (i / dim, i % dim);
+            f32::from(u8::from((p % grid[1] < grid[1] / 2) == (k < dim / 2)))
+                + 0.01 * ((i * 7919 % 101) as f32 / 101.0)
+        })
+        .collect();
+    for mode in [ReplayMode::Features, ReplayMode::Off, ReplayMode::Images] {
+        let mut labeller = FrameLabeller::new(&cfg, &camera, [100, 100], grid, dim).unwrap();
+        let mut learner = HeadLearner::new(&cfg, shape, mode, 3).unwrap();
+        let mut frame = LabelledFrame::new(shape.patches(), dim);
+        let mut map = vec![0.0; shape.label_positions()];
+        let (mut finished, mut stepped, mut predicted) = (0, 0, 0);
+        let mut step = |k: usize| {
+            let stamp = k as f64;
+            labeller
+                .push_frame(stamp, &odom_from_camera, &features)
+                .unwrap();
+            // The robot drives along -x on the left terrain (odom y > 0 is image left).
+            let pose = Isometry3::translation(-(k as f64 % 20.0), 10.0, 0.0);
+            labeller.label(stamp + 0.5, &pose, 0.8).unwrap();
+            while labeller.next_finished(stamp, &mut frame, None).unwrap() {
+                finished += 1;
+                stepped += usize::from(learner.learn(&frame, k < 8).unwrap().is_some());
+            }
+            predicted += usize::from(learner.predictor.predict(&features, &mut map).unwrap());
+        };
+        for k in 0..16 {
+            step(k);
+        }
+        let counted = allocations_in(|| {
+            for k in 16..40 {
+                step(k);
+            }
+        });
+        assert_eq!(counted, 0, "{mode:?}: allocations after warm-up");
+        assert!(
+            finished > 30 && stepped > 10 && predicted > 30,
+            "{mode:?}: {finished} {stepped} {predicted}"
+        );
+        assert!(map.iter().all(|v| (0.0..=1.0).contains(v)), "{mode:?}");
+        assert!(learner.steps() as usize >= stepped);
+    }
+}

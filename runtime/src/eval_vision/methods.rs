@@ -1,0 +1,166 @@
+//! The four continual-learning methods of the vision evaluation (paper, "Continual Terrain
+//! Learning", the replay ablation): each trains a fresh head on the same finished keyframes
+//! of the training log, in time order, and is scored on the test set after every terrain
+//! increment.
+//!
+//! | method | training |
+//! |---|---|
+//! | `cotrate` | [`ReplayMode::Features`]: `B^R`, feature cut-mix, `L_replay` weight 20 |
+//! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
+//! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames replayed with each new one |
+//! | `joint` | all frames of the increments so far at once, shuffled, [`JOINT_EPOCHS`] epochs (upper bound) |
+
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use cotrate_core::vision::{HeadLearner, HeadShape, LabelledFrame, ReplayMode, VisionConfig};
+
+use super::test_set::TestSet;
+use crate::RuntimeError;
+
+/// Epochs of the joint upper bound.
+pub const JOINT_EPOCHS: usize = 3;
+
+/// A method of the evaluation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Cotrate,
+    NoReplay,
+    ImageReplay,
+    Joint,
+}
+
+impl Method {
+    pub const ALL: [Method; 4] = [
+        Method::Cotrate,
+        Method::NoReplay,
+        Method::ImageReplay,
+        Method::Joint,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Cotrate => "cotrate",
+            Method::NoReplay => "no-replay",
+            Method::ImageReplay => "image-replay",
+            Method::Joint => "joint",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Method, RuntimeError> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| RuntimeError::Eval {
+                reason: format!("unknown method `{s}` (cotrate, no-replay, image-replay, joint)"),
+            })
+    }
+}
+
+/// A finished keyframe of the training log with its terrain increment.
+#[derive(Debug, Clone)]
+pub struct TrainFrame {
+    pub frame: LabelledFrame,
+    pub reference: bool,
+    /// Index of the continual block (terrain increment) the frame was taken in.
+    pub increment: usize,
+}
+
+/// One point of a forgetting curve.
+#[derive(Debug, Clone, Serialize)]
+pub struct ForgettingPoint {
+    pub after: String,
+    pub miou_2d: f64,
+}
+
+/// What one method scored.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodResult {
+    pub miou_2d: f64,
+    pub iou_2d: std::collections::BTreeMap<String, f64>,
+    pub forgetting: Vec<ForgettingPoint>,
+    pub train_steps: u64,
+}
+
+/// Trains `method` on `frames` and scores it on `test` after every increment (`names[k]`
+/// is increment `k`'s terrain).
+pub fn run_method(
+    method: Method,
+    cfg: &VisionConfig,
+    shape: HeadShape,
+    frames: &[TrainFrame],
+    test: &mut TestSet,
+    names: &[String],
+    seed: u64,
+) -> Result<MethodResult, RuntimeError> {
+    let mode = match method {
+        Method::Cotrate => ReplayMode::Features,
+        Method::ImageReplay => ReplayMode::Images,
+        Method::NoReplay | Method::Joint => ReplayMode::Off,
+    };
+    let mut learner = HeadLearner::new(cfg, shape, mode, seed)?;
+    let mut forgetting = Vec::new();
+    let mut steps = 0;
+    let last = frames.iter().map(|f| f.increment).max().unwrap_or(0);
+    let mut done = 0;
+    for k in 0..=last {
+        let end = frames[done..]
+            .iter()
+            .position(|f| f.increment > k)
+            .map_or(frames.len(), |p| done + p);
+        if method == Method::Joint {
+            learner = HeadLearner::new(cfg, shape, mode, seed)?;
+            train_joint(&mut learner, &frames[..end], seed)?;
+            steps += learner.steps();
+        } else {
+            for f in &frames[done..end] {
+                // A step that fails on its data is skipped, as the trainer thread does.
+                let _ = learner.learn(&f.frame, f.reference);
+            }
+            steps = learner.steps();
+        }
+        done = end;
+        if learner.predictor.ready {
+            let m = test.score(&mut learner.predictor)?;
+            forgetting.push(ForgettingPoint {
+                after: names.get(k).cloned().unwrap_or_else(|| format!("block{k}")),
+                miou_2d: m.miou,
+            });
+        }
+    }
+    let m = test.score(&mut learner.predictor)?;
+    let iou_2d = test
+        .terrains()
+        .filter(|&(id, _)| m.iou[id as usize].is_finite())
+        .map(|(id, name)| (name.to_string(), m.iou[id as usize]))
+        .collect();
+    Ok(MethodResult {
+        miou_2d: m.miou,
+        iou_2d,
+        forgetting,
+        train_steps: steps,
+    })
+}
+
+/// The joint upper bound: the reference frames first (for `F_A`), then every frame
+/// shuffled, [`JOINT_EPOCHS`] times.
+fn train_joint(
+    learner: &mut HeadLearner,
+    frames: &[TrainFrame],
+    seed: u64,
+) -> Result<(), RuntimeError> {
+    for f in frames.iter().filter(|f| f.reference) {
+        let _ = learner.learn(&f.frame, true);
+    }
+    let mut order: Vec<usize> = (0..frames.len()).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x101E);
+    for _ in 0..JOINT_EPOCHS {
+        order.shuffle(&mut rng);
+        for &i in &order {
+            let _ = learner.learn(&frames[i].frame, false);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,296 @@
+//! The vision evaluation (`cotrate eval`; paper, "Experimental Settings" and Table I's 2-D
+//! mIoU, "Continual Terrain Learning"'s replay ablation) on simulated `continual` worlds.
+//!
+//! 1. Simulate the training world (seed `S`) and the test world (seed `S + 1000`).
+//! 2. Replay the training log through the executive with vision on, exactly as `cotrate run
+//!    --model` does (VAE scores -> footprints -> masks), recording every finished keyframe
+//!    with its `T_V` and the terrain block (increment) it was taken in.
+//! 3. Train each [`Method`] on those frames in order and score it on the test frames
+//!    ([`TestSet`]) after every increment (forgetting curve) and at the end (per-terrain IoU).
+//! 4. Write `eval.json` and `forgetting.png`.
+//!
+//! The schedule is shortened for a short log ([`eval_profile`]): base training of the VAE at
+//! 80 % of the reference block, the reference interval its first 75 %, online jobs every
+//! 10 % of the log, keyframes every 0.25 s (64 kept). Everything else is the bundled profile's.
+
+pub mod methods;
+pub mod test_set;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use cotrate_adapters::bulk_reader::{BulkKind, BulkReader};
+use cotrate_adapters::cdr;
+use cotrate_adapters::image_decode::{decode_image, Rgb8Frame};
+use cotrate_adapters::profile::load_profile;
+use cotrate_adapters::ros2_msgs::sensor_msgs::Image;
+use cotrate_backbone::Backbone;
+use cotrate_core::profile::Profile;
+use cotrate_core::vision::HeadShape;
+use cotrate_sim::scenario::continual_blocks;
+use cotrate_sim::terrain::TERRAINS;
+use cotrate_sim::{Robot, Scenario, SimConfig};
+
+pub use methods::{Method, MethodResult, TrainFrame};
+pub use test_set::TestSet;
+
+use crate::executive::ExecutiveConfig;
+use crate::replay::{run_log, RunOptions};
+use crate::vision_group::load_backbone;
+use crate::RuntimeError;
+
+/// Default log length (s): one robot's eval takes a few minutes on 2 cores in release.
+pub const DEFAULT_SECONDS: f64 = 160.0;
+/// Camera rate of the evaluation logs (Hz).
+pub const CAMERA_HZ: f64 = 4.0;
+/// Every this many test camera frames is scored.
+pub const TEST_STRIDE: usize = 2;
+
+/// What `cotrate eval` was asked.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    pub robot: Robot,
+    pub seed: u64,
+    pub out_dir: PathBuf,
+    pub methods: Vec<Method>,
+    pub model: PathBuf,
+    pub seconds: f64,
+}
+
+/// `eval.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct EvalReport {
+    pub robot: String,
+    pub seed: u64,
+    pub backbone: String,
+    pub methods: BTreeMap<String, MethodResult>,
+    pub timing: BTreeMap<String, f64>,
+    pub train_frames: usize,
+    pub test_frames: usize,
+    pub seconds: f64,
+}
+
+/// The bundled profile of `robot` with the schedule shortened for a `seconds` log (see the
+/// module docs).
+pub fn eval_profile(robot: Robot, seconds: f64) -> Result<Profile, RuntimeError> {
+    let name = match robot {
+        Robot::Spot => "spot-sim",
+        Robot::Husky => "husky-sim",
+    };
+    let mut p = load_profile(name)?;
+    let reference = continual_blocks(seconds)[0];
+    p.schedule.base_train_s = 0.8 * reference;
+    p.schedule.reference_start_s = 0.0;
+    p.schedule.reference_end_s = 0.75 * reference;
+    p.schedule.online_period_s = (0.1 * seconds).max(5.0);
+    p.vision.keyframe_spacing_s = 0.25;
+    // 0.25 s spacing: room for the 10 s label horizon and a job in flight.
+    p.vision.keyframe_capacity = 64;
+    p.validate()?;
+    Ok(p)
+}
+
+/// Terrain block of a time `rel` s after the log start.
+fn increment_at(blocks: &[f64; 11], rel: f64) -> usize {
+    let mut end = 0.0;
+    for (k, b) in blocks.iter().enumerate() {
+        end += b;
+        if rel < end {
+            return k;
+        }
+    }
+    blocks.len() - 1
+}
+
+/// Runs the whole evaluation; `progress(stage, fraction)`.
+pub fn evaluate(
+    opts: &EvalOptions,
+    progress: &mut dyn FnMut(&str, f64),
+) -> Result<EvalReport, RuntimeError> {
+    let mut timing = BTreeMap::new();
+    let start = Instant::now();
+    std::fs::create_dir_all(&opts.out_dir).map_err(|e| RuntimeError::Io {
+        path: opts.out_dir.clone(),
+        source: e,
+    })?;
+    let profile = eval_profile(opts.robot, opts.seconds)?;
+    let logs = [("train", opts.seed), ("test", opts.seed + 1000)]
+        .map(|(name, seed)| (opts.out_dir.join(format!("{name}.mcap")), seed));
+    for (path, seed) in &logs {
+        let cfg = SimConfig {
+            robot: opts.robot,
+            scenario: Scenario::Continual,
+            seconds: opts.seconds,
+            seed: *seed,
+            camera_hz: CAMERA_HZ,
+            ..SimConfig::default()
+        };
+        cotrate_sim::simulate(&cfg, path, &mut |f| progress("simulate", f)).map_err(|e| {
+            RuntimeError::Eval {
+                reason: format!("simulating {}: {e}", path.display()),
+            }
+        })?;
+    }
+    timing.insert("simulate_s".into(), start.elapsed().as_secs_f64());
+
+    let t = Instant::now();
+    let frames = training_frames(&profile, &logs[0].0, opts, &mut |f| {
+        progress("train log", f)
+    })?;
+    timing.insert("train_log_s".into(), t.elapsed().as_secs_f64());
+
+    let t = Instant::now();
+    let mut backbone = load_backbone(&profile, &opts.model)?;
+    let (gh, gw) = backbone.grid();
+    let shape = HeadShape::new(&profile.vision, [gh, gw], backbone.dim())?;
+    let mut test = read_test_set(&profile, &logs[1].0, &mut backbone, shape, &mut |f| {
+        progress("test log", f)
+    })?;
+    timing.insert("test_features_s".into(), t.elapsed().as_secs_f64());
+
+    let names: Vec<String> = TERRAINS.iter().map(|t| t.name.to_string()).collect();
+    let mut methods = BTreeMap::new();
+    for (i, &m) in opts.methods.iter().enumerate() {
+        let t = Instant::now();
+        progress(m.name(), i as f64 / opts.methods.len() as f64);
+        let r = methods::run_method(
+            m,
+            &profile.vision,
+            shape,
+            &frames,
+            &mut test,
+            &names,
+            opts.seed,
+        )?;
+        timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
+        methods.insert(m.name().to_string(), r);
+    }
+    timing.insert("wall_s".into(), start.elapsed().as_secs_f64());
+    let report = EvalReport {
+        robot: opts.robot.name().to_string(),
+        seed: opts.seed,
+        backbone: opts.model.display().to_string(),
+        methods,
+        timing,
+        train_frames: frames.len(),
+        test_frames: test.frames(),
+        seconds: opts.seconds,
+    };
+    write_outputs(opts, &report)?;
+    for (path, _) in &logs {
+        let _ = std::fs::remove_file(path);
+    }
+    Ok(report)
+}
+
+/// `eval.json` and `forgetting.png` into the output directory.
+fn write_outputs(opts: &EvalOptions, report: &EvalReport) -> Result<(), RuntimeError> {
+    let json = opts.out_dir.join("eval.json");
+    let text = serde_json::to_string_pretty(report).map_err(|e| RuntimeError::Eval {
+        reason: format!("eval.json: {e}"),
+    })?;
+    std::fs::write(&json, text).map_err(|e| RuntimeError::Io {
+        path: json.clone(),
+        source: e,
+    })?;
+    // The x axis: the increments of the longest curve (joint and the others share them).
+    let axis: Vec<String> = report
+        .methods
+        .values()
+        .max_by_key(|m| m.forgetting.len())
+        .map(|m| m.forgetting.iter().map(|p| p.after.clone()).collect())
+        .unwrap_or_default();
+    let series: Vec<(String, Vec<f64>)> = report
+        .methods
+        .iter()
+        .map(|(n, m)| (n.clone(), m.forgetting.iter().map(|p| p.miou_2d).collect()))
+        .collect();
+    crate::plot::forgetting_curves(
+        &opts.out_dir.join("forgetting.png"),
+        &format!(
+            "{} seed {}: 2-D mIoU after each terrain",
+            report.robot, report.seed
+        ),
+        &axis,
+        &series,
+    )
+}
+
+/// Replays the training log as `run --model` does and keeps every finished keyframe.
+fn training_frames(
+    profile: &Profile,
+    log: &Path,
+    opts: &EvalOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Vec<TrainFrame>, RuntimeError> {
+    let run = RunOptions {
+        exec: ExecutiveConfig {
+            seed: opts.seed,
+            vision_model: Some(opts.model.clone()),
+            ..ExecutiveConfig::default()
+        },
+        record_frames: true,
+        ..RunOptions::default()
+    };
+    let report = run_log(profile, log, &run, progress)?;
+    let blocks = continual_blocks(opts.seconds);
+    Ok(report
+        .frames
+        .into_iter()
+        .map(|(frame, reference, rel)| TrainFrame {
+            increment: increment_at(&blocks, rel),
+            frame,
+            reference,
+        })
+        .collect())
+}
+
+/// Backbone features and label grids of every [`TEST_STRIDE`]-th camera frame of the test log.
+fn read_test_set(
+    profile: &Profile,
+    log: &Path,
+    backbone: &mut Backbone,
+    shape: HeadShape,
+    progress: &mut dyn FnMut(f64),
+) -> Result<TestSet, RuntimeError> {
+    let camera = profile.camera.as_ref().ok_or_else(|| RuntimeError::Eval {
+        reason: "the profile has no camera".into(),
+    })?;
+    let topics = [
+        (camera.image_topic.clone(), BulkKind::Image),
+        ("/gt/terrain_label".to_string(), BulkKind::Image),
+    ];
+    let mut reader = BulkReader::open(log, &topics)?;
+    let mut test = TestSet::new(shape);
+    let mut rgb = Rgb8Frame::default();
+    let mut label = Rgb8Frame::default();
+    let mut features = vec![0.0; backbone.features_len()];
+    let (mut images, mut have_rgb) = (0usize, false);
+    while let Some(m) = reader.next()? {
+        let msg: Image = cdr::decode(m.payload, "sensor_msgs/msg/Image")?;
+        if m.topic == 0 {
+            images += 1;
+            have_rgb = images.is_multiple_of(TEST_STRIDE);
+            if have_rgb {
+                decode_image(&msg, &mut rgb)?;
+            }
+            continue;
+        }
+        if !have_rgb {
+            continue;
+        }
+        have_rgb = false;
+        // The label image is mono8 terrain ids: its "grey" channel is the id.
+        decode_image(&msg, &mut label)?;
+        backbone.features_rgb8(rgb.width, rgb.height, &rgb.rgb, &mut features)?;
+        let ids: Vec<u8> = label.rgb.chunks_exact(3).map(|p| p[0]).collect();
+        test.push(&features, &ids, label.width, label.height)?;
+        if test.frames().is_multiple_of(16) {
+            progress((test.frames() * TEST_STRIDE) as f64 / 1000.0);
+        }
+    }
+    Ok(test)
+}

@@ -1,0 +1,449 @@
+//! The vision rate group (paper, "Visual Traversability Estimation Model" and "Continual
+//! Terrain Learning"; DESIGN "The realtime shape": vision at 10 Hz, off the proprio path).
+//!
+//! Owned by the executive as `Option<VisionGroup>` (a model and a profile camera given).
+//! Per run of the group ([`VisionGroup::run`]), in this order:
+//!
+//! 1. **adoption**: the head job due at this cycle is swapped in (deterministic mode waits
+//!    for a late head trainer; live mode takes what has arrived);
+//! 2. **frame**: the newest camera frame queued by [`VisionGroup::push_frame`] (older
+//!    unprocessed ones are counted in `frames_dropped`) goes through the backbone (tract),
+//!    becomes a keyframe with its camera pose `odom <- base(t) * base <- optical` (the pose
+//!    buffer interpolated at the image stamp), and through head inference into the
+//!    traversability map on the label grid, which is folded into the digest;
+//! 3. **footprints**: every scored window queued by [`VisionGroup::push_window`] is projected
+//!    into the keyframes that see it (base pose at the window's stamp);
+//! 4. **masks and jobs**: keyframes older than the label horizon get their terrain masks and
+//!    `T_V` and are collected; `job_frames` of them make a head job for the trainer thread
+//!    ([`crate::head_trainer`]), submitted when none is in flight.
+//!
+//! Everything is allocated in `new`. The backbone's tract run allocates inside tract per
+//! inference (BENCHMARKS.md "Visual backbone": ~1 allocation per plan node); everything else
+//! of this group allocates nothing per run (`tests/tests/vision_alloc_group.rs`).
+
+use std::collections::BTreeMap;
+
+use heapless::Deque;
+use nalgebra::Isometry3;
+use serde::Serialize;
+
+use cotrate_adapters::bulk_reader::{BulkKind, BulkMessage};
+use cotrate_adapters::cdr;
+use cotrate_adapters::image_decode::{decode_compressed, decode_image, drop_reason, Rgb8Frame};
+use cotrate_adapters::ros2_msgs::sensor_msgs::{CompressedImage, Image};
+use cotrate_backbone::{Backbone, BackboneOptions, PATCH_SIZE};
+use cotrate_core::camera::CameraSpec;
+use cotrate_core::profile::Profile;
+use cotrate_core::vision::{
+    FrameLabeller, HeadLearner, HeadPredictor, HeadShape, LabelledFrame, PushOutcome, ReplayMode,
+};
+
+use crate::digest::Digest;
+use crate::executive::{Executive, ExecutiveConfig, Mode};
+use crate::head_trainer::{FrameBatch, HeadJob, HeadResult, HeadTrainerThread};
+use crate::trainer::TrainerOptions;
+use crate::RuntimeError;
+
+/// Scored windows queued between two runs of the group (10 Hz group, 10 windows/s).
+pub const WINDOW_QUEUE: usize = 256;
+/// Finished keyframes per head job.
+pub const JOB_FRAMES: usize = 8;
+
+/// What the vision group counts (the `run` JSON's vision counters).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct VisionCounters {
+    pub frames_read: u64,
+    pub frames_dropped: u64,
+    pub keyframes: u64,
+    /// Keyframes labelled by a footprint, summed over windows.
+    pub footprint_labels: u64,
+    pub finished_frames: u64,
+    pub head_jobs: u64,
+    pub head_train_steps: u64,
+    pub head_adoptions: u64,
+    pub maps: u64,
+    /// Scored windows dropped: no pose at their stamp, or a full queue.
+    pub windows_dropped: u64,
+}
+
+/// The last traversability map, for the driver (`--out-mcap`).
+#[derive(Debug, Clone)]
+pub struct TraversabilityMap {
+    pub stamp_ns: u64,
+    pub frame_id: String,
+    /// `[H, W]` of the label grid.
+    pub size: [usize; 2],
+    pub values: Vec<f32>,
+    /// A new map since the driver last took one.
+    pub fresh: bool,
+}
+
+/// Camera messages of a log into the vision group: raw and compressed images decoded into
+/// one reused rgb8 buffer; an undecodable frame is counted (`frames_dropped`) under its
+/// reason, an unknown encoding under its name (the run report's drops).
+#[derive(Debug, Default)]
+pub struct ImageInput {
+    frame: Rgb8Frame,
+    drops: BTreeMap<String, u64>,
+}
+
+impl ImageInput {
+    /// Decodes `m` (an Image or CompressedImage) and queues it; nothing without vision.
+    pub fn feed(&mut self, exec: &mut Executive, m: &BulkMessage<'_>) {
+        let Some(v) = exec.vision_mut() else { return };
+        let decoded = if m.kind == BulkKind::CompressedImage {
+            cdr::decode::<CompressedImage>(m.payload, "sensor_msgs/msg/CompressedImage")
+                .and_then(|msg| decode_compressed(&msg, &mut self.frame).map(|_| msg.header))
+        } else {
+            cdr::decode::<Image>(m.payload, "sensor_msgs/msg/Image")
+                .and_then(|msg| decode_image(&msg, &mut self.frame).map(|_| msg.header))
+        };
+        match decoded {
+            Ok(header) => {
+                let stamp = &header.stamp;
+                let ns = u64::try_from(stamp.sec).unwrap_or(0) * 1_000_000_000
+                    + u64::from(stamp.nanosec);
+                let ns = if ns == 0 { m.log_time_ns } else { ns };
+                let f = &self.frame;
+                v.push_frame(ns, &header.frame_id, f.width, f.height, &f.rgb);
+            }
+            Err(e) => {
+                v.count_undecodable();
+                *self.drops.entry(drop_reason(&e)).or_insert(0) += 1;
+            }
+        }
+    }
+
+    /// `(reason, count)` of the frames that did not decode.
+    pub fn drops(&self) -> impl Iterator<Item = (String, u64)> + '_ {
+        self.drops.iter().map(|(k, v)| (k.clone(), *v))
+    }
+}
+
+/// Backbone input `(height, width)` for a camera: its size rounded down to whole patches.
+pub fn backbone_input(camera: &CameraSpec) -> (usize, usize) {
+    let round = |v: u32| ((v as usize / PATCH_SIZE) * PATCH_SIZE).max(PATCH_SIZE);
+    (round(camera.height), round(camera.width))
+}
+
+/// Loads the backbone and builds the group when `cfg` names a model and `profile` has a
+/// camera. A model with a symbolic input size runs at [`backbone_input`]; one with a fixed
+/// size at its own.
+pub fn load(profile: &Profile, cfg: &ExecutiveConfig) -> Result<Option<VisionGroup>, RuntimeError> {
+    let (Some(model), Some(camera)) = (&cfg.vision_model, &profile.camera) else {
+        return Ok(None);
+    };
+    let _ = camera;
+    let backbone = load_backbone(profile, model)?;
+    VisionGroup::new(profile, backbone, cfg.seed, cfg.trainer.clone())
+}
+
+/// The backbone at [`backbone_input`] of the profile camera (a symbolic-size model), or at
+/// its own fixed size.
+pub fn load_backbone(profile: &Profile, model: &std::path::Path) -> Result<Backbone, RuntimeError> {
+    let input_size = profile.camera.as_ref().map(backbone_input);
+    let sized = BackboneOptions {
+        input_size,
+        ..BackboneOptions::default()
+    };
+    match Backbone::load(model, &sized) {
+        Ok(b) => Ok(b),
+        Err(first) => Backbone::load(model, &BackboneOptions::default()).map_err(|_| first.into()),
+    }
+}
+
+/// The vision rate group's state.
+pub struct VisionGroup {
+    backbone: Backbone,
+    labeller: FrameLabeller,
+    predictor: HeadPredictor,
+    base_from_camera: Isometry3<f64>,
+    trainer: HeadTrainerThread,
+    adopt_delay: u64,
+    reference_s: (f64, f64),
+    rgb: Vec<u8>,
+    rgb_size: [usize; 2],
+    frame_stamp_ns: u64,
+    frame_id: String,
+    has_frame: bool,
+    features: Vec<f32>,
+    windows: Box<Deque<(f64, f32), WINDOW_QUEUE>>,
+    collecting: Box<FrameBatch>,
+    spare_batch: Option<Box<FrameBatch>>,
+    spare_out: Option<Box<HeadPredictor>>,
+    finished: LabelledFrame,
+    in_flight: Option<(u64, u64)>,
+    ready: Option<HeadResult>,
+    next_job: u64,
+    map: TraversabilityMap,
+    counters: VisionCounters,
+    digest: Digest,
+    /// Every finished keyframe with its reference flag and time after `t0` (evaluation).
+    recorded: Option<Vec<(LabelledFrame, bool, f64)>>,
+}
+
+impl VisionGroup {
+    /// A group for `profile`'s camera with `backbone`; `None` without a camera.
+    pub fn new(
+        profile: &Profile,
+        backbone: Backbone,
+        seed: u64,
+        trainer: TrainerOptions,
+    ) -> Result<Option<VisionGroup>, RuntimeError> {
+        let Some(camera) = profile.camera.as_ref() else {
+            return Ok(None);
+        };
+        let cfg = &profile.vision;
+        let (h, w) = backbone.input_size();
+        let (gh, gw) = backbone.grid();
+        let dim = backbone.dim();
+        let shape = HeadShape::new(cfg, [gh, gw], dim)?;
+        let labeller = FrameLabeller::new(cfg, camera, [w as u32, h as u32], [gh, gw], dim)?;
+        let learner = HeadLearner::new(cfg, shape, ReplayMode::Features, seed)?;
+        let predictor = learner.predictor.clone();
+        let patches = gh * gw;
+        let [lh, lw] = shape.label_grid();
+        let sched = &profile.schedule;
+        Ok(Some(VisionGroup {
+            features: vec![0.0; backbone.features_len()],
+            backbone,
+            labeller,
+            spare_out: Some(Box::new(predictor.clone())),
+            predictor,
+            base_from_camera: camera.base_from_camera(),
+            trainer: HeadTrainerThread::spawn(learner, trainer)?,
+            adopt_delay: sched.adopt_delay_cycles,
+            reference_s: (sched.reference_start_s, sched.reference_end_s),
+            rgb: Vec::with_capacity(3 * camera.width as usize * camera.height as usize),
+            rgb_size: [0, 0],
+            frame_stamp_ns: 0,
+            frame_id: String::with_capacity(256),
+            has_frame: false,
+            windows: Box::new(Deque::new()),
+            collecting: Box::new(FrameBatch::new(JOB_FRAMES, patches, dim)),
+            spare_batch: Some(Box::new(FrameBatch::new(JOB_FRAMES, patches, dim))),
+            finished: LabelledFrame::new(patches, dim),
+            in_flight: None,
+            ready: None,
+            next_job: 0,
+            map: TraversabilityMap {
+                stamp_ns: 0,
+                frame_id: String::with_capacity(256),
+                size: [lh, lw],
+                values: vec![f32::NAN; lh * lw],
+                fresh: false,
+            },
+            counters: VisionCounters::default(),
+            digest: Digest::default(),
+            recorded: None,
+        }))
+    }
+
+    /// Keep a copy of every finished keyframe from now on (allocates: evaluation only).
+    pub fn record_finished(&mut self) {
+        self.recorded.get_or_insert_with(Vec::new);
+    }
+
+    /// The finished keyframes recorded so far: `(frame, reference, time after t0)`.
+    pub fn take_recorded(&mut self) -> Vec<(LabelledFrame, bool, f64)> {
+        self.recorded
+            .as_mut()
+            .map(std::mem::take)
+            .unwrap_or_default()
+    }
+
+    /// End of input (evaluation): every keyframe left is finished and recorded; no job is
+    /// submitted.
+    pub fn finish_recording(&mut self, t0: Option<f64>) -> Result<(), RuntimeError> {
+        while self
+            .labeller
+            .next_finished(f64::INFINITY, &mut self.finished, None)?
+        {
+            self.counters.finished_frames += 1;
+            let rel = self.finished.stamp - t0.unwrap_or(self.finished.stamp);
+            let reference = rel >= self.reference_s.0 && rel <= self.reference_s.1;
+            if let Some(rec) = self.recorded.as_mut() {
+                rec.push((self.finished.clone(), reference, rel));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn counters(&self) -> VisionCounters {
+        self.counters
+    }
+
+    /// Digest of every traversability map (stamp and value bits) so far.
+    pub fn digest(&self) -> Digest {
+        self.digest
+    }
+
+    /// The last map (`fresh` until [`VisionGroup::take_map`]).
+    pub fn take_map(&mut self) -> Option<&TraversabilityMap> {
+        if !self.map.fresh {
+            return None;
+        }
+        self.map.fresh = false;
+        Some(&self.map)
+    }
+
+    /// Queues a decoded rgb8 frame (`3 * width * height` bytes) stamped `stamp_ns`; a frame
+    /// still queued is replaced (counted as dropped). Wrong sizes are dropped and counted.
+    pub fn push_frame(
+        &mut self,
+        stamp_ns: u64,
+        frame_id: &str,
+        width: usize,
+        height: usize,
+        rgb: &[u8],
+    ) {
+        self.counters.frames_read += 1;
+        if rgb.len() != 3 * width * height || width == 0 || height == 0 {
+            self.counters.frames_dropped += 1;
+            return;
+        }
+        if self.has_frame {
+            self.counters.frames_dropped += 1;
+        }
+        self.rgb.clear();
+        self.rgb.extend_from_slice(rgb);
+        self.rgb_size = [width, height];
+        self.frame_stamp_ns = stamp_ns;
+        self.frame_id.clear();
+        self.frame_id.push_str(frame_id);
+        self.has_frame = true;
+    }
+
+    /// Counts a camera frame that did not decode.
+    pub fn count_undecodable(&mut self) {
+        self.counters.frames_read += 1;
+        self.counters.frames_dropped += 1;
+    }
+
+    /// Queues a scored window `(t, T_S)` for footprint projection.
+    pub fn push_window(&mut self, t: f64, score: f32) {
+        if score.is_finite() && self.windows.push_back((t, score)).is_err() {
+            self.counters.windows_dropped += 1;
+        }
+    }
+
+    /// One run of the group at `cycle` / time `now` (see the module docs); `pose_at(t)` is
+    /// `odom <- base_link` at `t`, `t0` the time of the first proprio row.
+    pub fn run(
+        &mut self,
+        cycle: u64,
+        now: f64,
+        t0: Option<f64>,
+        mode: Mode,
+        pose_at: &dyn Fn(f64) -> Option<Isometry3<f64>>,
+    ) -> Result<(), RuntimeError> {
+        self.adopt_due(cycle, mode)?;
+        if self.has_frame {
+            self.has_frame = false;
+            self.frame(pose_at)?;
+        }
+        while let Some((t, score)) = self.windows.pop_front() {
+            match pose_at(t) {
+                Some(pose) => {
+                    let stats = self.labeller.label(t, &pose, score)?;
+                    self.counters.footprint_labels += u64::from(stats.keyframes_labelled);
+                }
+                None => self.counters.windows_dropped += 1,
+            }
+        }
+        while !self.collecting.is_full() {
+            let Some(slot) = self.collecting.slot() else {
+                break;
+            };
+            if !self.labeller.next_finished(now, slot, None)? {
+                break;
+            }
+            let rel = slot.stamp - t0.unwrap_or(slot.stamp);
+            let reference = rel >= self.reference_s.0 && rel <= self.reference_s.1;
+            if let Some(rec) = self.recorded.as_mut() {
+                rec.push((slot.clone(), reference, rel));
+            }
+            self.collecting.commit(reference);
+            self.counters.finished_frames += 1;
+        }
+        if self.collecting.is_full() && self.in_flight.is_none() && self.ready.is_none() {
+            self.submit(cycle)?;
+        }
+        Ok(())
+    }
+
+    fn frame(
+        &mut self,
+        pose_at: &dyn Fn(f64) -> Option<Isometry3<f64>>,
+    ) -> Result<(), RuntimeError> {
+        let stamp = self.frame_stamp_ns as f64 * 1e-9;
+        let Some(base) = pose_at(stamp) else {
+            self.counters.frames_dropped += 1;
+            return Ok(());
+        };
+        let [w, h] = self.rgb_size;
+        self.backbone
+            .features_rgb8(w, h, &self.rgb, &mut self.features)?;
+        let pose = base * self.base_from_camera;
+        if self.labeller.push_frame(stamp, &pose, &self.features)? == PushOutcome::Stored {
+            self.counters.keyframes += 1;
+        }
+        if self
+            .predictor
+            .predict(&self.features, &mut self.map.values)?
+        {
+            self.counters.maps += 1;
+            self.digest.u64(self.frame_stamp_ns);
+            for v in &self.map.values {
+                self.digest.f32(*v);
+            }
+            self.map.stamp_ns = self.frame_stamp_ns;
+            self.map.frame_id.clear();
+            self.map.frame_id.push_str(&self.frame_id);
+            self.map.fresh = true;
+        }
+        Ok(())
+    }
+
+    fn submit(&mut self, cycle: u64) -> Result<(), RuntimeError> {
+        let (Some(mut fresh), Some(out)) = (self.spare_batch.take(), self.spare_out.take()) else {
+            return Ok(());
+        };
+        fresh.clear();
+        std::mem::swap(&mut self.collecting, &mut fresh);
+        let id = self.next_job;
+        self.next_job += 1;
+        self.trainer.submit(HeadJob {
+            id,
+            frames: fresh,
+            out,
+        })?;
+        self.in_flight = Some((id, cycle + self.adopt_delay));
+        self.counters.head_jobs += 1;
+        Ok(())
+    }
+
+    fn adopt_due(&mut self, cycle: u64, mode: Mode) -> Result<(), RuntimeError> {
+        let Some((_, due)) = self.in_flight else {
+            return Ok(());
+        };
+        if self.ready.is_none() {
+            self.ready = match mode {
+                Mode::Deterministic if cycle >= due => Some(self.trainer.wait_result()?),
+                Mode::Deterministic => None,
+                Mode::Live => self.trainer.try_result()?,
+            };
+        }
+        if mode == Mode::Live || cycle >= due {
+            if let Some(r) = self.ready.take() {
+                self.predictor.copy_from(&r.out);
+                self.counters.head_train_steps += r.steps;
+                self.counters.head_adoptions += 1;
+                self.spare_out = Some(r.out);
+                self.spare_batch = Some(r.frames);
+                self.in_flight = None;
+            }
+        }
+        Ok(())
+    }
+}
