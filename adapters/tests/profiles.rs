@@ -246,7 +246,14 @@ fn map_and_plan_tables_default_and_are_checked() {
     use cotrate_core::plan::PlanConfig;
     let p = load_profile("spot-sim").unwrap();
     assert_eq!(p.map, MapConfig::default());
-    assert_eq!(p.plan, PlanConfig::default());
+    // spot-sim weighs traversability 8x (BENCHMARKS "Map and plan"); the rest is default.
+    assert_eq!(
+        p.plan,
+        PlanConfig {
+            w_trav: 8.0,
+            ..PlanConfig::default()
+        }
+    );
     assert_eq!(p.vision, cotrate_core::vision::VisionConfig::default());
     let base = bundled_profile_text("jackal").unwrap();
     let with =

@@ -4,6 +4,9 @@
 //! |---|---|
 //! | [`executive`] | the cyclic executive: rate groups, bounded queues, weight hand-over |
 //! | [`trainer`] | the score-VAE trainer on its own lower-priority thread |
+//! | [`vision_group`] | the vision rate group: backbone, keyframes, footprints, masks, head inference, head jobs |
+//! | [`eval_vision`] | `cotrate eval`: the four continual methods, 2-D mIoU, forgetting curves |
+//! | [`head_trainer`] | the visual head's trainer on its own lower-priority thread |
 //! | [`bench`] | timed training steps for `cotrate bench vae-step` |
 //! | [`bench_map`], [`bench_plan`] | `cotrate bench map` (voxel fusion) and `bench plan` (A* vs `pathfinding`, map + plan cycle) |
 //! | [`eval`] | `cotrate eval`: E1-E3 navigation drives, methods, effort / EPL / mIoU, pictures |
@@ -13,6 +16,7 @@
 //! | [`digest`] | the output digest that proves replay determinism |
 //! | [`replay`] | driving the executive from a log (`cotrate run`) |
 //! | [`score_eval`] | the paper's score-quality protocol on labelled runs |
+//! | [`out_vision`] | `--out-mcap`: `/cotrate/traversability` (32FC1) and `/cotrate/score` |
 //! | [`plot`] | PNG pictures of score distributions |
 
 pub mod bench;
@@ -22,12 +26,16 @@ pub mod checkpoint;
 pub mod digest;
 pub mod error;
 pub mod eval;
+pub mod eval_vision;
 pub mod executive;
+pub mod head_trainer;
 pub mod map_group;
 pub mod out_mcap;
+pub mod out_vision;
 pub mod plot;
 pub mod replay;
 pub mod score_eval;
 pub mod trainer;
+pub mod vision_group;
 
 pub use error::RuntimeError;

@@ -42,7 +42,8 @@ enum Cmd {
     Features(cotrate_backbone::FeaturesArgs),
     /// Write a simulated world's log as ROS 2 MCAP with ground truth.
     Sim(SimArgs),
-    /// Navigation evaluation (Table I): map E1-E3 per method, plan /gt/goals, score.
+    /// The paper's evaluation on simulated worlds: navigation (E1-E3: effort, EPL, 2.5-D mIoU)
+    /// and vision (continual world: 2-D mIoU, forgetting curves).
     Eval(EvalArgs),
 }
 
@@ -55,15 +56,21 @@ struct EvalArgs {
     seed: u64,
     #[arg(long)]
     out_dir: PathBuf,
-    /// Methods, comma separated (euclidean, oracle).
-    #[arg(long, value_delimiter = ',', default_value = "euclidean,oracle")]
+    /// Methods, comma separated: euclidean, oracle (navigation); cotrate, no-replay,
+    /// image-replay, joint (vision).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "euclidean,oracle,cotrate,no-replay,image-replay,joint"
+    )]
     methods: Vec<String>,
-    /// Backbone model of learned methods.
+    /// Backbone ONNX of the learned methods (default: the committed tiny model).
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Length of each environment's drive (s).
-    #[arg(long, default_value_t = 200.0)]
-    seconds: f64,
+    /// Length of each simulated log (s; default: 200 for the E drives, the vision default
+    /// for the continual worlds).
+    #[arg(long)]
+    seconds: Option<f64>,
     /// Keep the simulated logs DIR/E1.mcap ...
     #[arg(long)]
     keep_logs: bool,
@@ -150,7 +157,11 @@ struct RunArgs {
     /// Planning goal X,Y (m, odom); without it the log's /goal_pose, if any.
     #[arg(long, value_delimiter = ',', num_args = 2)]
     goal: Option<Vec<f64>>,
-    /// Write /cotrate/map, /cotrate/costmap and /cotrate/path as ROS 2 MCAP.
+    /// Backbone ONNX: with a profile camera, the vision rate group runs.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Write /cotrate/score, /cotrate/traversability, /cotrate/map, /cotrate/costmap and
+    /// /cotrate/path as ROS 2 MCAP.
     #[arg(long)]
     out_mcap: Option<PathBuf>,
     /// PNG of the final 2.5-D map with the last planned path.
@@ -345,6 +356,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
                 Mode::Deterministic
             },
             seed: a.seed,
+            vision_model: a.model.clone(),
             ..ExecutiveConfig::default()
         },
         checkpoint_in: a.checkpoint.clone(),
@@ -353,6 +365,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         goal: a.goal.as_ref().map(|g| [g[0], g[1]]),
         out_mcap: a.out_mcap.clone(),
         map_png: a.map_png.clone(),
+        ..RunOptions::default()
     };
     let pb = bar(1000, "replay");
     let report = run_log(&profile, &a.log, &opts, &mut |f| {
@@ -380,6 +393,41 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
             report.plan
         );
     }
+    Ok(())
+}
+
+fn vision_eval_cmd(a: &EvalArgs, methods: &[String], out_dir: &Path) -> Result<()> {
+    use cotrate::eval_vision::{evaluate, EvalOptions, Method};
+    let opts = EvalOptions {
+        robot: a.robot.parse::<cotrate_sim::Robot>()?,
+        seed: a.seed,
+        out_dir: out_dir.to_path_buf(),
+        methods: methods
+            .iter()
+            .map(|m| Method::parse(m))
+            .collect::<Result<_, _>>()?,
+        model: a
+            .model
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("models/tiny_dinov3.onnx")),
+        seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
+    };
+    let pb = bar(1000, "eval");
+    let report = evaluate(&opts, &mut |stage, f| {
+        pb.set_message(stage.to_string());
+        pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    })?;
+    pb.finish_and_clear();
+    for (name, m) in &report.methods {
+        println!(
+            "{name:>13}: 2-D mIoU {:.3}, {} steps",
+            m.miou_2d, m.train_steps
+        );
+    }
+    println!(
+        "{} train frames, {} test frames, {:.1} s",
+        report.train_frames, report.test_frames, report.timing["wall_s"]
+    );
     Ok(())
 }
 
@@ -566,7 +614,56 @@ fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
     write_json(&a.json, &r)
 }
 
+/// `cotrate eval`: the navigation methods into DIR/eval.json (and E1-E3.png), the vision
+/// methods in DIR/vision/ (eval.json, forgetting.png), whose methods are then merged into
+/// DIR/eval.json and whose forgetting.png is copied to DIR/.
 fn eval_cmd(a: &EvalArgs) -> Result<()> {
+    const NAV: [&str; 2] = ["euclidean", "oracle"];
+    let (nav, vision): (Vec<String>, Vec<String>) = a
+        .methods
+        .iter()
+        .cloned()
+        .partition(|m| NAV.contains(&m.as_str()));
+    fs::create_dir_all(&a.out_dir).with_context(|| format!("creating {}", a.out_dir.display()))?;
+    if !nav.is_empty() {
+        nav_eval_cmd(a, &nav)?;
+    }
+    if vision.is_empty() {
+        return Ok(());
+    }
+    let vdir = a.out_dir.join("vision");
+    vision_eval_cmd(a, &vision, &vdir)?;
+    let read = |p: &Path| -> Result<serde_json::Value> {
+        Ok(serde_json::from_str(
+            &fs::read_to_string(p).with_context(|| p.display().to_string())?,
+        )?)
+    };
+    let vjson = read(&vdir.join("eval.json"))?;
+    let main_json = a.out_dir.join("eval.json");
+    let mut merged = if nav.is_empty() {
+        vjson.clone()
+    } else {
+        read(&main_json)?
+    };
+    if let (Some(dst), Some(src)) = (
+        merged["methods"].as_object_mut(),
+        vjson["methods"].as_object(),
+    ) {
+        for (k, v) in src {
+            dst.insert(k.clone(), v.clone());
+        }
+    }
+    merged["timing"]["vision_wall_s"] = vjson["timing"]["wall_s"].clone();
+    merged["backbone"] = vjson["backbone"].clone();
+    fs::write(&main_json, serde_json::to_string_pretty(&merged)?)?;
+    let png = vdir.join("forgetting.png");
+    if png.exists() {
+        fs::copy(&png, a.out_dir.join("forgetting.png"))?;
+    }
+    Ok(())
+}
+
+fn nav_eval_cmd(a: &EvalArgs, methods: &[String]) -> Result<()> {
     use cotrate::eval::{robot_profile, run_eval, EvalConfig};
     let robot = a.robot.parse::<cotrate_sim::Robot>()?;
     let profile = load_profile(robot_profile(robot))?;
@@ -574,9 +671,9 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
         robot,
         seed: a.seed,
         out_dir: a.out_dir.clone(),
-        methods: a.methods.clone(),
+        methods: methods.to_vec(),
         model: a.model.clone(),
-        seconds: a.seconds,
+        seconds: a.seconds.unwrap_or(200.0),
         keep_logs: a.keep_logs,
     };
     let pb = bar(1, "eval");

@@ -41,6 +41,8 @@ pub struct OutMcap {
     map: u16,
     costmap: u16,
     path: u16,
+    /// `/cotrate/traversability` and `/cotrate/score` ([`crate::out_vision`]).
+    vision: crate::out_vision::VisionOutputs,
 }
 
 fn yaw_quaternion(yaw: f64) -> [f64; 4] {
@@ -177,11 +179,13 @@ impl OutMcap {
         let map = w.add_topic(MAP_TOPIC, GridMap::DEF)?;
         let costmap = w.add_topic(COSTMAP_TOPIC, OccupancyGrid::DEF)?;
         let path = w.add_topic(PATH_TOPIC, Path::DEF)?;
+        let vision = crate::out_vision::VisionOutputs::register(&mut w)?;
         Ok(OutMcap {
             w,
             map,
             costmap,
             path,
+            vision,
         })
     }
 
@@ -208,6 +212,19 @@ impl OutMcap {
         self.w
             .write_message(self.path, t_ns, &path(t_ns, map, cells))?;
         Ok(())
+    }
+
+    /// `/cotrate/score`: one published score at `t` (s).
+    pub fn write_score(&mut self, t: f64, score: f32) -> Result<(), RuntimeError> {
+        self.vision.write_score(&mut self.w, t, score)
+    }
+
+    /// `/cotrate/traversability`: one predicted image.
+    pub fn write_traversability(
+        &mut self,
+        map: &crate::vision_group::TraversabilityMap,
+    ) -> Result<(), RuntimeError> {
+        self.vision.write_map(&mut self.w, map)
     }
 
     /// Messages written per topic: `(map, costmap, path)`.

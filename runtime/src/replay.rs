@@ -15,6 +15,7 @@ use cotrate_core::profile::Profile;
 use crate::checkpoint;
 use crate::executive::{Executive, ExecutiveConfig, Sample};
 use crate::out_mcap::OutMcap;
+use crate::vision_group::ImageInput;
 use crate::RuntimeError;
 
 /// Options of one replay.
@@ -32,6 +33,8 @@ pub struct RunOptions {
     pub out_mcap: Option<PathBuf>,
     /// PNG of the final 2.5-D map with the last planned path.
     pub map_png: Option<PathBuf>,
+    /// Keep every finished keyframe of the vision group in [`RunReport::frames`] (eval).
+    pub record_frames: bool,
 }
 
 /// Counters of the `run` JSON (exact keys: other tools read them).
@@ -47,6 +50,13 @@ pub struct RunCounters {
     pub samples_dropped: u64,
     pub windows_invalid: u64,
     pub cycles: u64,
+    /// Camera frames received / dropped (undecodable, no pose, replaced before processing).
+    pub frames_read: u64,
+    pub frames_dropped: u64,
+    /// Keyframes labelled by footprints, summed over scored windows.
+    pub footprint_labels: u64,
+    pub head_train_steps: u64,
+    pub head_adoptions: u64,
 }
 
 /// The `run` JSON.
@@ -63,6 +73,9 @@ pub struct RunReport {
     pub map: Option<crate::map_group::MapCounters>,
     /// What the last plan found (null: no goal was ever planned to).
     pub plan: Option<crate::map_group::PlanStatus>,
+    /// Finished keyframes `(frame, reference, s after the first row)` with `record_frames`.
+    #[serde(skip)]
+    pub frames: Vec<(cotrate_core::vision::LabelledFrame, bool, f64)>,
 }
 
 /// Replay `log` through a fresh executive. `progress(fraction)` is called now and then.
@@ -78,11 +91,15 @@ pub fn run_log(
     if opts.goal.is_some() {
         exec.set_goal(opts.goal);
     }
+    let mut images = ImageInput::default();
     let mut out = match &opts.out_mcap {
         Some(p) => Some(OutMcap::create(p)?),
         None => None,
     };
     let mut written = (0u64, 0u64);
+    if let (true, Some(v)) = (opts.record_frames, exec.vision_mut()) {
+        v.record_finished();
+    }
     let mut skip = 0u64;
     if let Some(ck) = &opts.checkpoint_in {
         let snap = checkpoint::load(ck, &profile.name)?;
@@ -113,19 +130,28 @@ pub fn run_log(
         }
         consumed = seen;
         // Bulk messages (poses, images, clouds, goals) logged up to this one go first.
-        bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &m))?;
+        bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &mut images, &m))?;
         exec.advance_to(t)?;
         if let Some(out) = out.as_mut() {
-            write_outputs(out, &exec, t_ns, &mut written)?;
+            write_map_outputs(out, &exec, t_ns, &mut written)?;
         }
         for &(channel, value) in &values {
             exec.push_sample(Sample { channel, t, value });
         }
+        let first = scores.len();
         exec.drain_outputs(|t, s| scores.push([t, s as f64]));
+        if let Some(out) = out.as_mut() {
+            write_vision_outputs(&mut exec, out, &scores[first..])?;
+        }
     }
     if !stopped_early {
-        bulk.until(u64::MAX, &mut |m| feed_bulk(&mut exec, &m))?;
+        bulk.until(u64::MAX, &mut |m| feed_bulk(&mut exec, &mut images, &m))?;
         exec.finish()?;
+    }
+    let first = scores.len();
+    exec.drain_outputs(|t, s| scores.push([t, s as f64]));
+    if let Some(out) = out.as_mut() {
+        write_vision_outputs(&mut exec, out, &scores[first..])?;
     }
     if let Some(out) = out {
         out.finish()?;
@@ -136,7 +162,14 @@ pub fn run_log(
         let title = format!("{}: 2.5-D map, {}", profile.name, log.display());
         crate::eval::plot::map_png(png, &title, map.elevation(), &[path])?;
     }
-    exec.drain_outputs(|t, s| scores.push([t, s as f64]));
+    let t0 = exec.start_time();
+    let frames = match exec.vision_mut() {
+        Some(v) if opts.record_frames => {
+            v.finish_recording(t0)?;
+            v.take_recorded()
+        }
+        _ => Vec::new(),
+    };
     if let Some(path) = &opts.save {
         let mut snap = exec.snapshot()?;
         snap.input_position = consumed;
@@ -160,9 +193,11 @@ pub fn run_log(
     drops.push(("outputs_overrun".into(), c.outputs_overrun));
     drops.push(("poses_dropped".into(), c.poses_dropped));
     drops.push(("bulk_undecodable".into(), bulk.undecodable));
+    drops.extend(images.drops());
     if let Some(damage) = &bulk.damage {
         drops.push((format!("bulk_stream_ended: {damage}"), 1));
     }
+    let vc = exec.vision_counters().unwrap_or_default();
     Ok(RunReport {
         scores,
         counters: RunCounters {
@@ -175,13 +210,34 @@ pub fn run_log(
             samples_dropped: c.input_queue_dropped + c.sync_dropped,
             windows_invalid: c.windows_invalid,
             cycles: c.cycles,
+            frames_read: vc.frames_read,
+            frames_dropped: vc.frames_dropped,
+            footprint_labels: vc.footprint_labels,
+            head_train_steps: vc.head_train_steps,
+            head_adoptions: vc.head_adoptions,
         },
         last_train_failure: exec.last_train_failure().map(|e| e.to_string()),
         digest: exec.digest_hex(),
         drops,
         map: exec.map().map(|m| m.counters()),
         plan: exec.map().and_then(|m| m.plan_status()),
+        frames,
     })
+}
+
+/// `--out-mcap`: the new scores and the newest traversability map.
+fn write_vision_outputs(
+    exec: &mut Executive,
+    out: &mut OutMcap,
+    scores: &[[f64; 2]],
+) -> Result<(), RuntimeError> {
+    for s in scores {
+        out.write_score(s[0], s[1] as f32)?;
+    }
+    if let Some(map) = exec.vision_mut().and_then(|v| v.take_map()) {
+        out.write_traversability(map)?;
+    }
+    Ok(())
 }
 
 /// The log's bulk topics (poses, images, clouds, goals) streamed beside the scalar messages
@@ -256,13 +312,16 @@ impl BulkInput {
 
 /// Decode one bulk message and hand it to the executive's stage for it. An undecodable
 /// message is an adapter error, counted by the caller.
-fn feed_bulk(exec: &mut Executive, m: &BulkMessage<'_>) -> Result<(), RuntimeError> {
+fn feed_bulk(
+    exec: &mut Executive,
+    images: &mut ImageInput,
+    m: &BulkMessage<'_>,
+) -> Result<(), RuntimeError> {
     match m.kind {
         BulkKind::Odometry => {
             let (t, pose) = bulk_reader::decode_odometry_pose(m.payload, m.log_time_ns)?;
             exec.push_pose(t, &pose);
         }
-        // Images, camera info, clouds and goals: the vision and map stages (issues 9, 10).
         BulkKind::PointCloud => {
             let cloud = PointCloud2::decode(m.payload)?;
             exec.push_cloud(bulk_reader::stamp_s(&cloud.header, m.log_time_ns), &cloud);
@@ -271,14 +330,17 @@ fn feed_bulk(exec: &mut Executive, m: &BulkMessage<'_>) -> Result<(), RuntimeErr
             let (_, goal) = bulk_reader::decode_goal_pose(m.payload, m.log_time_ns)?;
             exec.set_goal(Some(goal));
         }
-        BulkKind::Image | BulkKind::CompressedImage | BulkKind::CameraInfo => {}
+        // Camera frames: decoded (counted drops with the reason) into the vision group.
+        BulkKind::Image | BulkKind::CompressedImage => images.feed(exec, m),
+        // The profile's intrinsics are used (rescaled to the backbone input).
+        BulkKind::CameraInfo => {}
     }
     Ok(())
 }
 
 /// After the cycles up to `t_ns`: `/cotrate/map` and `/cotrate/costmap` when the planning
 /// group re-cut the map, `/cotrate/path` when it planned (`written`: the counts seen last).
-fn write_outputs(
+fn write_map_outputs(
     out: &mut OutMcap,
     exec: &Executive,
     t_ns: u64,
