@@ -356,11 +356,6 @@ pub fn decode_goal_pose(payload: &[u8], log_time_ns: u64) -> Result<(f64, [f64; 
     Ok((stamp_s(&m.header, log_time_ns), [p.x, p.y]))
 }
 
-/// Every wanted kind's schema names, for messages in error reports.
-pub fn accepted_types(kind: BulkKind) -> Vec<&'static str> {
-    kind.defs().iter().map(|d| d.name).collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

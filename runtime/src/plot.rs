@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 
 use crate::RuntimeError;
@@ -87,14 +88,7 @@ pub fn score_distributions(
             .draw_series(LineSeries::new([(mean, 0.0), (mean, ymax)], color.mix(0.5)))
             .map_err(|e| plot_err(path, e))?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
-    root.present().map_err(|e| plot_err(path, e))?;
-    Ok(())
+    legend_and_present(&mut chart, &root, path)
 }
 
 /// Score over time of one replay, time axis from the first score.
@@ -174,6 +168,15 @@ pub fn forgetting_curves(
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3))
             });
     }
+    legend_and_present(&mut chart, &root, path)
+}
+
+/// Draw the series legend of `chart` and write `root`'s picture to `path`.
+fn legend_and_present<'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, BitMapBackend<'a>, CT>,
+    root: &DrawingArea<BitMapBackend<'a>, Shift>,
+    path: &Path,
+) -> Result<(), RuntimeError> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
