@@ -41,6 +41,7 @@ pub mod replay;
 pub mod score;
 pub mod source;
 pub mod sync;
+pub mod timing;
 pub mod vision;
 pub mod window;
 pub mod window_set;

@@ -233,6 +233,10 @@ pub struct Profile {
     /// [`crate::vision::VisionConfig`]).
     #[serde(default)]
     pub vision: crate::vision::VisionConfig,
+    /// Rate-group budgets and thread placement (optional: the defaults of
+    /// [`crate::timing::TimingSpec`]).
+    #[serde(default)]
+    pub timing: crate::timing::TimingSpec,
 }
 
 impl Profile {
@@ -352,6 +356,7 @@ impl Profile {
         self.map.validate()?;
         self.plan.validate()?;
         self.vision.validate()?;
+        self.timing.validate()?;
         let s = &self.schedule;
         if !(s.reference_end_s.is_finite() && s.reference_end_s > s.reference_start_s) {
             return Err(bad(

@@ -36,6 +36,7 @@ use cotrate_core::CoreError;
 
 use crate::digest::Digest;
 use crate::map_group::MapGroup;
+use crate::timing::{Timing, CYCLE};
 use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
 use crate::vision_group::{VisionCounters, VisionGroup};
 use crate::RuntimeError;
@@ -252,11 +253,18 @@ pub struct Executive {
     /// The LiDAR and planning rate groups (profiles with a `[lidar]`). Not part of
     /// checkpoints: a resumed run rebuilds the map from the clouds after the resume point.
     map: Option<MapGroup>,
+    /// Execution time per rate group ([`crate::timing`]); never read by the groups.
+    timing: Timing,
+    /// What became of the profile's `[timing]` thread placement for the executive.
+    policy_notes: Vec<String>,
 }
 
 impl Executive {
-    pub fn new(profile: &Profile, cfg: ExecutiveConfig) -> Result<Self, RuntimeError> {
+    /// Builds every stage, spawns the trainer threads and applies the profile's `[timing]`
+    /// placement to the calling thread (the one that will drive the cycles).
+    pub fn new(profile: &Profile, mut cfg: ExecutiveConfig) -> Result<Self, RuntimeError> {
         profile.validate()?;
+        cfg.trainer.policy = profile.timing;
         let shape = VaeShape::from_profile(profile)?;
         // `s`: channels the VAE sees; the sync produces all `profile.s()` channels.
         let (s, w) = (shape.s, shape.w);
@@ -317,6 +325,8 @@ impl Executive {
             map: MapGroup::for_profile(profile, &profile.map, &profile.plan)?,
             vision,
             st,
+            timing: Timing::for_profile(profile),
+            policy_notes: crate::timing::apply_executive_policy(&profile.timing),
         })
     }
 
@@ -336,6 +346,16 @@ impl Executive {
     /// The sync stage's drops by reason.
     pub fn sync_drops(&self) -> cotrate_core::sync::DropCounters {
         self.st.sync.drops()
+    }
+
+    /// Execution times per rate group so far.
+    pub fn timing(&self) -> &Timing {
+        &self.timing
+    }
+
+    /// One line per `[timing]` thread setting asked for: applied, or refused and why.
+    pub fn policy_notes(&self) -> &[String] {
+        &self.policy_notes
     }
 
     pub fn cycle_index(&self) -> u64 {
@@ -469,7 +489,10 @@ impl Executive {
 
     /// Run one cycle at time `now` (s). Allocation-free after warm-up.
     pub fn cycle(&mut self, now: f64) -> Result<(), RuntimeError> {
-        // Input: drain the bounded queue into the sync stage.
+        let cycle = self.st.cycle;
+        let t_cycle = self.timing.start();
+        let t_group = t_cycle;
+        // Input: drain the bounded queue into the sync stage (timed with the proprio group).
         while let Some(s) = self.input.pop_front() {
             if self.st.sync.push(s.channel as usize, s.t, s.value).is_err() {
                 self.st.counters.sync_dropped += 1;
@@ -491,6 +514,7 @@ impl Executive {
                 self.proprio_row(meta.t, meta.valid);
                 n += 1;
             }
+            self.timing.stop(0, t_group, cycle);
         }
         // Learning rate group: adoption at a cycle boundary, then the training schedule.
         if self
@@ -498,8 +522,11 @@ impl Executive {
             .cycle
             .is_multiple_of(RATE_GROUPS[1].period_cycles(self.profile.window.base_rate_hz))
         {
+            let t_group = self.timing.start();
             self.adopt_due()?;
             self.schedule(now)?;
+            let waited = self.trainer.take_waited_ns();
+            self.timing.stop_waited(1, t_group, cycle, waited);
         }
         // Vision rate group: after the proprio outputs of this cycle are out.
         if self
@@ -508,12 +535,20 @@ impl Executive {
             .is_multiple_of(RATE_GROUPS[2].period_cycles(self.profile.window.base_rate_hz))
         {
             if let Some(v) = self.vision.as_mut() {
+                let t_group = self.timing.start();
                 let poses = &self.st.poses;
                 let pose_at = |t: f64| poses.as_ref()?.at(t);
+                let maps = v.counters().maps;
                 v.run(self.st.cycle, now, self.st.t0, self.mode, &pose_at)?;
+                if v.counters().maps > maps {
+                    hand_to_map(v, self.map.as_mut());
+                }
+                let waited = v.take_trainer_wait_ns();
+                self.timing.stop_waited(2, t_group, cycle, waited);
             }
         }
         self.map_groups(now);
+        self.timing.stop(CYCLE, t_cycle, cycle);
         self.st.cycle += 1;
         self.st.counters.cycles += 1;
         Ok(())
@@ -533,7 +568,9 @@ impl Executive {
             .cycle
             .is_multiple_of(RATE_GROUPS[3].period_cycles(rate))
         {
+            let t_group = self.timing.start();
             map.lidar_cycle(&pose_at);
+            self.timing.stop(3, t_group, self.st.cycle);
         }
         if self
             .st
@@ -541,8 +578,10 @@ impl Executive {
             .is_multiple_of(RATE_GROUPS[4].period_cycles(rate))
         {
             let robot = pose_at(now).or_else(|| poses.as_ref()?.latest().map(|(_, p)| p));
+            let t_group = self.timing.start();
             map.planning_cycle(now, robot);
             map.fold_digest(&mut self.st.digest);
+            self.timing.stop(4, t_group, self.st.cycle);
         }
     }
 
@@ -799,5 +838,16 @@ impl Executive {
         }
         self.trainer.restore(Box::new(snap.learner))?;
         Ok(())
+    }
+}
+
+/// The vision group's new traversability map into the LiDAR group's predictions (paper:
+/// points take the traversability of the camera prediction they project into).
+fn hand_to_map(v: &VisionGroup, map: Option<&mut MapGroup>) {
+    let (Some(m), Some(map)) = (v.last_map(), map) else {
+        return;
+    };
+    if let Ok(img) = cotrate_core::map::TravImage::new(&m.values, m.size[1], m.size[0]) {
+        map.push_prediction(m.stamp_ns as f64 * 1e-9, &img);
     }
 }

@@ -107,6 +107,9 @@ pub struct HeadTrainerThread {
     tx: Sender<HeadJob>,
     rx: Receiver<Reply>,
     handle: Option<JoinHandle<()>>,
+    /// Nanoseconds blocked in [`HeadTrainerThread::wait_result`] since the last
+    /// [`HeadTrainerThread::take_waited_ns`].
+    waited_ns: std::cell::Cell<u64>,
 }
 
 impl HeadTrainerThread {
@@ -116,9 +119,9 @@ impl HeadTrainerThread {
         let handle = std::thread::Builder::new()
             .name("cotrate-head-trainer".into())
             .spawn(move || {
-                lower_priority();
+                lower_priority(&opts.policy);
                 while let Ok(job) = crx.recv() {
-                    let reply = match train(&mut learner, job) {
+                    let reply = match train(&mut learner, job, opts.idle_after_base) {
                         Ok(r) => {
                             if !opts.artificial_delay.is_zero() {
                                 std::thread::sleep(opts.artificial_delay);
@@ -141,6 +144,7 @@ impl HeadTrainerThread {
             tx,
             rx,
             handle: Some(handle),
+            waited_ns: std::cell::Cell::new(0),
         })
     }
 
@@ -162,7 +166,16 @@ impl HeadTrainerThread {
 
     /// Block for the (single) job in flight.
     pub fn wait_result(&self) -> Result<HeadResult, RuntimeError> {
-        Self::reply(self.rx.recv().map_err(|_| ()))
+        let start = std::time::Instant::now();
+        let r = self.rx.recv();
+        let ns = u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        self.waited_ns.set(self.waited_ns.get() + ns);
+        Self::reply(r.map_err(|_| ()))
+    }
+
+    /// Time blocked waiting for results since the last call (ns), then reset.
+    pub fn take_waited_ns(&self) -> u64 {
+        self.waited_ns.replace(0)
     }
 
     /// The result if it is there (live mode: never blocks).
@@ -185,10 +198,11 @@ impl Drop for HeadTrainerThread {
     }
 }
 
-fn train(learner: &mut HeadLearner, mut job: HeadJob) -> Result<HeadResult, CoreError> {
+/// Train on every frame of the job (none with `idle`: `bench cycle`'s idle trainer).
+fn train(learner: &mut HeadLearner, mut job: HeadJob, idle: bool) -> Result<HeadResult, CoreError> {
     let before = learner.steps();
     let mut failed_frames = 0;
-    for (frame, reference) in job.frames.iter() {
+    for (frame, reference) in job.frames.iter().filter(|_| !idle) {
         match learner.learn(frame, reference) {
             Ok(_) => {}
             Err(CoreError::NonFinite { .. } | CoreError::NotEnoughData { .. }) => {

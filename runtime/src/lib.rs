@@ -8,6 +8,7 @@
 //! | [`eval_vision`] | `cotrate eval`: the four continual methods, 2-D mIoU, forgetting curves |
 //! | [`head_trainer`] | the visual head's trainer on its own lower-priority thread |
 //! | [`bench`] | timed training steps for `cotrate bench vae-step` |
+//! | [`bench_cycle`] | `cotrate bench cycle`: a log replayed as fast as possible, trainer busy and idle, per-group timing |
 //! | [`bench_map`], [`bench_plan`] | `cotrate bench map` (voxel fusion) and `bench plan` (A* vs `pathfinding`, map + plan cycle) |
 //! | [`eval`] | `cotrate eval`: E1-E3 navigation drives, methods, effort / EPL / mIoU, pictures |
 //! | [`out_mcap`] | `run --out-mcap`: /cotrate/map (GridMap), /cotrate/costmap, /cotrate/path |
@@ -17,9 +18,11 @@
 //! | [`replay`] | driving the executive from a log (`cotrate run`) |
 //! | [`score_eval`] | the paper's score-quality protocol on labelled runs |
 //! | [`out_vision`] | `--out-mcap`: `/cotrate/traversability` (32FC1) and `/cotrate/score` |
+//! | [`timing`] | execution time per rate group: log-bucket histograms, budgets, overruns; thread placement |
 //! | [`plot`] | PNG pictures of score distributions |
 
 pub mod bench;
+pub mod bench_cycle;
 pub mod bench_map;
 pub mod bench_plan;
 pub mod checkpoint;
@@ -35,6 +38,7 @@ pub mod out_vision;
 pub mod plot;
 pub mod replay;
 pub mod score_eval;
+pub mod timing;
 pub mod trainer;
 pub mod vision_group;
 

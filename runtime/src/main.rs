@@ -74,6 +74,10 @@ struct EvalArgs {
     /// Keep the simulated logs DIR/E1.mcap ...
     #[arg(long)]
     keep_logs: bool,
+    /// Robot profile of the navigation methods (a bundled name or a TOML file; default the
+    /// robot's simulator profile, `spot-sim` or `husky-sim`).
+    #[arg(long)]
+    profile: Option<String>,
 }
 
 #[derive(Args)]
@@ -201,6 +205,31 @@ enum BenchCmd {
     Map(BenchMapArgs),
     /// A* on a SIZE x SIZE grid vs the `pathfinding` crate, and the map + plan cycle.
     Plan(BenchPlanArgs),
+    /// A log replayed as fast as possible, trainer busy and idle: per-rate-group timing.
+    Cycle(BenchCycleArgs),
+}
+
+#[derive(Args)]
+struct BenchCycleArgs {
+    #[arg(long)]
+    profile: String,
+    #[arg(long)]
+    log: PathBuf,
+    /// Backbone ONNX: with a profile camera, the vision group runs.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    #[arg(long)]
+    json: PathBuf,
+    /// Pin the executive to this CPU (overrides the profile's `[timing] executive_cpu`).
+    #[arg(long)]
+    executive_cpu: Option<usize>,
+    /// Pin the trainer threads to this CPU (overrides `[timing] trainer_cpu`).
+    #[arg(long)]
+    trainer_cpu: Option<usize>,
+    /// Live mode (never wait for a trainer, as on the robot); default: replay semantics, where
+    /// the learning and vision groups wait for a late trainer at their adoption cycles.
+    #[arg(long)]
+    live: bool,
 }
 
 #[derive(Args)]
@@ -247,6 +276,7 @@ fn main() {
         Cmd::Bench(BenchCmd::Backbone(a)) => cotrate_backbone::run_bench_backbone(&a),
         Cmd::Bench(BenchCmd::Map(a)) => bench_map_cmd(&a),
         Cmd::Bench(BenchCmd::Plan(a)) => bench_plan_cmd(&a),
+        Cmd::Bench(BenchCmd::Cycle(a)) => bench_cycle_cmd(&a),
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
         Cmd::Sim(a) => sim_cmd(&a),
         Cmd::Eval(a) => eval_cmd(&a),
@@ -385,6 +415,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         "messages read {} dropped {} | windows scored {} | train steps {} | adoptions {} | digest {}",
         c.messages_read, c.messages_dropped, c.windows_scored, c.train_steps, c.weight_adoptions, report.digest
     );
+    print!("{}", cotrate::timing::table(&report.timing));
     if let Some(m) = report.map {
         println!(
             "map: clouds fused {} (bad layout {}, no pose {}, queue full {}) | points {} | 2.5-D updates {} | plans {} (goal outside map {}, unreachable {}) | last plan {:?}",
@@ -592,6 +623,42 @@ fn bench_map_cmd(a: &BenchMapArgs) -> Result<()> {
     write_json(&a.json, &r)
 }
 
+fn bench_cycle_cmd(a: &BenchCycleArgs) -> Result<()> {
+    let mut profile = load_profile(&a.profile)?;
+    if a.executive_cpu.is_some() {
+        profile.timing.executive_cpu = a.executive_cpu;
+    }
+    if a.trainer_cpu.is_some() {
+        profile.timing.trainer_cpu = a.trainer_cpu;
+    }
+    let exec = ExecutiveConfig {
+        vision_model: a.model.clone(),
+        mode: if a.live {
+            Mode::Live
+        } else {
+            Mode::Deterministic
+        },
+        ..ExecutiveConfig::default()
+    };
+    let pb = bar(2000, "replay busy, then idle");
+    let r = cotrate::bench_cycle::bench_cycle(&profile, &a.log, &exec, &mut |run, f| {
+        pb.set_position(run as u64 * 1000 + (f * 1000.0) as u64)
+    })?;
+    pb.finish_and_clear();
+    for note in &r.thread_policy {
+        println!("thread policy: {note}");
+    }
+    for (name, run) in [("busy", &r.busy), ("idle", &r.idle)] {
+        println!(
+            "trainer {name}: {:.1} log s in {:.1} s wall (realtime factor {:.1}), train steps {}, head steps {}, waited for trainers {} times, {:.0} ms (max {:.0} ms)",
+            run.log_s, run.wall_s, run.realtime_factor, run.train_steps, run.head_train_steps,
+            run.trainer_wait.waits, run.trainer_wait.total_ms, run.trainer_wait.max_ms
+        );
+        print!("{}", cotrate::timing::table(&run.timing));
+    }
+    write_json(&a.json, &r)
+}
+
 fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
     let pb = bar(1, "plan");
     let r = bench_plan::bench_plan(a.size, a.runs, &mut |done, total| {
@@ -666,7 +733,7 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
 fn nav_eval_cmd(a: &EvalArgs, methods: &[String]) -> Result<()> {
     use cotrate::eval::{robot_profile, run_eval, EvalConfig};
     let robot = a.robot.parse::<cotrate_sim::Robot>()?;
-    let profile = load_profile(robot_profile(robot))?;
+    let profile = load_profile(a.profile.as_deref().unwrap_or(robot_profile(robot)))?;
     let cfg = EvalConfig {
         robot,
         seed: a.seed,

@@ -73,6 +73,13 @@ pub struct RunReport {
     pub map: Option<crate::map_group::MapCounters>,
     /// What the last plan found (null: no goal was ever planned to).
     pub plan: Option<crate::map_group::PlanStatus>,
+    /// Execution time per rate group (`{GROUP: {cycles, p50_us, p99_us, max_us, budget_us,
+    /// overruns, worst_cycle}}`, [`crate::timing`]); empty with `[timing] enabled = false`.
+    pub timing: std::collections::BTreeMap<String, crate::timing::GroupReport>,
+    /// Deterministic mode's waits for late trainers, taken out of the groups' times.
+    pub trainer_wait: crate::timing::WaitReport,
+    /// The profile's `[timing]` thread placement: what was applied or refused.
+    pub thread_policy: Vec<String>,
     /// Finished keyframes `(frame, reference, s after the first row)` with `record_frames`.
     #[serde(skip)]
     pub frames: Vec<(cotrate_core::vision::LabelledFrame, bool, f64)>,
@@ -221,6 +228,9 @@ pub fn run_log(
         drops,
         map: exec.map().map(|m| m.counters()),
         plan: exec.map().and_then(|m| m.plan_status()),
+        timing: exec.timing().report(),
+        trainer_wait: exec.timing().waits(),
+        thread_policy: exec.policy_notes().to_vec(),
         frames,
     })
 }

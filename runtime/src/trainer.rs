@@ -82,6 +82,13 @@ fn is_job_failure(e: &CoreError) -> bool {
 #[derive(Debug, Clone, Default)]
 pub struct TrainerOptions {
     pub artificial_delay: Duration,
+    /// Nice value and CPU of the trainer threads (the profile's `[timing]`; the executive
+    /// copies it in).
+    pub policy: cotrate_core::timing::TimingSpec,
+    /// `bench cycle`'s idle trainer: after the base job, VAE and head jobs come back at once
+    /// with the weights unchanged (the executive's work stays the same, the trainer's CPU
+    /// is free).
+    pub idle_after_base: bool,
 }
 
 /// Handle to the trainer thread.
@@ -91,6 +98,9 @@ pub struct TrainerThread {
     handle: Option<JoinHandle<()>>,
     /// Training results that arrived while waiting for a snapshot or another job.
     parked: Vec<TrainResult>,
+    /// Nanoseconds spent blocked in [`TrainerThread::wait_result`] since the last
+    /// [`TrainerThread::take_waited_ns`] (deterministic mode's wait for a late trainer).
+    waited_ns: u64,
 }
 
 impl TrainerThread {
@@ -107,7 +117,7 @@ impl TrainerThread {
         let handle = std::thread::Builder::new()
             .name("cotrate-trainer".into())
             .spawn(move || {
-                lower_priority();
+                lower_priority(&opts.policy);
                 trainer_loop(&mut learner, crx, ctx, opts);
             })
             .map_err(|e| RuntimeError::Io {
@@ -119,6 +129,7 @@ impl TrainerThread {
             rx,
             handle: Some(handle),
             parked: Vec::with_capacity(8),
+            waited_ns: 0,
         })
     }
 
@@ -143,11 +154,23 @@ impl TrainerThread {
         }
     }
 
+    /// Time blocked waiting for results since the last call (ns), then reset.
+    pub fn take_waited_ns(&mut self) -> u64 {
+        std::mem::take(&mut self.waited_ns)
+    }
+
     /// Block until the result of job `id` arrives (deterministic mode).
     pub fn wait_result(&mut self, id: u64) -> Result<TrainResult, RuntimeError> {
         if let Some(pos) = self.parked.iter().position(|r| r.id == id) {
             return Ok(self.parked.swap_remove(pos));
         }
+        let start = std::time::Instant::now();
+        let r = self.wait_result_blocking(id);
+        self.waited_ns += u64::try_from(start.elapsed().as_nanos()).unwrap_or(u64::MAX);
+        r
+    }
+
+    fn wait_result_blocking(&mut self, id: u64) -> Result<TrainResult, RuntimeError> {
         loop {
             match self.rx.recv() {
                 Ok(Reply::Trained(r)) if r.id == id => return Ok(r),
@@ -205,7 +228,7 @@ fn trainer_loop(
 ) {
     while let Ok(cmd) = rx.recv() {
         let reply = match cmd {
-            Command::Train(job) => match train(learner, job) {
+            Command::Train(job) => match train(learner, job, opts.idle_after_base) {
                 Ok(result) => {
                     if !opts.artificial_delay.is_zero() {
                         std::thread::sleep(opts.artificial_delay);
@@ -230,13 +253,21 @@ fn trainer_loop(
 }
 
 /// Run one job; a per-job failure is the result's `outcome`, anything else is fatal.
-fn train(learner: &mut VaeLearner, mut job: TrainJob) -> Result<TrainResult, CoreError> {
+fn train(
+    learner: &mut VaeLearner,
+    mut job: TrainJob,
+    idle: bool,
+) -> Result<TrainResult, CoreError> {
     if let Some(norm) = &job.norm {
         learner.set_norm(norm);
     }
-    let outcome = match learner.learn(&job.set, job.phase) {
-        Err(e) if !is_job_failure(&e) => return Err(e),
-        outcome => outcome,
+    let outcome = if idle && job.phase == Phase::Online {
+        Ok(JobReport::default())
+    } else {
+        match learner.learn(&job.set, job.phase) {
+            Err(e) if !is_job_failure(&e) => return Err(e),
+            outcome => outcome,
+        }
     };
     if outcome.is_ok() {
         job.out.copy_from(learner.params())?;
@@ -256,12 +287,8 @@ fn train(learner: &mut VaeLearner, mut job: TrainJob) -> Result<TrainResult, Cor
     })
 }
 
-/// Nice the calling thread on Linux so the executive keeps priority; elsewhere a no-op.
-pub(crate) fn lower_priority() {
-    #[cfg(target_os = "linux")]
-    // SAFETY: setpriority on the calling thread's tid has no memory-safety preconditions.
-    unsafe {
-        let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
-        let _ = libc::setpriority(libc::PRIO_PROCESS, tid, 10);
-    }
+/// Lower the calling trainer thread's priority (nice) and pin it where `[timing]` says, so
+/// the executive wins the CPU.
+pub(crate) fn lower_priority(policy: &cotrate_core::timing::TimingSpec) {
+    crate::timing::apply_trainer_policy(policy);
 }

@@ -278,6 +278,11 @@ impl VisionGroup {
         self.digest
     }
 
+    /// The last map, fresh or not (`None` before the first).
+    pub fn last_map(&self) -> Option<&TraversabilityMap> {
+        (self.counters().maps > 0).then_some(&self.map)
+    }
+
     /// The last map (`fresh` until [`VisionGroup::take_map`]).
     pub fn take_map(&mut self) -> Option<&TraversabilityMap> {
         if !self.map.fresh {
@@ -421,6 +426,12 @@ impl VisionGroup {
         self.in_flight = Some((id, cycle + self.adopt_delay));
         self.counters.head_jobs += 1;
         Ok(())
+    }
+
+    /// Time the group blocked waiting for the head trainer since the last call (ns;
+    /// deterministic mode only), for [`crate::timing`].
+    pub fn take_trainer_wait_ns(&self) -> u64 {
+        self.trainer.take_waited_ns()
     }
 
     fn adopt_due(&mut self, cycle: u64, mode: Mode) -> Result<(), RuntimeError> {

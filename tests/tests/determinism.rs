@@ -17,6 +17,7 @@ fn slow_trainer_same_digest() {
         exec: ExecutiveConfig {
             trainer: TrainerOptions {
                 artificial_delay: Duration::from_millis(150),
+                ..TrainerOptions::default()
             },
             ..ExecutiveConfig::default()
         },
@@ -60,6 +61,7 @@ fn live_mode_never_waits_for_a_late_trainer() {
             mode: Mode::Live,
             trainer: TrainerOptions {
                 artificial_delay: Duration::from_secs(8),
+                ..TrainerOptions::default()
             },
             ..ExecutiveConfig::default()
         },

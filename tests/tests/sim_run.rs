@@ -35,6 +35,7 @@ fn sim_log_through_the_executive_with_the_distance_metric() {
         exec: ExecutiveConfig {
             trainer: TrainerOptions {
                 artificial_delay: Duration::from_millis(100),
+                ..TrainerOptions::default()
             },
             ..ExecutiveConfig::default()
         },

@@ -41,6 +41,7 @@ fn vision_run_is_deterministic_under_a_slow_head_trainer() {
             vision_model: Some(tiny_model()),
             trainer: TrainerOptions {
                 artificial_delay: Duration::from_millis(delay_ms),
+                ..TrainerOptions::default()
             },
             ..ExecutiveConfig::default()
         },

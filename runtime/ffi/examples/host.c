@@ -76,6 +76,17 @@ int main(int argc, char **argv) {
     }
     drain(core, &scores);
     fprintf(stderr, "%ld scores from %d channels\n", scores, (int)channels);
+    /* Execution time per rate group (groups that never ran report 0). */
+    static const char *const names[COTRATE_TIMING_GROUPS] = {"proprio", "learning", "vision",
+                                                             "lidar", "planning", "cycle"};
+    for (uint32_t g = 0; g < COTRATE_TIMING_GROUPS; g++) {
+        CotrateTiming t;
+        if (cotrate_timing(core, g, &t) == 1) {
+            fprintf(stderr, "timing %s: %llu runs, p50 %.1f us, p99 %.1f us, max %.1f us, budget %.0f us, %llu overruns\n",
+                    names[g], (unsigned long long)t.cycles, t.p50_us, t.p99_us, t.max_us,
+                    t.budget_us, (unsigned long long)t.overruns);
+        }
+    }
     /* Peak resident memory (Linux), for the README's memory figure. */
     FILE *status = fopen("/proc/self/status", "r");
     char line[128];

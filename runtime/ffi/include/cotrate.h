@@ -55,9 +55,51 @@
 #define COTRATE_E_PANIC -8
 
 /*
+ The rate-group index is not below `COTRATE_TIMING_GROUPS`.
+ */
+#define COTRATE_E_GROUP -9
+
+/*
+ Rate groups of `cotrate_timing`, in the executive's order; the last entry is the whole
+ cycle.
+ */
+#define COTRATE_GROUP_PROPRIO 0
+
+#define COTRATE_GROUP_LEARNING 1
+
+#define COTRATE_GROUP_VISION 2
+
+#define COTRATE_GROUP_LIDAR 3
+
+#define COTRATE_GROUP_PLANNING 4
+
+#define COTRATE_GROUP_CYCLE 5
+
+/*
+ Number of `cotrate_timing` groups.
+ */
+#define COTRATE_TIMING_GROUPS 6
+
+/*
  The opaque core behind the C handle.
  */
 typedef struct CotrateCore CotrateCore;
+
+/*
+ One rate group's execution times so far, as the `run` JSON's `timing` entry: executions,
+ median, 99th percentile and maximum (microseconds, log-bucket histogram: quantiles at most
+ 12.5 % high), the budget from the profile's `[timing]`, executions over it, and the cycle
+ index of the slowest.
+ */
+typedef struct CotrateTiming {
+  uint64_t cycles;
+  double p50_us;
+  double p99_us;
+  double max_us;
+  double budget_us;
+  uint64_t overruns;
+  uint64_t worst_cycle;
+} CotrateTiming;
 
 #ifdef __cplusplus
 extern "C" {
@@ -130,6 +172,16 @@ int32_t cotrate_poll_score(struct CotrateCore *core, double *stamp_s, float *sco
  As [`cotrate_push`]; `checkpoint` is a NUL-terminated path.
  */
 int32_t cotrate_save(struct CotrateCore *core, const char *checkpoint);
+
+/*
+ Execution times of rate group `group` (`COTRATE_GROUP_*`) into `*out`: 1 when the group
+ has run, 0 when it has not (or `[timing] enabled = false`; `*out` zeroed), negative on
+ error. Allocation-free.
+
+ # Safety
+ As [`cotrate_push`]; `out` points to a writable `CotrateTiming`.
+ */
+int32_t cotrate_timing(struct CotrateCore *core, uint32_t group, struct CotrateTiming *out);
 
 /*
  Stop the trainer thread and free the core (NULL: nothing).

@@ -19,8 +19,18 @@ fn target_profile_dir() -> PathBuf {
 #[test]
 fn the_c_host_prints_the_scores_of_cotrate_run() {
     let dir = tempfile::tempdir().unwrap();
-    let lib = target_profile_dir().join("libcotrate_ffi.a");
-    assert!(lib.exists(), "{} not built", lib.display());
+    // `cargo test` leaves the static library beside the test binaries (deps/); `cargo build`
+    // puts it in the profile directory.
+    let dir_of = target_profile_dir();
+    let lib = [
+        dir_of.join("deps/libcotrate_ffi.a"),
+        dir_of.join("libcotrate_ffi.a"),
+    ]
+    .into_iter()
+    .filter_map(|p| Some((p.metadata().ok()?.modified().ok()?, p)))
+    .max()
+    .map(|(_, p)| p)
+    .unwrap_or_else(|| panic!("libcotrate_ffi.a not built under {}", dir_of.display()));
     let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let host = dir.path().join("host");
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
@@ -65,6 +75,13 @@ fn the_c_host_prints_the_scores_of_cotrate_run() {
         String::from_utf8_lossy(&run.stderr)
     );
     eprintln!("host: {}", String::from_utf8_lossy(&run.stderr));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    for group in ["proprio", "learning", "cycle"] {
+        assert!(
+            stderr.contains(&format!("timing {group}: ")),
+            "no timing line for {group}: {stderr}"
+        );
+    }
     let printed: Vec<(f64, f32)> = String::from_utf8(run.stdout)
         .unwrap()
         .lines()

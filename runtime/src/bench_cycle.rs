@@ -1,0 +1,97 @@
+//! `cotrate bench cycle`: a log replayed as fast as possible, twice, for the per-rate-group
+//! timing of [`crate::timing`]: once with the trainers busy (the run as `run` does it) and
+//! once with them idle (after the VAE's base job, every job comes back at once with the
+//! weights unchanged, so the executive does the same work with the trainer's CPU free).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use cotrate_core::profile::Profile;
+
+use crate::executive::ExecutiveConfig;
+use crate::replay::{run_log, RunOptions};
+use crate::timing::GroupReport;
+use crate::RuntimeError;
+
+/// One replay's figures.
+#[derive(Debug, Clone, Serialize)]
+pub struct CycleRun {
+    pub wall_s: f64,
+    /// Log seconds the executive covered (cycles / base rate).
+    pub log_s: f64,
+    /// Log seconds per wall second.
+    pub realtime_factor: f64,
+    pub train_steps: u64,
+    pub head_train_steps: u64,
+    pub frames_read: u64,
+    pub timing: BTreeMap<String, GroupReport>,
+    /// Deterministic mode's waits for the trainers (not in `timing`).
+    pub trainer_wait: crate::timing::WaitReport,
+}
+
+/// The `bench cycle` JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchCycleReport {
+    pub profile: String,
+    pub log: String,
+    pub model: Option<String>,
+    /// `deterministic` (replay semantics: adoption waits for a late trainer) or `live`.
+    pub mode: crate::executive::Mode,
+    /// The busy run's timing (the object `run` writes).
+    pub timing: BTreeMap<String, GroupReport>,
+    pub busy: CycleRun,
+    pub idle: CycleRun,
+    /// `[timing]` thread placement: what was applied or refused.
+    pub thread_policy: Vec<String>,
+    pub cpus: usize,
+}
+
+/// Replay `log` busy, then idle; `progress(run, fraction)` with run 0 = busy, 1 = idle.
+pub fn bench_cycle(
+    profile: &Profile,
+    log: &Path,
+    exec: &ExecutiveConfig,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<BenchCycleReport, RuntimeError> {
+    let mut runs = Vec::with_capacity(2);
+    let mut policy = Vec::new();
+    for (i, idle) in [false, true].into_iter().enumerate() {
+        let mut cfg = exec.clone();
+        cfg.trainer.idle_after_base = idle;
+        let opts = RunOptions {
+            exec: cfg,
+            ..RunOptions::default()
+        };
+        let t = Instant::now();
+        let r = run_log(profile, log, &opts, &mut |f| progress(i, f))?;
+        let wall_s = t.elapsed().as_secs_f64();
+        let log_s = r.counters.cycles as f64 / profile.window.base_rate_hz;
+        policy = r.thread_policy;
+        runs.push(CycleRun {
+            wall_s,
+            log_s,
+            realtime_factor: log_s / wall_s.max(1e-9),
+            train_steps: r.counters.train_steps,
+            head_train_steps: r.counters.head_train_steps,
+            frames_read: r.counters.frames_read,
+            timing: r.timing,
+            trainer_wait: r.trainer_wait,
+        });
+    }
+    let idle = runs.pop().expect("two runs");
+    let busy = runs.pop().expect("two runs");
+    Ok(BenchCycleReport {
+        profile: profile.name.clone(),
+        log: log.display().to_string(),
+        model: exec.vision_model.as_ref().map(|m| m.display().to_string()),
+        mode: exec.mode,
+        timing: busy.timing.clone(),
+        busy,
+        idle,
+        thread_policy: policy,
+        cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+    })
+}
