@@ -226,6 +226,10 @@ struct BenchCycleArgs {
     /// Pin the trainer threads to this CPU (overrides `[timing] trainer_cpu`).
     #[arg(long)]
     trainer_cpu: Option<usize>,
+    /// SCHED_FIFO priority (1-99) for the executive (overrides `[timing] executive_fifo`;
+    /// needs CAP_SYS_NICE or an rtprio limit, else the run says it was refused).
+    #[arg(long)]
+    executive_fifo: Option<i32>,
     /// Live mode (never wait for a trainer, as on the robot); default: replay semantics, where
     /// the learning and vision groups wait for a late trainer at their adoption cycles.
     #[arg(long)]
@@ -631,6 +635,10 @@ fn bench_cycle_cmd(a: &BenchCycleArgs) -> Result<()> {
     if a.trainer_cpu.is_some() {
         profile.timing.trainer_cpu = a.trainer_cpu;
     }
+    if a.executive_fifo.is_some() {
+        profile.timing.executive_fifo = a.executive_fifo;
+    }
+    profile.validate()?;
     let exec = ExecutiveConfig {
         vision_model: a.model.clone(),
         mode: if a.live {
