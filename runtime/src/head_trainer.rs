@@ -3,8 +3,8 @@
 //! counterpart of [`crate::trainer`] with the same hand-over rules.
 //!
 //! The vision group sends [`HeadJob`]s (a box of finished, labelled keyframes) over a
-//! bounded channel; the thread runs them through its [`HeadLearner`] (one epoch: each frame
-//! once, in order) and copies the result (head weights, batch-norm statistics, `F_A`) into the
+//! bounded channel; the thread runs them through its [`HeadLearner`] (`vision.head_epochs`
+//! passes, each frame once per pass, in order) and copies the result (head weights, batch-norm statistics, `F_A`) into the
 //! job's recycled [`HeadPredictor`] box. Both boxes come back in the [`HeadResult`], so after
 //! warm-up no side allocates for a hand-over. The vision group keeps at most one job in
 //! flight and adopts it at its due cycle (deterministic mode, waiting if late) or when it
@@ -188,13 +188,15 @@ impl Drop for HeadTrainerThread {
 fn train(learner: &mut HeadLearner, mut job: HeadJob) -> Result<HeadResult, CoreError> {
     let before = learner.steps();
     let mut failed_frames = 0;
-    for (frame, reference) in job.frames.iter() {
-        match learner.learn(frame, reference) {
-            Ok(_) => {}
-            Err(CoreError::NonFinite { .. } | CoreError::NotEnoughData { .. }) => {
-                failed_frames += 1
+    for _ in 0..learner.epochs() {
+        for (frame, reference) in job.frames.iter() {
+            match learner.learn(frame, reference) {
+                Ok(_) => {}
+                Err(CoreError::NonFinite { .. } | CoreError::NotEnoughData { .. }) => {
+                    failed_frames += 1
+                }
+                Err(e) => return Err(e),
             }
-            Err(e) => return Err(e),
         }
     }
     job.out.copy_from(&learner.predictor);

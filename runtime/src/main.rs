@@ -74,6 +74,16 @@ struct EvalArgs {
     /// Keep the simulated logs DIR/E1.mcap ...
     #[arg(long)]
     keep_logs: bool,
+    /// A `[vision]` override for the vision methods, KEY=VALUE (JSON value), repeatable:
+    /// for tuning on seeds that are not reported.
+    #[arg(long = "vision", value_parser = parse_key_value)]
+    vision: Vec<(String, String)>,
+}
+
+fn parse_key_value(s: &str) -> Result<(String, String), String> {
+    s.split_once('=')
+        .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+        .ok_or_else(|| format!("`{s}`: expected KEY=VALUE"))
 }
 
 #[derive(Args)]
@@ -411,6 +421,8 @@ fn vision_eval_cmd(a: &EvalArgs, methods: &[String], out_dir: &Path) -> Result<(
             .clone()
             .unwrap_or_else(|| PathBuf::from("models/tiny_dinov3.onnx")),
         seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
+        vision: a.vision.clone(),
+        keep_logs: a.keep_logs,
     };
     let pb = bar(1000, "eval");
     let report = evaluate(&opts, &mut |stage, f| {

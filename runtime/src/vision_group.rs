@@ -139,16 +139,20 @@ pub fn load(profile: &Profile, cfg: &ExecutiveConfig) -> Result<Option<VisionGro
 }
 
 /// The backbone at [`backbone_input`] of the profile camera (a symbolic-size model), or at
-/// its own fixed size.
+/// its own fixed size, with the profile's colour statistics (`vision.colour_stats_weight`).
 pub fn load_backbone(profile: &Profile, model: &std::path::Path) -> Result<Backbone, RuntimeError> {
     let input_size = profile.camera.as_ref().map(backbone_input);
+    let unsized_ = BackboneOptions {
+        colour_weight: profile.vision.colour_stats_weight,
+        ..BackboneOptions::default()
+    };
     let sized = BackboneOptions {
         input_size,
-        ..BackboneOptions::default()
+        ..unsized_.clone()
     };
     match Backbone::load(model, &sized) {
         Ok(b) => Ok(b),
-        Err(first) => Backbone::load(model, &BackboneOptions::default()).map_err(|_| first.into()),
+        Err(first) => Backbone::load(model, &unsized_).map_err(|_| first.into()),
     }
 }
 

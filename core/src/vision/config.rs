@@ -68,6 +68,15 @@ pub struct VisionConfig {
     pub replay_weight: f32,
     /// `|B^T|`: labelled features collected between replay updates. Default 2000.
     pub temp_features: usize,
+    /// Passes of the head's learner over each batch of finished keyframes (a trainer job
+    /// online, a terrain increment in `eval`). Paper: 1 epoch per terrain, over thousands
+    /// of images; a short simulated log gives tens of keyframes per terrain, so the
+    /// evaluation profile makes more passes (BENCHMARKS.md, "Vision (issue 9)"). Default 1.
+    pub head_epochs: usize,
+    /// Weight of the per-patch colour statistics (mean and standard deviation of the
+    /// normalised R, G, B over each 16 x 16 patch) appended to the backbone features;
+    /// 0 = none (`D` stays the model's). Default 0.
+    pub colour_stats_weight: f32,
 }
 
 impl Default for VisionConfig {
@@ -97,6 +106,8 @@ impl Default for VisionConfig {
             replay_features: 200,
             replay_weight: 20.0,
             temp_features: 2000,
+            head_epochs: 1,
+            colour_stats_weight: 0.0,
         }
     }
 }
@@ -175,6 +186,12 @@ impl VisionConfig {
         }
         if !(self.replay_weight.is_finite() && self.replay_weight >= 0.0) {
             return bad("vision.replay_weight", "must be finite and >= 0");
+        }
+        if !(1..=1000).contains(&self.head_epochs) {
+            return bad("vision.head_epochs", "must lie in 1..=1000");
+        }
+        if !(self.colour_stats_weight.is_finite() && self.colour_stats_weight >= 0.0) {
+            return bad("vision.colour_stats_weight", "must be finite and >= 0");
         }
         Ok(())
     }

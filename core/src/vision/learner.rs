@@ -1,7 +1,8 @@
 //! Online learning of the visual head from finished keyframes (paper, "Visual
 //! Traversability Estimation Model", "Continual Terrain Learning", "Experimental Settings").
 //!
-//! [`HeadLearner`] takes [`LabelledFrame`]s in time order, one epoch (each frame once):
+//! [`HeadLearner`] takes [`LabelledFrame`]s in time order, [`HeadLearner::epochs`] passes
+//! over each batch its caller hands over (paper: one epoch per terrain):
 //!
 //! * `F_A`: the first `N_A` (= `reference_images`) frames flagged as reference (the VAE's
 //!   reference interval) contribute `reference_samples` head features each from their
@@ -107,6 +108,7 @@ pub struct HeadLearner {
     reference_images: usize,
     reference_samples: usize,
     replay_interval: u64,
+    epochs: usize,
     pub predictor: HeadPredictor,
     trainer: HeadTrainer,
     replay: FeatureReplay,
@@ -142,6 +144,7 @@ impl HeadLearner {
             reference_images: cfg.reference_images,
             reference_samples: cfg.reference_samples,
             replay_interval: cfg.replay_interval as u64,
+            epochs: cfg.head_epochs,
             predictor: HeadPredictor::new(shape, seed),
             trainer: HeadTrainer::new(cfg, shape)?,
             replay: FeatureReplay::new(cfg, &shape)?,
@@ -163,6 +166,11 @@ impl HeadLearner {
 
     pub fn mode(&self) -> ReplayMode {
         self.mode
+    }
+
+    /// Passes over each batch of frames (`vision.head_epochs`; the callers loop).
+    pub fn epochs(&self) -> usize {
+        self.epochs
     }
 
     /// Training steps so far.

@@ -26,6 +26,9 @@ pub const IGNORE_LABEL: u8 = u8::MAX;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Miou2d {
     pub iou: [f64; 256],
+    /// `mu_k` and `s_k` of the prediction over each terrain's positions (NaN = absent).
+    pub mean: [f64; 256],
+    pub std: [f64; 256],
     /// Mean over the terrains present; NaN if none is.
     pub miou: f64,
     /// Terrains the mean is over.
@@ -54,12 +57,14 @@ pub fn miou_2d(values: &[f32], labels: &[u8]) -> Miou2d {
     let mut hi = [0f64; 256];
     let mut present = [0usize; 256];
     let mut terrains = 0;
+    let (mut mean, mut std) = ([f64::NAN; 256], [f64::NAN; 256]);
     for k in 0..256 {
         if n[k] > 0 {
             present[terrains] = k;
             terrains += 1;
             let mu = sum[k] / n[k] as f64;
             let s = (sq[k] / n[k] as f64 - mu * mu).max(0.0).sqrt();
+            (mean[k], std[k]) = (mu, s);
             (lo[k], hi[k]) = (mu - 2.0 * s, mu + 2.0 * s);
         }
     }
@@ -86,6 +91,8 @@ pub fn miou_2d(values: &[f32], labels: &[u8]) -> Miou2d {
     }
     Miou2d {
         iou,
+        mean,
+        std,
         miou: if terrains == 0 {
             f64::NAN
         } else {
@@ -135,6 +142,7 @@ mod tests {
         assert!((m.iou[0] - 2.0 / 3.0).abs() < 1e-12, "{}", m.iou[0]);
         // M_1 = {0, 1, 2, 3}: I = 2, G_1 = 3 (with the NaN pixel), U = 4 + 3 - 2 = 5.
         assert!((m.iou[1] - 2.0 / 5.0).abs() < 1e-12, "{}", m.iou[1]);
+        assert!((m.mean[1] - 0.5).abs() < 1e-12 && (m.std[1] - 0.25).abs() < 1e-12);
         assert!((m.miou - (2.0 / 3.0 + 0.4) / 2.0).abs() < 1e-12);
         assert!(miou_2d(&[f32::NAN], &[0]).miou.is_nan());
     }

@@ -15,7 +15,8 @@
 //! at the centre patch: a lone feature has no neighbours for the head's 3x3 layer, and a
 //! uniform map gives it its own. Feature cut-mix ([`FeatureReplay::cut_mix`]) pastes `B^R`
 //! features into the unlabelled patches of a training map with those stored outputs as
-//! their targets, and `L_replay` ([`replay_loss`]) is the MSE there: the replay loss is
+//! their targets, and `L_replay` ([`replay_loss`]) is the MSE there (on unit-normalised
+//! outputs, see [`replay_loss`]): the replay loss is
 //! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
 
 use crate::vision::{HeadParams, HeadShape, VisionConfig, VisualHead};
@@ -195,9 +196,17 @@ impl FeatureReplay {
     }
 }
 
-/// `L_replay`: the mean squared error between the head's patch outputs `out` (`[n][C]`)
-/// and `targets` (`[n][C]`, NaN rows = no target), and its gradient times `scale` into `d`
-/// (zero where no target). Returns `(loss, positions with a target)`.
+/// `L_replay`: the mean squared error between the unit-normalised head patch outputs `out`
+/// (`[n][C]`) and the unit-normalised `targets` (`[n][C]`, NaN rows = no target), and its
+/// gradient with respect to `out` times `scale` into `d` (zero where no target). Returns
+/// `(loss, positions with a target)`.
+///
+/// Why normalised (a deviation from a raw MSE): `L_align` only sees cosines, so it leaves
+/// `|F_t|` free, and a raw MSE on `F^{B_R}` with weight 20 at our learning rate diverged
+/// (measured on spot seed 2: `L_replay` 1.25 -> 700 in 25 steps, then non-finite steps;
+/// BENCHMARKS.md, "Vision (issue 9)"). On unit vectors the loss is `(2 - 2 cos) / C` per
+/// row, bounded like `L_align`, and it keeps exactly what inference reads: the direction of
+/// `F_t` against `F_A`. With `u = f / |f|`, `dL/df = (g - u (u . g)) / |f|`, `g = dL/du`.
 pub fn replay_loss(
     channels: usize,
     out: &[f32],
@@ -213,7 +222,14 @@ pub fn replay_loss(
     if with_target == 0 {
         return (0.0, 0);
     }
-    let inv = 1.0 / (with_target * channels) as f32;
+    let inv = 1.0 / (with_target * channels) as f64;
+    let norm = |v: &[f32]| {
+        v.iter()
+            .map(|x| f64::from(*x).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            .max(1e-12)
+    };
     let mut loss = 0.0f64;
     let rows = out
         .chunks_exact(channels)
@@ -222,13 +238,23 @@ pub fn replay_loss(
         if t[0].is_nan() {
             continue;
         }
+        let (no, nt) = (norm(o), norm(t));
+        // g = dL/du = 2 (u - u_t) / (n C); then project out u and divide by |f|.
+        let mut dot = 0.0f64;
         for ((g, o), t) in g.iter_mut().zip(o).zip(t) {
-            let e = o - t;
-            loss += f64::from(e) * f64::from(e);
-            *g = 2.0 * e * inv * scale;
+            let (u, ut) = (f64::from(*o) / no, f64::from(*t) / nt);
+            let e = u - ut;
+            loss += e * e;
+            let gu = 2.0 * e * inv;
+            dot += u * gu;
+            *g = gu as f32;
+        }
+        for (g, o) in g.iter_mut().zip(o) {
+            let u = f64::from(*o) / no;
+            *g = ((f64::from(*g) - u * dot) / no * f64::from(scale)) as f32;
         }
     }
-    (loss * f64::from(inv), with_target)
+    (loss * inv, with_target)
 }
 
 #[cfg(test)]

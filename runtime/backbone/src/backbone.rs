@@ -42,6 +42,7 @@ use tract_onnx::prelude::*;
 use tract_onnx::tract_core::transform::get_transform;
 use tract_onnx::tract_hir::infer::Factoid;
 
+use crate::colour::{patch_colour_stats, COLOUR_FEATURES};
 use crate::preprocess::rgb8_to_nchw;
 use crate::BackboneError;
 
@@ -51,7 +52,7 @@ pub const PATCH_SIZE: usize = 16;
 pub const DEFAULT_REGISTER_TOKENS: usize = 4;
 
 /// How to load a backbone.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct BackboneOptions {
     /// Input (height, width) in pixels, multiples of 16. Required when the model's input
     /// size is symbolic; must match when it is fixed (`None` takes the model's).
@@ -65,6 +66,9 @@ pub struct BackboneOptions {
     pub f16: bool,
     /// Register tokens the output must carry between the class token and the patches.
     pub register_tokens: usize,
+    /// Weight of the per-patch colour statistics ([`crate::colour`]) appended to each patch
+    /// feature; 0 = none. With a weight, [`Backbone::dim`] is the model's D + 6.
+    pub colour_weight: f32,
 }
 
 impl Default for BackboneOptions {
@@ -75,6 +79,7 @@ impl Default for BackboneOptions {
             transformers: false,
             f16: false,
             register_tokens: DEFAULT_REGISTER_TOKENS,
+            colour_weight: 0.0,
         }
     }
 }
@@ -91,6 +96,10 @@ pub struct Backbone {
     register_tokens: usize,
     /// NCHW preprocessing buffer, `3 * height * width`, allocated once.
     pixels: Vec<f32>,
+    colour_weight: f32,
+    /// The model's patch features before the colour statistics are interleaved (empty
+    /// without them).
+    model_features: Vec<f32>,
 }
 
 impl Backbone {
@@ -159,6 +168,12 @@ impl Backbone {
             dim,
             register_tokens: options.register_tokens,
             pixels: vec![0.0; 3 * height * width],
+            colour_weight: options.colour_weight,
+            model_features: if options.colour_weight > 0.0 {
+                vec![0.0; (height / PATCH_SIZE) * (width / PATCH_SIZE) * dim]
+            } else {
+                Vec::new()
+            },
         })
     }
 
@@ -172,8 +187,18 @@ impl Backbone {
         (self.height / PATCH_SIZE, self.width / PATCH_SIZE)
     }
 
-    /// Feature dimension D.
+    /// Feature dimension of [`Backbone::features_rgb8`]: the model's D, plus
+    /// [`COLOUR_FEATURES`] with colour statistics.
     pub fn dim(&self) -> usize {
+        if self.colour_weight > 0.0 {
+            self.dim + COLOUR_FEATURES
+        } else {
+            self.dim
+        }
+    }
+
+    /// The model's own feature dimension D (of the raw tokens).
+    pub fn model_dim(&self) -> usize {
         self.dim
     }
 
@@ -198,10 +223,10 @@ impl Backbone {
         self.token_count() * self.dim
     }
 
-    /// Values of the patch-feature grid [H/16, W/16, D]: `features_len()`.
+    /// Values of the patch-feature grid [H/16, W/16, dim()]: `features_len()`.
     pub fn features_len(&self) -> usize {
         let (gh, gw) = self.grid();
-        gh * gw * self.dim
+        gh * gw * self.dim()
     }
 
     /// The optimised plan, for profiling.
@@ -254,7 +279,31 @@ impl Backbone {
         )?;
         // Tokens are [1, prefix + gh*gw, D] with the patches row-major, so dropping the
         // prefix leaves exactly the [gh, gw, D] grid.
-        copy_f32(&out, self.prefix_tokens() * self.dim, features)
+        if self.colour_weight <= 0.0 {
+            return copy_f32(&out, self.prefix_tokens() * self.dim, features);
+        }
+        copy_f32(
+            &out,
+            self.prefix_tokens() * self.dim,
+            &mut self.model_features,
+        )?;
+        let (d, stride) = (self.dim, self.dim + COLOUR_FEATURES);
+        for (dst, src) in features
+            .chunks_exact_mut(stride)
+            .zip(self.model_features.chunks_exact(d))
+        {
+            dst[..d].copy_from_slice(src);
+        }
+        patch_colour_stats(
+            &self.pixels,
+            self.height,
+            self.width,
+            self.colour_weight,
+            features,
+            stride,
+            d,
+        );
+        Ok(())
     }
 
     /// [`Backbone::features_rgb8`] on an `image` crate RGB buffer.

@@ -128,7 +128,7 @@ pub fn run_features(args: &FeaturesArgs) -> anyhow::Result<()> {
             )?;
             let mut tokens = vec![0.0; backbone.tokens_len()];
             backbone.run_tokens(&array.data, &mut tokens)?;
-            let shape = vec![1, backbone.token_count(), backbone.dim()];
+            let shape = vec![1, backbone.token_count(), backbone.model_dim()];
             println!(
                 "{}: tokens {:?} -> {}",
                 input.display(),

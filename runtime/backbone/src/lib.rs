@@ -8,6 +8,7 @@
 //! |---|---|
 //! | [`backbone`] | [`Backbone`]: load once, contract checks, optimised plan, reused state, inference into caller buffers |
 //! | [`preprocess`] | resize + ImageNet normalisation of rgb8 into an NCHW buffer, allocation-free |
+//! | [`colour`] | per-patch colour statistics (baseline features, or appended to the model's) |
 //! | [`npy`] | `.npy` float32 read/write for numeric comparison with onnxruntime / PyTorch |
 //! | [`profile`] | wall time per tract operator kind, for `bench backbone --profile` |
 //! | [`cli`] | `cotrate features` and `cotrate bench backbone` as functions with clap `Args` |
@@ -24,6 +25,7 @@
 
 pub mod backbone;
 pub mod cli;
+pub mod colour;
 pub mod error;
 pub mod npy;
 pub mod preprocess;

@@ -26,7 +26,7 @@ fn tract_matches_onnxruntime_reference_on_tiny_model() {
         };
         let mut backbone = Backbone::load(&common::tiny_model(), &options).unwrap();
         assert_eq!(
-            vec![1, backbone.token_count(), backbone.dim()],
+            vec![1, backbone.token_count(), backbone.model_dim()],
             reference.shape
         );
         let mut tokens = vec![0.0; backbone.tokens_len()];

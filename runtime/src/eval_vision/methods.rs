@@ -8,11 +8,15 @@
 //! | `cotrate` | [`ReplayMode::Features`]: `B^R`, feature cut-mix, `L_replay` weight 20 |
 //! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
 //! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames replayed with each new one |
-//! | `joint` | all frames of the increments so far at once, shuffled, [`JOINT_EPOCHS`] epochs (upper bound) |
+//! | `joint` | all frames of the increments so far at once, shuffled, `max(`[`JOINT_EPOCHS`]`, head_epochs)` epochs (upper bound) |
+//!
+//! The online methods make `vision.head_epochs` passes over each increment's frames.
 
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeMap;
+
 use serde::Serialize;
 
 use cotrate_core::vision::{HeadLearner, HeadShape, LabelledFrame, ReplayMode, VisionConfig};
@@ -20,7 +24,8 @@ use cotrate_core::vision::{HeadLearner, HeadShape, LabelledFrame, ReplayMode, Vi
 use super::test_set::TestSet;
 use crate::RuntimeError;
 
-/// Epochs of the joint upper bound.
+/// Epochs of the joint upper bound (at least; never fewer than the online methods'
+/// `vision.head_epochs`).
 pub const JOINT_EPOCHS: usize = 3;
 
 /// A method of the evaluation.
@@ -79,9 +84,14 @@ pub struct ForgettingPoint {
 #[derive(Debug, Clone, Serialize)]
 pub struct MethodResult {
     pub miou_2d: f64,
-    pub iou_2d: std::collections::BTreeMap<String, f64>,
+    pub iou_2d: BTreeMap<String, f64>,
     pub forgetting: Vec<ForgettingPoint>,
     pub train_steps: u64,
+    /// Diagnostics: `[mu_k, s_k]` of the final prediction over each test terrain.
+    pub prediction_mean_std: BTreeMap<String, [f64; 2]>,
+    /// Mean alignment loss over the first and the last 10 % of the steps (online methods;
+    /// the last joint run for `joint`).
+    pub align_loss_first_last: [f64; 2],
 }
 
 /// Trains `method` on `frames` and scores it on `test` after every increment (`names[k]`
@@ -103,6 +113,7 @@ pub fn run_method(
     let mut learner = HeadLearner::new(cfg, shape, mode, seed)?;
     let mut forgetting = Vec::new();
     let mut steps = 0;
+    let mut losses = Vec::new();
     let last = frames.iter().map(|f| f.increment).max().unwrap_or(0);
     let mut done = 0;
     for k in 0..=last {
@@ -112,12 +123,30 @@ pub fn run_method(
             .map_or(frames.len(), |p| done + p);
         if method == Method::Joint {
             learner = HeadLearner::new(cfg, shape, mode, seed)?;
-            train_joint(&mut learner, &frames[..end], seed)?;
+            losses.clear();
+            train_joint(&mut learner, &frames[..end], seed, &mut losses)?;
             steps += learner.steps();
         } else {
-            for f in &frames[done..end] {
-                // A step that fails on its data is skipped, as the trainer thread does.
-                let _ = learner.learn(&f.frame, f.reference);
+            for _ in 0..learner.epochs() {
+                for f in &frames[done..end] {
+                    // A step that fails on its data is skipped, as the trainer thread does.
+                    match learner.learn(&f.frame, f.reference) {
+                        Ok(Some(r)) => {
+                            if std::env::var_os("COTRATE_DEBUG").is_some() {
+                                eprintln!(
+                                    "step {} align {:.4} replay {:.4} n {}",
+                                    learner.steps(),
+                                    r.align_loss,
+                                    r.replay_loss,
+                                    r.replayed
+                                );
+                            }
+                            losses.push(r.align_loss)
+                        }
+                        Err(e) if std::env::var_os("COTRATE_DEBUG").is_some() => eprintln!("{e}"),
+                        _ => {}
+                    }
+                }
             }
             steps = learner.steps();
         }
@@ -136,30 +165,46 @@ pub fn run_method(
         .filter(|&(id, _)| m.iou[id as usize].is_finite())
         .map(|(id, name)| (name.to_string(), m.iou[id as usize]))
         .collect();
+    let prediction_mean_std = test
+        .terrains()
+        .filter(|&(id, _)| m.mean[id as usize].is_finite())
+        .map(|(id, name)| (name.to_string(), [m.mean[id as usize], m.std[id as usize]]))
+        .collect();
+    let tenth = (losses.len() / 10).max(1);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let first_last = [
+        mean(&losses[..tenth.min(losses.len())]),
+        mean(&losses[losses.len().saturating_sub(tenth)..]),
+    ];
     Ok(MethodResult {
         miou_2d: m.miou,
         iou_2d,
         forgetting,
         train_steps: steps,
+        prediction_mean_std,
+        align_loss_first_last: first_last,
     })
 }
 
 /// The joint upper bound: the reference frames first (for `F_A`), then every frame
-/// shuffled, [`JOINT_EPOCHS`] times.
+/// shuffled, `max(`[`JOINT_EPOCHS`]`, head_epochs)` times; alignment losses into `losses`.
 fn train_joint(
     learner: &mut HeadLearner,
     frames: &[TrainFrame],
     seed: u64,
+    losses: &mut Vec<f64>,
 ) -> Result<(), RuntimeError> {
     for f in frames.iter().filter(|f| f.reference) {
         let _ = learner.learn(&f.frame, true);
     }
     let mut order: Vec<usize> = (0..frames.len()).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x101E);
-    for _ in 0..JOINT_EPOCHS {
+    for _ in 0..JOINT_EPOCHS.max(learner.epochs()) {
         order.shuffle(&mut rng);
         for &i in &order {
-            let _ = learner.learn(&frames[i].frame, false);
+            if let Ok(Some(r)) = learner.learn(&frames[i].frame, false) {
+                losses.push(r.align_loss);
+            }
         }
     }
     Ok(())

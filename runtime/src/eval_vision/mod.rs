@@ -58,6 +58,12 @@ pub struct EvalOptions {
     pub methods: Vec<Method>,
     pub model: PathBuf,
     pub seconds: f64,
+    /// `[vision]` overrides `key = value` (values as JSON: `replay_interval=5`), applied
+    /// after the evaluation schedule (tuning runs; the defaults are the reported ones).
+    pub vision: Vec<(String, String)>,
+    /// Keep `DIR/train.mcap` and `DIR/test.mcap`, and reuse them when they are there
+    /// (same robot, seed and length: the caller's responsibility).
+    pub keep_logs: bool,
 }
 
 /// `eval.json`.
@@ -71,6 +77,22 @@ pub struct EvalReport {
     pub train_frames: usize,
     pub test_frames: usize,
     pub seconds: f64,
+    /// The `[vision]` settings the methods ran with.
+    pub vision: cotrate_core::vision::VisionConfig,
+    /// Diagnostics per terrain increment: mean `T_V` over the labelled patches of its
+    /// training keyframes, the fraction of patches labelled, and the simulator's
+    /// ground-truth effort of the terrain (normalised power; `T_V` should fall as it rises).
+    pub labels_per_increment: BTreeMap<String, IncrementLabels>,
+}
+
+/// See [`EvalReport::labels_per_increment`].
+#[derive(Debug, Clone, Serialize)]
+pub struct IncrementLabels {
+    pub index: usize,
+    pub frames: usize,
+    pub mean_t_v: f64,
+    pub labelled_fraction: f64,
+    pub gt_effort: f64,
 }
 
 /// The bundled profile of `robot` with the schedule shortened for a `seconds` log (see the
@@ -91,6 +113,53 @@ pub fn eval_profile(robot: Robot, seconds: f64) -> Result<Profile, RuntimeError>
     p.vision.keyframe_capacity = 64;
     p.validate()?;
     Ok(p)
+}
+
+/// Applies `key = value` overrides (JSON values) to `profile.vision` and validates it.
+pub fn override_vision(
+    profile: &mut Profile,
+    overrides: &[(String, String)],
+) -> Result<(), RuntimeError> {
+    let bad = |reason: String| RuntimeError::Eval { reason };
+    let mut v = serde_json::to_value(&profile.vision).map_err(|e| bad(e.to_string()))?;
+    for (key, value) in overrides {
+        let slot = v
+            .get_mut(key)
+            .ok_or_else(|| bad(format!("no [vision] setting `{key}`")))?;
+        *slot = serde_json::from_str(value)
+            .map_err(|e| bad(format!("[vision] {key} = {value}: {e}")))?;
+    }
+    profile.vision = serde_json::from_value(v).map_err(|e| bad(e.to_string()))?;
+    profile.validate()?;
+    Ok(())
+}
+
+/// [`EvalReport::labels_per_increment`] of `frames`.
+fn labels_per_increment(robot: Robot, frames: &[TrainFrame]) -> BTreeMap<String, IncrementLabels> {
+    let (_, effort) = cotrate_sim::effort::effort_table(robot);
+    let mut out = BTreeMap::new();
+    for (k, t) in TERRAINS.iter().enumerate() {
+        let (mut n, mut sum, mut labelled, mut patches) = (0, 0.0, 0usize, 0usize);
+        for f in frames.iter().filter(|f| f.increment == k) {
+            n += 1;
+            patches += f.frame.t_v.len();
+            for v in f.frame.t_v.iter().filter(|v| v.is_finite()) {
+                sum += f64::from(*v);
+                labelled += 1;
+            }
+        }
+        out.insert(
+            t.name.to_string(),
+            IncrementLabels {
+                index: k,
+                frames: n,
+                mean_t_v: sum / labelled.max(1) as f64,
+                labelled_fraction: labelled as f64 / patches.max(1) as f64,
+                gt_effort: effort.get(k).copied().unwrap_or(f64::NAN),
+            },
+        );
+    }
+    out
 }
 
 /// Terrain block of a time `rel` s after the log start.
@@ -116,10 +185,14 @@ pub fn evaluate(
         path: opts.out_dir.clone(),
         source: e,
     })?;
-    let profile = eval_profile(opts.robot, opts.seconds)?;
+    let mut profile = eval_profile(opts.robot, opts.seconds)?;
+    override_vision(&mut profile, &opts.vision)?;
     let logs = [("train", opts.seed), ("test", opts.seed + 1000)]
         .map(|(name, seed)| (opts.out_dir.join(format!("{name}.mcap")), seed));
     for (path, seed) in &logs {
+        if opts.keep_logs && path.exists() {
+            continue;
+        }
         let cfg = SimConfig {
             robot: opts.robot,
             scenario: Scenario::Continual,
@@ -178,9 +251,11 @@ pub fn evaluate(
         train_frames: frames.len(),
         test_frames: test.frames(),
         seconds: opts.seconds,
+        vision: profile.vision.clone(),
+        labels_per_increment: labels_per_increment(opts.robot, &frames),
     };
     write_outputs(opts, &report)?;
-    for (path, _) in &logs {
+    for (path, _) in logs.iter().filter(|_| !opts.keep_logs) {
         let _ = std::fs::remove_file(path);
     }
     Ok(report)
