@@ -78,6 +78,10 @@ struct EvalArgs {
     /// for tuning on seeds that are not reported.
     #[arg(long = "vision", value_parser = parse_key_value)]
     vision: Vec<(String, String)>,
+    /// A folder of real camera PNGs to run through the trained `cotrate` head
+    /// (qualitative; DIR/vision/real_frames.png), e.g. ../shared/data/wvn_images.
+    #[arg(long)]
+    real_images: Option<PathBuf>,
 }
 
 fn parse_key_value(s: &str) -> Result<(String, String), String> {
@@ -177,6 +181,10 @@ struct RunArgs {
     /// PNG of the final 2.5-D map with the last planned path.
     #[arg(long)]
     map_png: Option<PathBuf>,
+    /// Slow every trainer (VAE and head) by this many ms per job, on purpose: the
+    /// deterministic replay must give the same digest whatever the trainers' speed.
+    #[arg(long, default_value_t = 0)]
+    slow_trainers_ms: u64,
 }
 
 #[derive(Args)]
@@ -367,6 +375,10 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
             },
             seed: a.seed,
             vision_model: a.model.clone(),
+            trainer: cotrate::trainer::TrainerOptions {
+                artificial_delay: std::time::Duration::from_millis(a.slow_trainers_ms),
+                ..Default::default()
+            },
             ..ExecutiveConfig::default()
         },
         checkpoint_in: a.checkpoint.clone(),
@@ -423,6 +435,7 @@ fn vision_eval_cmd(a: &EvalArgs, methods: &[String], out_dir: &Path) -> Result<(
         seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
         vision: a.vision.clone(),
         keep_logs: a.keep_logs,
+        real_images: a.real_images.clone(),
     };
     let pb = bar(1000, "eval");
     let report = evaluate(&opts, &mut |stage, f| {

@@ -261,7 +261,7 @@ impl VisionGroup {
     pub fn finish_recording(&mut self, t0: Option<f64>) -> Result<(), RuntimeError> {
         while self
             .labeller
-            .next_finished(f64::INFINITY, &mut self.finished, None)?
+            .next_finished(f64::INFINITY, &mut self.finished)?
         {
             self.counters.finished_frames += 1;
             let rel = self.finished.stamp - t0.unwrap_or(self.finished.stamp);
@@ -359,7 +359,7 @@ impl VisionGroup {
             let Some(slot) = self.collecting.slot() else {
                 break;
             };
-            if !self.labeller.next_finished(now, slot, None)? {
+            if !self.labeller.next_finished(now, slot)? {
                 break;
             }
             let rel = slot.stamp - t0.unwrap_or(slot.stamp);

@@ -10,6 +10,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::CoreError;
 
+/// What `L_replay` compares on the cut-mixed `B^R` patches (paper: "enforces constant
+/// predictions of `F^{B_R}` with a MSE loss").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplaySpace {
+    /// The C-dim head outputs, unit-normalised ([`crate::vision::replay_loss`]).
+    Features,
+    /// The prediction itself: `cos(F_A, .)` of the output against that of the stored
+    /// output, i.e. `L_align` with the stored prediction as the label.
+    Traversability,
+}
+
 /// Vision parameters; [`VisionConfig::validate`] once, then plain values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -77,6 +89,8 @@ pub struct VisionConfig {
     /// normalised R, G, B over each 16 x 16 patch) appended to the backbone features;
     /// 0 = none (`D` stays the model's). Default 0.
     pub colour_stats_weight: f32,
+    /// What `L_replay` compares (see [`ReplaySpace`]). Default `features`.
+    pub replay_space: ReplaySpace,
 }
 
 impl Default for VisionConfig {
@@ -108,6 +122,7 @@ impl Default for VisionConfig {
             temp_features: 2000,
             head_epochs: 1,
             colour_stats_weight: 0.0,
+            replay_space: ReplaySpace::Features,
         }
     }
 }

@@ -20,12 +20,14 @@ use crate::vision::{
 };
 use crate::CoreError;
 
-/// A finished keyframe: features `[h*w][D]` and `T_V` per patch (NaN = unlabelled).
+/// A finished keyframe: features `[h*w][D]`, `T_V` per patch (NaN = unlabelled) and the
+/// footprint weight per patch (the area of footprints that hit it; for mask quality).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LabelledFrame {
     pub stamp: f64,
     pub features: Vec<f32>,
     pub t_v: Vec<f32>,
+    pub footprint: Vec<f32>,
     pub mask: MaskStats,
 }
 
@@ -35,6 +37,7 @@ impl LabelledFrame {
             stamp: 0.0,
             features: vec![0.0; patches * dim],
             t_v: vec![f32::NAN; patches],
+            footprint: vec![0.0; patches],
             mask: MaskStats::default(),
         }
     }
@@ -44,6 +47,7 @@ impl LabelledFrame {
         self.stamp = other.stamp;
         self.features.copy_from_slice(&other.features);
         self.t_v.copy_from_slice(&other.t_v);
+        self.footprint.copy_from_slice(&other.footprint);
         self.mask = other.mask;
     }
 }
@@ -121,14 +125,8 @@ impl FrameLabeller {
 
     /// The oldest keyframe older than `now - label_horizon_s` not handed out yet, with its
     /// masks built into `out`; `false` if none is finished. Keyframes without footprints are
-    /// skipped (counted in [`FrameLabeller::unlabelled`]). With `weights`, the keyframe's
-    /// footprint weights are copied there too (for mask quality).
-    pub fn next_finished(
-        &mut self,
-        now: f64,
-        out: &mut LabelledFrame,
-        mut weights: Option<&mut [f32]>,
-    ) -> Result<bool, CoreError> {
+    /// skipped (counted in [`FrameLabeller::unlabelled`]).
+    pub fn next_finished(&mut self, now: f64, out: &mut LabelledFrame) -> Result<bool, CoreError> {
         for i in 0..self.store.len() {
             let Some(kf) = self.store.get(i) else { break };
             if kf.stamp <= self.last_finished {
@@ -148,9 +146,7 @@ impl FrameLabeller {
             out.stamp = kf.stamp;
             out.features.copy_from_slice(kf.features);
             out.t_v.copy_from_slice(self.masks.t_v());
-            if let Some(w) = weights.as_deref_mut() {
-                w.copy_from_slice(kf.weight);
-            }
+            out.footprint.copy_from_slice(kf.weight);
             return Ok(true);
         }
         Ok(false)

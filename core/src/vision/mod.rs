@@ -13,6 +13,7 @@
 //! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}`, feature cut-mix, `L_replay` | [`FeatureReplay`], [`replay_loss`] |
 //! | [`labeller`] | finished keyframes with `T_V`: store + footprints + masks | [`FrameLabeller`], [`LabelledFrame`] |
 //! | [`learner`] | `F_A` from `N_A` reference frames, one epoch per frame, replay modes | [`HeadLearner`], [`HeadPredictor`] |
+//! | [`centroid`] | backbone check: nearest-centroid patch accuracy against ground truth | [`NearestCentroid`] |
 //! | [`miou`] | Table I's 2-D mIoU (mean +- 2 std bands) over (values, labels) | [`miou_2d`] |
 //! | [`train`] | SGD momentum 0.9, weight decay 1e-4, batch 2 | [`HeadTrainer`] with [`Sgd`] |
 //!
@@ -41,6 +42,7 @@
 
 pub mod align;
 pub mod batch_norm;
+pub mod centroid;
 pub mod config;
 pub mod conv2d;
 pub mod footprint;
@@ -61,7 +63,8 @@ pub use replay::{replay_loss, FeatureReplay};
 pub use sgd::Sgd;
 pub use train::{HeadStepReport, HeadTrainer};
 
-pub use config::VisionConfig;
+pub use centroid::NearestCentroid;
+pub use config::{ReplaySpace, VisionConfig};
 pub use footprint::{FootprintProjector, ProjectionStats};
 pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
 pub use labeller::{FrameLabeller, LabelledFrame};

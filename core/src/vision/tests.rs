@@ -10,7 +10,7 @@ use crate::camera::CameraSpec;
 use crate::vae::tests::{check_grad_step, lcg};
 use crate::vision::{
     alignment_loss, replay_loss, traversability_map, HeadParams, HeadShape, HeadTrainer,
-    ReferenceFeature, VisionConfig, VisualHead,
+    ReferenceFeature, ReplaySpace, VisionConfig, VisualHead,
 };
 
 fn spec(translation: [f64; 3], rotation: [f64; 4]) -> CameraSpec {
@@ -100,8 +100,20 @@ pub fn expand_labels(
 
 #[test]
 fn vision_head_gradients_of_every_parameter_match_finite_differences_through_both_losses() {
+    head_gradients_match_finite_differences(ReplaySpace::Features);
+}
+
+#[test]
+fn vision_head_gradients_match_finite_differences_with_replay_on_the_prediction() {
+    head_gradients_match_finite_differences(ReplaySpace::Traversability);
+}
+
+fn head_gradients_match_finite_differences(space: ReplaySpace) {
     let shape = tiny_head_shape();
-    let cfg = VisionConfig::default();
+    let cfg = VisionConfig {
+        replay_space: space,
+        ..VisionConfig::default()
+    };
     let mut params = HeadParams::init(shape, 5);
     // Non-trivial batch-norm parameters and bias.
     for (i, v) in params.data[shape.layout()[1].start..]
@@ -127,6 +139,18 @@ fn vision_head_gradients_of_every_parameter_match_finite_differences_through_bot
     for row in targets.chunks_exact_mut(c).step_by(2) {
         row.fill(f32::NAN);
     }
+    // The traversability-space replay labels: cos(F_A, stored output) per patch.
+    let cos_labels: Vec<f32> = targets
+        .chunks_exact(c)
+        .map(|t| {
+            if t[0].is_nan() {
+                return f32::NAN;
+            }
+            let dot: f32 = t.iter().zip(&f_a).map(|(a, b)| a * b).sum();
+            let n = |v: &[f32]| v.iter().map(|x| x * x).sum::<f32>().sqrt();
+            dot / (n(t) * n(&f_a))
+        })
+        .collect();
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
     // The step's gradient is taken at `params`; the update goes to a copy.
     let report = trainer
@@ -155,7 +179,14 @@ fn vision_head_gradients_of_every_parameter_match_finite_differences_through_bot
             probe.data[range.clone()].copy_from_slice(v);
             let out = head.forward(&mut probe, &features, Some(0.1)).unwrap();
             let align = alignment_loss(&f_a, out, &labels, 1.0, &mut d).0;
-            let replay = replay_loss(c, head.patch_output(), &targets, 1.0, &mut d_patch).0;
+            let replay = match space {
+                ReplaySpace::Features => {
+                    replay_loss(c, head.patch_output(), &targets, 1.0, &mut d_patch).0
+                }
+                ReplaySpace::Traversability => {
+                    alignment_loss(&f_a, head.patch_output(), &cos_labels, 1.0, &mut d_patch).0
+                }
+            };
             align + f64::from(cfg.replay_weight) * replay
         });
     }

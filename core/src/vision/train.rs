@@ -2,15 +2,32 @@
 //! Model", "Continual Terrain Learning" and "Experimental Settings": alignment loss, replay
 //! loss weighted 20, SGD with momentum 0.9, weight decay 1e-4, batch 2): forward with batch
 //! statistics, [`alignment_loss`] over the labelled positions plus `replay_weight` x
-//! [`replay_loss`] over the cut-mixed patches, backward, [`Sgd`] update. All buffers are made in `new`; `step` allocates
+//! `L_replay` over the cut-mixed patches ([`replay_loss`] on the outputs, or
+//! [`alignment_loss`] against the stored predictions: `vision.replay_space`), backward, [`Sgd`] update. All buffers are made in `new`; `step` allocates
 //! nothing. A non-finite loss skips the update (the weights stay as they were).
 
 use crate::vision::align::alignment_loss;
 use crate::vision::head::{HeadParams, HeadShape, VisualHead};
 use crate::vision::replay::replay_loss;
 use crate::vision::sgd::Sgd;
-use crate::vision::VisionConfig;
+use crate::vision::{ReplaySpace, VisionConfig};
 use crate::CoreError;
+
+/// `cos(a, b)` (0 if either is zero).
+fn cosine(a: &[f32], b: &[f32]) -> f32 {
+    let (mut dot, mut na, mut nb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        dot += x * y;
+        na += x * x;
+        nb += y * y;
+    }
+    let n = (na * nb).sqrt();
+    if n > 0.0 {
+        dot / n
+    } else {
+        0.0
+    }
+}
 
 /// What one step did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,6 +48,9 @@ pub struct HeadTrainer {
     d_patch: Vec<f32>,
     sgd: Sgd,
     replay_weight: f32,
+    replay_space: ReplaySpace,
+    /// `cos(F_A, F^{B_R})` per patch for [`ReplaySpace::Traversability`].
+    replay_labels: Vec<f32>,
     lr: f32,
     bn_momentum: f32,
 }
@@ -45,6 +65,8 @@ impl HeadTrainer {
             d_out: vec![0.0; cfg.batch * shape.label_positions() * shape.channels],
             d_patch: vec![0.0; cfg.batch * shape.patches() * shape.channels],
             replay_weight: cfg.replay_weight,
+            replay_space: cfg.replay_space,
+            replay_labels: vec![f32::NAN; cfg.batch * shape.patches()],
             sgd: Sgd::new(n, cfg.momentum, cfg.weight_decay),
             lr: cfg.lr,
             bn_momentum: cfg.bn_momentum,
@@ -93,9 +115,22 @@ impl HeadTrainer {
         let patch = self.head.patch_output();
         let d_patch = &mut self.d_patch[..patch.len()];
         let (replay_loss, replayed) = match replay_targets {
-            Some(t) if t.len() == patch.len() => {
-                replay_loss(shape.channels, patch, t, self.replay_weight, d_patch)
-            }
+            Some(t) if t.len() == patch.len() => match self.replay_space {
+                ReplaySpace::Features => {
+                    replay_loss(shape.channels, patch, t, self.replay_weight, d_patch)
+                }
+                ReplaySpace::Traversability => {
+                    let labels = &mut self.replay_labels[..patch.len() / shape.channels];
+                    for (l, row) in labels.iter_mut().zip(t.chunks_exact(shape.channels)) {
+                        *l = if row[0].is_nan() {
+                            f32::NAN
+                        } else {
+                            cosine(f_a, row)
+                        };
+                    }
+                    alignment_loss(f_a, patch, labels, self.replay_weight, d_patch)
+                }
+            },
             Some(t) => {
                 return Err(CoreError::Shape {
                     what: "replay targets (maps x h x w x C)",

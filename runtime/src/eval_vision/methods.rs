@@ -19,7 +19,9 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use cotrate_core::vision::{HeadLearner, HeadShape, LabelledFrame, ReplayMode, VisionConfig};
+use cotrate_core::vision::{
+    HeadLearner, HeadPredictor, HeadShape, LabelledFrame, ReplayMode, VisionConfig,
+};
 
 use super::test_set::TestSet;
 use crate::RuntimeError;
@@ -95,7 +97,7 @@ pub struct MethodResult {
 }
 
 /// Trains `method` on `frames` and scores it on `test` after every increment (`names[k]`
-/// is increment `k`'s terrain).
+/// is increment `k`'s terrain); returns the result and the final predictor.
 pub fn run_method(
     method: Method,
     cfg: &VisionConfig,
@@ -104,7 +106,7 @@ pub fn run_method(
     test: &mut TestSet,
     names: &[String],
     seed: u64,
-) -> Result<MethodResult, RuntimeError> {
+) -> Result<(MethodResult, HeadPredictor), RuntimeError> {
     let mode = match method {
         Method::Cotrate => ReplayMode::Features,
         Method::ImageReplay => ReplayMode::Images,
@@ -130,21 +132,8 @@ pub fn run_method(
             for _ in 0..learner.epochs() {
                 for f in &frames[done..end] {
                     // A step that fails on its data is skipped, as the trainer thread does.
-                    match learner.learn(&f.frame, f.reference) {
-                        Ok(Some(r)) => {
-                            if std::env::var_os("COTRATE_DEBUG").is_some() {
-                                eprintln!(
-                                    "step {} align {:.4} replay {:.4} n {}",
-                                    learner.steps(),
-                                    r.align_loss,
-                                    r.replay_loss,
-                                    r.replayed
-                                );
-                            }
-                            losses.push(r.align_loss)
-                        }
-                        Err(e) if std::env::var_os("COTRATE_DEBUG").is_some() => eprintln!("{e}"),
-                        _ => {}
+                    if let Ok(Some(r)) = learner.learn(&f.frame, f.reference) {
+                        losses.push(r.align_loss);
                     }
                 }
             }
@@ -176,14 +165,15 @@ pub fn run_method(
         mean(&losses[..tenth.min(losses.len())]),
         mean(&losses[losses.len().saturating_sub(tenth)..]),
     ];
-    Ok(MethodResult {
+    let result = MethodResult {
         miou_2d: m.miou,
         iou_2d,
         forgetting,
         train_steps: steps,
         prediction_mean_std,
         align_loss_first_last: first_last,
-    })
+    };
+    Ok((result, learner.predictor))
 }
 
 /// The joint upper bound: the reference frames first (for `F_A`), then every frame

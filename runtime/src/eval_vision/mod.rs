@@ -11,9 +11,13 @@
 //!
 //! The schedule is shortened for a short log ([`eval_profile`]): base training of the VAE at
 //! 80 % of the reference block, the reference interval its first 75 %, online jobs every
-//! 10 % of the log, keyframes every 0.25 s (64 kept). Everything else is the bundled profile's.
+//! 10 % of the log, keyframes every 0.25 s (64 kept), `t_b` scaled to the keyframes of a
+//! terrain block. Everything else is the bundled profile's (its `[vision]` section: the
+//! settings measured on the tuning seeds, BENCHMARKS.md "Vision (issue 9)").
 
 pub mod methods;
+pub mod overlay;
+pub mod probe;
 pub mod test_set;
 
 use std::collections::BTreeMap;
@@ -29,7 +33,7 @@ use cotrate_adapters::profile::load_profile;
 use cotrate_adapters::ros2_msgs::sensor_msgs::Image;
 use cotrate_backbone::Backbone;
 use cotrate_core::profile::Profile;
-use cotrate_core::vision::HeadShape;
+use cotrate_core::vision::{HeadPredictor, HeadShape};
 use cotrate_sim::scenario::continual_blocks;
 use cotrate_sim::terrain::TERRAINS;
 use cotrate_sim::{Robot, Scenario, SimConfig};
@@ -64,6 +68,9 @@ pub struct EvalOptions {
     /// Keep `DIR/train.mcap` and `DIR/test.mcap`, and reuse them when they are there
     /// (same robot, seed and length: the caller's responsibility).
     pub keep_logs: bool,
+    /// A folder of real camera frames (PNG) to run through the trained `cotrate` head
+    /// (qualitative): `DIR/real_frames.png`.
+    pub real_images: Option<PathBuf>,
 }
 
 /// `eval.json`.
@@ -83,6 +90,9 @@ pub struct EvalReport {
     /// training keyframes, the fraction of patches labelled, and the simulator's
     /// ground-truth effort of the terrain (normalised power; `T_V` should fall as it rises).
     pub labels_per_increment: BTreeMap<String, IncrementLabels>,
+    /// Nearest-centroid accuracy and mask precision / recall of the features
+    /// ([`probe::probe`]).
+    pub probe: probe::ProbeReport,
 }
 
 /// See [`EvalReport::labels_per_increment`].
@@ -111,6 +121,12 @@ pub fn eval_profile(robot: Robot, seconds: f64) -> Result<Profile, RuntimeError>
     p.vision.keyframe_spacing_s = 0.25;
     // 0.25 s spacing: room for the 10 s label horizon and a job in flight.
     p.vision.keyframe_capacity = 64;
+    // t_b (a deviation from the paper's 100 iterations, which come with thousands of steps
+    // per terrain): a terrain block of this log gives about `keyframes / 2` steps per pass,
+    // and `t_b` = keyframes / 5 updates `B^R` about 2.5 times per pass over a terrain (5 for
+    // a 120 s log; with 100, B^R was filled once, after the 9th terrain).
+    let keyframes_per_block = continual_blocks(seconds)[1] / p.vision.keyframe_spacing_s;
+    p.vision.replay_interval = ((keyframes_per_block / 5.0).round() as usize).max(1);
     p.validate()?;
     Ok(p)
 }
@@ -219,17 +235,27 @@ pub fn evaluate(
     let mut backbone = load_backbone(&profile, &opts.model)?;
     let (gh, gw) = backbone.grid();
     let shape = HeadShape::new(&profile.vision, [gh, gw], backbone.dim())?;
-    let mut test = read_test_set(&profile, &logs[1].0, &mut backbone, shape, &mut |f| {
-        progress("test log", f)
-    })?;
+    let mut overlay_frames = Vec::new();
+    let mut test = read_test_set(
+        &profile,
+        &logs[1].0,
+        &mut backbone,
+        shape,
+        &mut overlay_frames,
+        &mut |f| progress("test log", f),
+    )?;
     timing.insert("test_features_s".into(), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let gts = probe::gt_patch_grids(&logs[0].0, [gh, gw])?;
+    let probe = probe::probe(shape, backbone.model_dim(), &frames, &gts, &test);
+    timing.insert("probe_s".into(), t.elapsed().as_secs_f64());
 
     let names: Vec<String> = TERRAINS.iter().map(|t| t.name.to_string()).collect();
     let mut methods = BTreeMap::new();
     for (i, &m) in opts.methods.iter().enumerate() {
         let t = Instant::now();
         progress(m.name(), i as f64 / opts.methods.len() as f64);
-        let r = methods::run_method(
+        let (r, predictor) = methods::run_method(
             m,
             &profile.vision,
             shape,
@@ -240,6 +266,13 @@ pub fn evaluate(
         )?;
         timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
         methods.insert(m.name().to_string(), r);
+        if m == Method::Cotrate {
+            let mut predictor = predictor;
+            write_test_overlays(opts, &test, &overlay_frames, &mut predictor)?;
+            if let Some(dir) = &opts.real_images {
+                write_real_overlays(dir, &opts.out_dir, &mut backbone, &mut predictor)?;
+            }
+        }
     }
     timing.insert("wall_s".into(), start.elapsed().as_secs_f64());
     let report = EvalReport {
@@ -253,6 +286,7 @@ pub fn evaluate(
         seconds: opts.seconds,
         vision: profile.vision.clone(),
         labels_per_increment: labels_per_increment(opts.robot, &frames),
+        probe,
     };
     write_outputs(opts, &report)?;
     for (path, _) in logs.iter().filter(|_| !opts.keep_logs) {
@@ -323,12 +357,93 @@ fn training_frames(
         .collect())
 }
 
-/// Backbone features and label grids of every [`TEST_STRIDE`]-th camera frame of the test log.
+/// Test frames kept for the overlays: every this many scored test frames.
+const OVERLAY_EVERY: usize = 60;
+
+/// A test frame kept for the overlays: index in the test set, image, label ids per pixel.
+type KeptFrame = (usize, Rgb8Frame, Vec<u8>);
+
+/// `DIR/overlays.png`: the kept test frames with `predictor`'s traversability.
+fn write_test_overlays(
+    opts: &EvalOptions,
+    test: &TestSet,
+    kept: &[KeptFrame],
+    predictor: &mut HeadPredictor,
+) -> Result<(), RuntimeError> {
+    let grid = predictor.shape().label_grid();
+    let mut values = vec![vec![f32::NAN; grid[0] * grid[1]]; kept.len()];
+    for ((i, _, _), v) in kept.iter().zip(values.iter_mut()) {
+        predictor.predict(test.features(*i), v)?;
+    }
+    let frames: Vec<overlay::OverlayFrame> = kept
+        .iter()
+        .zip(&values)
+        .map(|((_, rgb, ids), v)| overlay::OverlayFrame {
+            width: rgb.width,
+            height: rgb.height,
+            rgb: &rgb.rgb,
+            grid,
+            prediction: v,
+            terrain: Some(ids),
+        })
+        .collect();
+    overlay::write_overlays(&opts.out_dir.join("overlays.png"), &frames, 320)
+}
+
+/// `OUT/real_frames.png`: every PNG of `dir` through the backbone and `predictor`.
+fn write_real_overlays(
+    dir: &Path,
+    out_dir: &Path,
+    backbone: &mut Backbone,
+    predictor: &mut HeadPredictor,
+) -> Result<(), RuntimeError> {
+    let io = |path: &Path, e: std::io::Error| RuntimeError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    };
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    paths.sort();
+    let grid = predictor.shape().label_grid();
+    let mut features = vec![0.0; backbone.features_len()];
+    let mut images = Vec::new();
+    for p in &paths {
+        let img = image::open(p)
+            .map_err(|e| RuntimeError::Eval {
+                reason: format!("{}: {e}", p.display()),
+            })?
+            .to_rgb8();
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        backbone.features_rgb8(w, h, img.as_raw(), &mut features)?;
+        let mut v = vec![f32::NAN; grid[0] * grid[1]];
+        predictor.predict(&features, &mut v)?;
+        images.push((img, v));
+    }
+    let frames: Vec<overlay::OverlayFrame> = images
+        .iter()
+        .map(|(img, v)| overlay::OverlayFrame {
+            width: img.width() as usize,
+            height: img.height() as usize,
+            rgb: img.as_raw(),
+            grid,
+            prediction: v,
+            terrain: None,
+        })
+        .collect();
+    overlay::write_overlays(&out_dir.join("real_frames.png"), &frames, 320)
+}
+
+/// Backbone features and label grids of every [`TEST_STRIDE`]-th camera frame of the test
+/// log; every [`OVERLAY_EVERY`]-th of those is also kept whole in `kept`.
 fn read_test_set(
     profile: &Profile,
     log: &Path,
     backbone: &mut Backbone,
     shape: HeadShape,
+    kept: &mut Vec<KeptFrame>,
     progress: &mut dyn FnMut(f64),
 ) -> Result<TestSet, RuntimeError> {
     let camera = profile.camera.as_ref().ok_or_else(|| RuntimeError::Eval {
@@ -363,6 +478,10 @@ fn read_test_set(
         backbone.features_rgb8(rgb.width, rgb.height, &rgb.rgb, &mut features)?;
         let ids: Vec<u8> = label.rgb.chunks_exact(3).map(|p| p[0]).collect();
         test.push(&features, &ids, label.width, label.height)?;
+        if (test.frames() - 1).is_multiple_of(OVERLAY_EVERY) && ids.len() == rgb.width * rgb.height
+        {
+            kept.push((test.frames() - 1, rgb.clone(), ids));
+        }
         if test.frames().is_multiple_of(16) {
             progress((test.frames() * TEST_STRIDE) as f64 / 1000.0);
         }

@@ -1,0 +1,81 @@
+//! Overlays of predicted traversability on camera frames (issue 9, "Must show": overlays on
+//! test frames; paper, Fig. "terrain masks" and the qualitative results): for each frame a
+//! row of three panels, the image, the image blended with the prediction (red = 0, not
+//! traversable, to green = 1) and the ground-truth terrain ids in false colour (a black panel
+//! where there is none, e.g. for real images). The prediction is on the head's label grid and
+//! drawn nearest-neighbour.
+
+use std::path::Path;
+
+use image::{Rgb, RgbImage};
+
+use crate::RuntimeError;
+
+/// One frame to draw: `rgb` (`width x height`), the prediction on a `grid` (NaN = none)
+/// and optional ground-truth ids per pixel (255 = no terrain).
+pub struct OverlayFrame<'a> {
+    pub width: usize,
+    pub height: usize,
+    pub rgb: &'a [u8],
+    pub grid: [usize; 2],
+    pub prediction: &'a [f32],
+    pub terrain: Option<&'a [u8]>,
+}
+
+/// Red-to-green colour of a traversability value in [0, 1].
+fn colour_of(v: f32) -> [f32; 3] {
+    let v = v.clamp(0.0, 1.0);
+    [255.0 * (1.0 - v), 255.0 * v, 40.0]
+}
+
+/// A fixed false colour per terrain id.
+fn terrain_colour(id: u8) -> [u8; 3] {
+    if id == u8::MAX {
+        return [0, 0, 0];
+    }
+    let h = u32::from(id).wrapping_mul(2_654_435_761);
+    [
+        (h >> 24) as u8 | 0x40,
+        (h >> 16) as u8 | 0x40,
+        (h >> 8) as u8 | 0x40,
+    ]
+}
+
+/// Writes the frames as rows of a PNG at `path`, every panel resized to `panel_w` wide.
+pub fn write_overlays(
+    path: &Path,
+    frames: &[OverlayFrame<'_>],
+    panel_w: u32,
+) -> Result<(), RuntimeError> {
+    let Some(first) = frames.first() else {
+        return Ok(());
+    };
+    let panel_h = (panel_w as usize * first.height / first.width.max(1)) as u32;
+    let mut out = RgbImage::new(3 * panel_w, panel_h * frames.len() as u32);
+    for (row, f) in frames.iter().enumerate() {
+        let [gh, gw] = f.grid;
+        for py in 0..panel_h {
+            let y = (py as usize * f.height / panel_h as usize).min(f.height - 1);
+            for px in 0..panel_w {
+                let x = (px as usize * f.width / panel_w as usize).min(f.width - 1);
+                let i = y * f.width + x;
+                let src = [f.rgb[3 * i], f.rgb[3 * i + 1], f.rgb[3 * i + 2]];
+                let v = f.prediction[(y * gh / f.height) * gw + x * gw / f.width];
+                let blended = if v.is_finite() {
+                    let c = colour_of(v);
+                    [0, 1, 2].map(|k| (0.4 * f32::from(src[k]) + 0.6 * c[k]) as u8)
+                } else {
+                    src
+                };
+                let truth = f.terrain.map_or([0, 0, 0], |t| terrain_colour(t[i]));
+                let oy = row as u32 * panel_h + py;
+                out.put_pixel(px, oy, Rgb(src));
+                out.put_pixel(panel_w + px, oy, Rgb(blended));
+                out.put_pixel(2 * panel_w + px, oy, Rgb(truth));
+            }
+        }
+    }
+    out.save(path).map_err(|e| RuntimeError::Eval {
+        reason: format!("writing {}: {e}", path.display()),
+    })
+}
