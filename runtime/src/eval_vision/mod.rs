@@ -387,7 +387,17 @@ fn write_test_overlays(
             terrain: Some(ids),
         })
         .collect();
-    overlay::write_overlays(&opts.out_dir.join("overlays.png"), &frames, 320)
+    let scale = overlay::write_overlays(&opts.out_dir.join("overlays.png"), &frames, 320)?;
+    write_scale(&opts.out_dir.join("overlays.txt"), scale)
+}
+
+/// The colour scale of an overlay PNG, beside it.
+fn write_scale(path: &Path, [lo, hi]: [f32; 2]) -> Result<(), RuntimeError> {
+    let text = format!("red = {lo:.3}, green = {hi:.3} (cotrate's traversability)\n");
+    std::fs::write(path, text).map_err(|e| RuntimeError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })
 }
 
 /// `OUT/real_frames.png`: every PNG of `dir` through the backbone and `predictor`.
@@ -433,7 +443,8 @@ fn write_real_overlays(
             terrain: None,
         })
         .collect();
-    overlay::write_overlays(&out_dir.join("real_frames.png"), &frames, 320)
+    let scale = overlay::write_overlays(&out_dir.join("real_frames.png"), &frames, 320)?;
+    write_scale(&out_dir.join("real_frames.txt"), scale)
 }
 
 /// Backbone features and label grids of every [`TEST_STRIDE`]-th camera frame of the test

@@ -1,9 +1,10 @@
 //! Overlays of predicted traversability on camera frames (issue 9, "Must show": overlays on
 //! test frames; paper, Fig. "terrain masks" and the qualitative results): for each frame a
-//! row of three panels, the image, the image blended with the prediction (red = 0, not
-//! traversable, to green = 1) and the ground-truth terrain ids in false colour (a black panel
-//! where there is none, e.g. for real images). The prediction is on the head's label grid and
-//! drawn nearest-neighbour.
+//! row of three panels, the image, the image blended with the prediction (red = the lowest
+//! prediction over all frames drawn, green = the highest: the head's outputs span a narrow
+//! part of [0, 1], which a fixed scale would paint one colour) and the ground-truth terrain
+//! ids in false colour (a black panel where there is none, e.g. for real images). The
+//! prediction is on the head's label grid and drawn nearest-neighbour.
 
 use std::path::Path;
 
@@ -22,9 +23,9 @@ pub struct OverlayFrame<'a> {
     pub terrain: Option<&'a [u8]>,
 }
 
-/// Red-to-green colour of a traversability value in [0, 1].
-fn colour_of(v: f32) -> [f32; 3] {
-    let v = v.clamp(0.0, 1.0);
+/// Red-to-green colour of a traversability value on the scale `[lo, hi]`.
+fn colour_of(v: f32, [lo, hi]: [f32; 2]) -> [f32; 3] {
+    let v = ((v - lo) / (hi - lo).max(1e-6)).clamp(0.0, 1.0);
     [255.0 * (1.0 - v), 255.0 * v, 40.0]
 }
 
@@ -41,15 +42,23 @@ fn terrain_colour(id: u8) -> [u8; 3] {
     ]
 }
 
-/// Writes the frames as rows of a PNG at `path`, every panel resized to `panel_w` wide.
+/// Writes the frames as rows of a PNG at `path`, every panel resized to `panel_w` wide;
+/// returns the colour scale `[lo, hi]` (the predictions' range).
 pub fn write_overlays(
     path: &Path,
     frames: &[OverlayFrame<'_>],
     panel_w: u32,
-) -> Result<(), RuntimeError> {
+) -> Result<[f32; 2], RuntimeError> {
     let Some(first) = frames.first() else {
-        return Ok(());
+        return Ok([0.0, 1.0]);
     };
+    let finite = frames
+        .iter()
+        .flat_map(|f| f.prediction.iter().copied())
+        .filter(|v| v.is_finite());
+    let scale = finite.fold([f32::INFINITY, f32::NEG_INFINITY], |[lo, hi], v| {
+        [lo.min(v), hi.max(v)]
+    });
     let panel_h = (panel_w as usize * first.height / first.width.max(1)) as u32;
     let mut out = RgbImage::new(3 * panel_w, panel_h * frames.len() as u32);
     for (row, f) in frames.iter().enumerate() {
@@ -62,7 +71,7 @@ pub fn write_overlays(
                 let src = [f.rgb[3 * i], f.rgb[3 * i + 1], f.rgb[3 * i + 2]];
                 let v = f.prediction[(y * gh / f.height) * gw + x * gw / f.width];
                 let blended = if v.is_finite() {
-                    let c = colour_of(v);
+                    let c = colour_of(v, scale);
                     [0, 1, 2].map(|k| (0.4 * f32::from(src[k]) + 0.6 * c[k]) as u8)
                 } else {
                     src
@@ -77,5 +86,6 @@ pub fn write_overlays(
     }
     out.save(path).map_err(|e| RuntimeError::Eval {
         reason: format!("writing {}: {e}", path.display()),
-    })
+    })?;
+    Ok(scale)
 }
