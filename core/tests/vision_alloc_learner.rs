@@ -9,7 +9,7 @@ mod common;
 use common::alloc::allocations_in;
 use common::scene::camera_overhead;
 use cotrate_core::vision::{
-    FrameLabeller, HeadLearner, HeadShape, LabelledFrame, ReplayMode, VisionConfig,
+    FrameLabeller, HeadLearner, HeadShape, LabelledFrame, ReplayMode, ReplaySpace, VisionConfig,
 };
 use nalgebra::Isometry3;
 
@@ -37,7 +37,17 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
                 + 0.01 * ((i * 7919 % 101) as f32 / 101.0)
         })
         .collect();
-    for mode in [ReplayMode::Features, ReplayMode::Off, ReplayMode::Images] {
+    let runs = [
+        (ReplayMode::Features, ReplaySpace::Features),
+        (ReplayMode::Features, ReplaySpace::Traversability),
+        (ReplayMode::Off, ReplaySpace::Features),
+        (ReplayMode::Images, ReplaySpace::Features),
+    ];
+    for (mode, space) in runs {
+        let cfg = VisionConfig {
+            replay_space: space,
+            ..cfg.clone()
+        };
         let mut labeller = FrameLabeller::new(&cfg, &camera, [100, 100], grid, dim).unwrap();
         let mut learner = HeadLearner::new(&cfg, shape, mode, 3).unwrap();
         let mut frame = LabelledFrame::new(shape.patches(), dim);
@@ -65,7 +75,7 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
                 step(k);
             }
         });
-        assert_eq!(counted, 0, "{mode:?}: allocations after warm-up");
+        assert_eq!(counted, 0, "{mode:?} {space:?}: allocations after warm-up");
         assert!(
             finished > 30 && stepped > 10 && predicted > 30,
             "{mode:?}: {finished} {stepped} {predicted}"
