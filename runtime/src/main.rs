@@ -377,9 +377,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
             vision_model: a.model.clone(),
             trainer: cotrate::trainer::TrainerOptions {
                 artificial_delay: std::time::Duration::from_millis(a.slow_trainers_ms),
-                ..Default::default()
             },
-            ..ExecutiveConfig::default()
         },
         checkpoint_in: a.checkpoint.clone(),
         save: a.save.clone(),
