@@ -10,6 +10,18 @@ use serde::{Deserialize, Serialize};
 
 use crate::CoreError;
 
+/// What `L_replay` compares on the cut-mixed `B^R` patches (paper: "enforces constant
+/// predictions of `F^{B_R}` with a MSE loss").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplaySpace {
+    /// The C-dim head outputs, unit-normalised ([`crate::vision::replay_loss`]).
+    Features,
+    /// The prediction itself: `cos(F_A, .)` of the output against that of the stored
+    /// output, i.e. `L_align` with the stored prediction as the label.
+    Traversability,
+}
+
 /// Vision parameters; [`VisionConfig::validate`] once, then plain values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -68,6 +80,17 @@ pub struct VisionConfig {
     pub replay_weight: f32,
     /// `|B^T|`: labelled features collected between replay updates. Default 2000.
     pub temp_features: usize,
+    /// Passes of the head's learner over each batch of finished keyframes (a trainer job
+    /// online, a terrain increment in `eval`). Paper: 1 epoch per terrain, over thousands
+    /// of images; a short simulated log gives tens of keyframes per terrain, so the
+    /// evaluation profile makes more passes (BENCHMARKS.md, "Vision (issue 9)"). Default 1.
+    pub head_epochs: usize,
+    /// Weight of the per-patch colour statistics (mean and standard deviation of the
+    /// normalised R, G, B over each 16 x 16 patch) appended to the backbone features;
+    /// 0 = none (`D` stays the model's). Default 0.
+    pub colour_stats_weight: f32,
+    /// What `L_replay` compares (see [`ReplaySpace`]). Default `features`.
+    pub replay_space: ReplaySpace,
 }
 
 impl Default for VisionConfig {
@@ -97,6 +120,9 @@ impl Default for VisionConfig {
             replay_features: 200,
             replay_weight: 20.0,
             temp_features: 2000,
+            head_epochs: 1,
+            colour_stats_weight: 0.0,
+            replay_space: ReplaySpace::Features,
         }
     }
 }
@@ -175,6 +201,12 @@ impl VisionConfig {
         }
         if !(self.replay_weight.is_finite() && self.replay_weight >= 0.0) {
             return bad("vision.replay_weight", "must be finite and >= 0");
+        }
+        if !(1..=1000).contains(&self.head_epochs) {
+            return bad("vision.head_epochs", "must lie in 1..=1000");
+        }
+        if !(self.colour_stats_weight.is_finite() && self.colour_stats_weight >= 0.0) {
+            return bad("vision.colour_stats_weight", "must be finite and >= 0");
         }
         Ok(())
     }
