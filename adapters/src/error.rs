@@ -204,4 +204,21 @@ pub enum AdapterError {
     /// An image's size or step is impossible, or a compressed stream does not decode.
     #[error("image ({format}) does not decode: {reason}")]
     ImageDecode { format: String, reason: String },
+    /// The DDS domain could not be joined (`cotrate live`).
+    #[error("ROS 2 live: cannot join DDS domain {domain_id}: {reason}")]
+    LiveDomain { domain_id: u16, reason: String },
+    /// A DDS entity of the live adapter could not be created.
+    #[error("ROS 2 live: cannot create the {what} of `{topic}`: {reason}")]
+    LiveCreate {
+        what: &'static str,
+        topic: String,
+        reason: String,
+    },
+    /// One topic is named by two parts of the profile with different message types.
+    #[error("ROS 2 live: topic `{topic}` is needed as `{first}` and as `{second}`")]
+    LiveTypeConflict {
+        topic: String,
+        first: &'static str,
+        second: &'static str,
+    },
 }

@@ -17,6 +17,8 @@
 //! | [`rosbag2_metadata`] | the `rosbag2` metadata record (`metadata.yaml` content) `ros2 bag info` reads |
 //! | [`ros2_msgs`] | the ROS 2 message types (one file per package) as CDR serde structs, with schema texts |
 //! | [`point_cloud`] | [`point_cloud::PointCloudView`]: PointCloud2 points by their `fields`, checked, into caller buffers |
+//! | [`channel_decode`] | the one decoder of profile channel topics (MCAP reader and live input) |
+//! | [`live`] | (feature `ros2`) the live ROS 2 adapter: subscriptions, raw-CDR readers and writers through `ros2-client` |
 //! | [`cdr`] | bounded CDR (de)serialisation helpers |
 //! | [`image_decode`] | camera images (raw rgb8/bgr8/rgba8/mono8, JPEG, PNG) into reused rgb8 buffers |
 //! | [`field_path`] | profile field paths (`twist.twist.linear.x`, `effort[3]`) to message scalars |
@@ -25,11 +27,14 @@
 
 pub mod bulk_reader;
 pub mod cdr;
+pub mod channel_decode;
 pub mod csv_runs;
 pub mod error;
 pub mod field_path;
 pub mod image_decode;
 pub mod labelled_log;
+#[cfg(feature = "ros2")]
+pub mod live;
 pub mod mcap_reader;
 pub mod mcap_records;
 pub mod mcap_scan;

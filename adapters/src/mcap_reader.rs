@@ -34,12 +34,11 @@ use std::io::{BufReader, Cursor};
 use std::path::{Path, PathBuf};
 
 use cotrate_core::profile::Profile;
-use cotrate_core::CoreError;
 
-use crate::field_path::FieldGetter;
+use crate::channel_decode::{channel_topics, TopicDecoder};
 use crate::mcap_records::{ChannelRec, SchemaRec};
 use crate::mcap_scan::{walk, Damage, DropReason, RecordSink};
-use crate::ros2_msgs::{MsgType, Ros2Msg};
+use crate::ros2_msgs::MsgType;
 use crate::AdapterError;
 
 /// Per-topic counts.
@@ -194,7 +193,7 @@ struct ChannelPlan {
     topic: usize,
     schema_id: u16,
     /// Decoding plan, once the schema is known.
-    resolved: Option<(MsgType, Vec<(u16, FieldGetter)>)>,
+    resolved: Option<TopicDecoder>,
 }
 
 struct Sink {
@@ -213,55 +212,17 @@ struct Sink {
 
 impl Sink {
     fn new(path: &Path, profile: &Profile) -> Result<Self, AdapterError> {
-        if profile.s() > usize::from(u16::MAX) {
-            return Err(AdapterError::ProfileInvalid {
-                origin: profile.name.clone(),
-                source: CoreError::Shape {
-                    what: "channels of an MCAP profile",
-                    expected: 65535,
-                    got: profile.s(),
-                },
-            });
-        }
-        let mut topics: Vec<TopicPlan> = Vec::new();
-        for (i, c) in profile.channels.iter().enumerate() {
-            let field = (i as u16, c.field.clone());
-            match topics.iter_mut().find(|t| t.topic == c.topic) {
-                Some(t) => t.fields.push(field),
-                None => topics.push(TopicPlan {
-                    topic: c.topic.clone(),
-                    expected: MsgType::Imu,
-                    fields: vec![field],
-                    schema: None,
-                    read: 0,
-                    dropped: 0,
-                }),
-            }
-        }
-        for t in &mut topics {
-            t.expected = FieldGetter::infer_type(t.fields.iter().map(|(_, f)| f.as_str()))
-                .ok_or_else(|| {
-                    let bad = t
-                        .fields
-                        .iter()
-                        .find(|(_, f)| {
-                            MsgType::ALL
-                                .iter()
-                                .all(|&ty| FieldGetter::resolve(ty, f).is_none())
-                        })
-                        .or(t.fields.first());
-                    let (i, field) = bad.cloned().unwrap_or_default();
-                    AdapterError::BadFieldPath {
-                        channel: profile
-                            .channels
-                            .get(usize::from(i))
-                            .map(|c| c.name.clone())
-                            .unwrap_or_default(),
-                        topic: t.topic.clone(),
-                        field,
-                    }
-                })?;
-        }
+        let topics = channel_topics(profile)?
+            .into_iter()
+            .map(|t| TopicPlan {
+                topic: t.topic,
+                expected: t.expected,
+                fields: t.fields,
+                schema: None,
+                read: 0,
+                dropped: 0,
+            })
+            .collect();
         Ok(Sink {
             path: path.to_path_buf(),
             topics,
@@ -296,14 +257,9 @@ impl Sink {
             got: schema.name.clone(),
         };
         let ty = MsgType::from_schema_name(&schema.name).ok_or_else(wrong)?;
-        let getters = topic
-            .fields
-            .iter()
-            .map(|(i, f)| FieldGetter::resolve(ty, f).map(|g| (*i, g)))
-            .collect::<Option<Vec<_>>>()
-            .ok_or_else(wrong)?;
+        let decoder = TopicDecoder::resolve(ty, &topic.fields).ok_or_else(wrong)?;
         if let Some(ch) = self.channels.get_mut(&channel_id) {
-            ch.resolved = Some((ty, getters));
+            ch.resolved = Some(decoder);
         }
         Ok(())
     }
@@ -415,32 +371,17 @@ impl RecordSink for Sink {
             return Ok(());
         };
         let topic = ch.topic;
-        let Some((ty, getters)) = &ch.resolved else {
+        let Some(decoder) = &ch.resolved else {
             self.drop_msg(topic, DropReason::BadRecord);
             return Ok(());
         };
-        let Ok(msg) = Ros2Msg::decode(*ty, payload) else {
-            self.drop_msg(topic, DropReason::Decode);
-            return Ok(());
-        };
-        self.scratch.clear();
-        let mut reason = None;
-        for (i, g) in getters {
-            match g.get(&msg) {
-                None => reason = reason.or(Some(DropReason::FieldMissing)),
-                Some(v) => {
-                    let v = v as f32;
-                    if !v.is_finite() {
-                        reason = reason.or(Some(DropReason::NonFinite));
-                    }
-                    self.scratch.push((*i, v));
-                }
+        let stamp_ns = match decoder.decode(payload, log_time, &mut self.scratch) {
+            Ok(t) => t,
+            Err(r) => {
+                self.drop_msg(topic, r);
+                return Ok(());
             }
-        }
-        if let Some(r) = reason {
-            self.drop_msg(topic, r);
-            return Ok(());
-        }
+        };
         let start = u32::try_from(self.values.len()).ok();
         let len = u32::try_from(self.scratch.len()).ok();
         let (Some(start), Some(len)) = (start, len) else {
@@ -448,7 +389,6 @@ impl RecordSink for Sink {
             return Ok(());
         };
         self.values.extend_from_slice(&self.scratch);
-        let stamp_ns = msg.header_stamp_ns().filter(|&s| s > 0).unwrap_or(log_time);
         self.entries.push(Entry {
             t_ns: log_time,
             stamp_ns,

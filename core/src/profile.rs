@@ -233,6 +233,9 @@ pub struct Profile {
     /// [`crate::vision::VisionConfig`]).
     #[serde(default)]
     pub vision: crate::vision::VisionConfig,
+    /// DDS QoS of the topics `cotrate live` subscribes to (optional: best-effort, depth 10).
+    #[serde(default)]
+    pub live: crate::live::LiveSpec,
 }
 
 impl Profile {
@@ -332,6 +335,7 @@ impl Profile {
         if !(0.0..1.0).contains(&v.replay_old_fraction) {
             return Err(bad("vae.replay_old_fraction", "must be in [0, 1)"));
         }
+        self.live.validate().map_err(|r| bad("live.depth", r))?;
         if !(self.trailing_min_s.is_finite() && self.trailing_min_s >= 0.0) {
             return Err(bad("trailing_min_s", "must be finite and >= 0"));
         }

@@ -10,6 +10,8 @@
 //! | [`bench`] | timed training steps for `cotrate bench vae-step` |
 //! | [`bench_map`], [`bench_plan`] | `cotrate bench map` (voxel fusion) and `bench plan` (A* vs `pathfinding`, map + plan cycle) |
 //! | [`eval`] | `cotrate eval`: E1-E3 navigation drives, methods, effort / EPL / mIoU, pictures |
+//! | [`live`] | (feature `ros2`) `cotrate live`: the executive fed from a ROS 2 graph |
+//! | [`live_out`] | (feature `ros2`) the live output topics, with the MCAP outputs' encoders |
 //! | [`out_mcap`] | `run --out-mcap`: /cotrate/map (GridMap), /cotrate/costmap, /cotrate/path |
 //! | [`map_group`] | the LiDAR and planning rate groups: voxel map, 2.5-D map, A* |
 //! | [`checkpoint`] | atomic checkpoints of all learned and executive state |
@@ -29,6 +31,10 @@ pub mod eval;
 pub mod eval_vision;
 pub mod executive;
 pub mod head_trainer;
+#[cfg(feature = "ros2")]
+pub mod live;
+#[cfg(feature = "ros2")]
+pub mod live_out;
 pub mod map_group;
 pub mod out_mcap;
 pub mod out_vision;

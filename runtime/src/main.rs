@@ -42,6 +42,9 @@ enum Cmd {
     Features(cotrate_backbone::FeaturesArgs),
     /// Write a simulated world's log as ROS 2 MCAP with ground truth.
     Sim(SimArgs),
+    /// Run on a live ROS 2 graph: subscribe to the profile's topics, publish /cotrate/score.
+    #[cfg(feature = "ros2")]
+    Live(LiveArgs),
     /// The paper's evaluation on simulated worlds: navigation (E1-E3: effort, EPL, 2.5-D mIoU)
     /// and vision (continual world: 2-D mIoU, forgetting curves).
     Eval(EvalArgs),
@@ -169,6 +172,32 @@ struct RunArgs {
     map_png: Option<PathBuf>,
 }
 
+#[cfg(feature = "ros2")]
+#[derive(Args)]
+struct LiveArgs {
+    #[arg(long)]
+    profile: String,
+    /// Backbone ONNX: with a profile camera, the vision rate group runs.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Start from this checkpoint (`cotrate run --save`).
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// DDS domain (default: ROS_DOMAIN_ID, else 0).
+    #[arg(long)]
+    domain_id: Option<u16>,
+    /// Stop after this many seconds (default: run until SIGINT / SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    #[arg(long)]
+    out_json: Option<PathBuf>,
+    /// Also write the outputs as ROS 2 MCAP (as `run --out-mcap`).
+    #[arg(long)]
+    out_mcap: Option<PathBuf>,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
 #[derive(Args)]
 struct DemoArgs {
     /// Where the demo writes its JSON and PNG files.
@@ -250,6 +279,8 @@ fn main() {
         Cmd::Features(a) => cotrate_backbone::run_features(&a),
         Cmd::Sim(a) => sim_cmd(&a),
         Cmd::Eval(a) => eval_cmd(&a),
+        #[cfg(feature = "ros2")]
+        Cmd::Live(a) => live_cmd(&a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");
@@ -393,6 +424,54 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
             report.plan
         );
     }
+    Ok(())
+}
+
+#[cfg(feature = "ros2")]
+fn live_cmd(a: &LiveArgs) -> Result<()> {
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+
+    let profile = load_profile(&a.profile)?;
+    let domain_id = match a.domain_id {
+        Some(d) => d,
+        None => match std::env::var("ROS_DOMAIN_ID") {
+            Ok(v) if !v.trim().is_empty() => v
+                .trim()
+                .parse()
+                .with_context(|| format!("ROS_DOMAIN_ID `{v}` is not a domain id"))?,
+            _ => 0,
+        },
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&stop)).context("installing signal handler")?;
+    }
+    let opts = cotrate::live::LiveOptions {
+        exec: ExecutiveConfig {
+            mode: Mode::Live,
+            seed: a.seed,
+            vision_model: a.model.clone(),
+            ..ExecutiveConfig::default()
+        },
+        checkpoint_in: a.checkpoint.clone(),
+        domain_id,
+        duration_s: a.duration,
+        out_mcap: a.out_mcap.clone(),
+    };
+    eprintln!(
+        "cotrate live: profile {} on DDS domain {domain_id}",
+        profile.name
+    );
+    let report = cotrate::live::run_live(&profile, &opts, &stop)?;
+    if let Some(p) = &a.out_json {
+        write_json(p, &report)?;
+    }
+    let c = report.run.counters;
+    println!(
+        "received {:?} | published {:?} | messages read {} dropped {} | windows scored {} | adoptions {}",
+        report.received, report.published, c.messages_read, c.messages_dropped, c.windows_scored, c.weight_adoptions
+    );
     Ok(())
 }
 

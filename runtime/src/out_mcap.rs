@@ -173,6 +173,33 @@ pub fn path(t_ns: u64, map: &ElevationMap, cells: &[Cell]) -> Path {
     }
 }
 
+/// Where a run's outputs go: an MCAP log ([`OutMcap`]) or live ROS 2 topics
+/// (`crate::live_out`). Both build their messages with the functions of this module and
+/// [`crate::out_vision::VisionMessages`], so every output has one encoder.
+pub trait OutputSink {
+    /// `/cotrate/map` and `/cotrate/costmap` of `map` at `t_ns`.
+    fn write_map(
+        &mut self,
+        t_ns: u64,
+        map: &ElevationMap,
+        plan: &PlanConfig,
+    ) -> Result<(), RuntimeError>;
+    /// `/cotrate/path` through `cells` at `t_ns`.
+    fn write_path(
+        &mut self,
+        t_ns: u64,
+        map: &ElevationMap,
+        cells: &[Cell],
+    ) -> Result<(), RuntimeError>;
+    /// `/cotrate/score`: one published score at `t` (s).
+    fn write_score(&mut self, t: f64, score: f32) -> Result<(), RuntimeError>;
+    /// `/cotrate/traversability`: one predicted image.
+    fn write_traversability(
+        &mut self,
+        map: &crate::vision_group::TraversabilityMap,
+    ) -> Result<(), RuntimeError>;
+}
+
 impl OutMcap {
     pub fn create(out: &FsPath) -> Result<Self, RuntimeError> {
         let mut w = Ros2McapWriter::create(out)?;
@@ -189,8 +216,20 @@ impl OutMcap {
         })
     }
 
-    /// `/cotrate/map` and `/cotrate/costmap` of `map` at `t_ns`.
-    pub fn write_map(
+    /// Messages written per topic: `(map, costmap, path)`.
+    pub fn counts(&self) -> (u64, u64, u64) {
+        let c = |id| self.w.message_count(id).unwrap_or(0);
+        (c(self.map), c(self.costmap), c(self.path))
+    }
+
+    pub fn finish(self) -> Result<(), RuntimeError> {
+        self.w.finish()?;
+        Ok(())
+    }
+}
+
+impl OutputSink for OutMcap {
+    fn write_map(
         &mut self,
         t_ns: u64,
         map: &ElevationMap,
@@ -202,8 +241,7 @@ impl OutMcap {
         Ok(())
     }
 
-    /// `/cotrate/path` through `cells` at `t_ns`.
-    pub fn write_path(
+    fn write_path(
         &mut self,
         t_ns: u64,
         map: &ElevationMap,
@@ -214,27 +252,14 @@ impl OutMcap {
         Ok(())
     }
 
-    /// `/cotrate/score`: one published score at `t` (s).
-    pub fn write_score(&mut self, t: f64, score: f32) -> Result<(), RuntimeError> {
+    fn write_score(&mut self, t: f64, score: f32) -> Result<(), RuntimeError> {
         self.vision.write_score(&mut self.w, t, score)
     }
 
-    /// `/cotrate/traversability`: one predicted image.
-    pub fn write_traversability(
+    fn write_traversability(
         &mut self,
         map: &crate::vision_group::TraversabilityMap,
     ) -> Result<(), RuntimeError> {
         self.vision.write_map(&mut self.w, map)
-    }
-
-    /// Messages written per topic: `(map, costmap, path)`.
-    pub fn counts(&self) -> (u64, u64, u64) {
-        let c = |id| self.w.message_count(id).unwrap_or(0);
-        (c(self.map), c(self.costmap), c(self.path))
-    }
-
-    pub fn finish(self) -> Result<(), RuntimeError> {
-        self.w.finish()?;
-        Ok(())
     }
 }

@@ -14,7 +14,7 @@ use cotrate_core::profile::Profile;
 
 use crate::checkpoint;
 use crate::executive::{Executive, ExecutiveConfig, Sample};
-use crate::out_mcap::OutMcap;
+use crate::out_mcap::{OutMcap, OutputSink};
 use crate::vision_group::ImageInput;
 use crate::RuntimeError;
 
@@ -133,7 +133,7 @@ pub fn run_log(
         bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &mut images, &m))?;
         exec.advance_to(t)?;
         if let Some(out) = out.as_mut() {
-            write_map_outputs(out, &exec, t_ns, &mut written)?;
+            write_map_outputs(&mut [out], &exec, t_ns, &mut written)?;
         }
         for &(channel, value) in &values {
             exec.push_sample(Sample { channel, t, value });
@@ -141,7 +141,7 @@ pub fn run_log(
         let first = scores.len();
         exec.drain_outputs(|t, s| scores.push([t, s as f64]));
         if let Some(out) = out.as_mut() {
-            write_vision_outputs(&mut exec, out, &scores[first..])?;
+            write_vision_outputs(&mut exec, &mut [out], &scores[first..])?;
         }
     }
     if !stopped_early {
@@ -151,7 +151,7 @@ pub fn run_log(
     let first = scores.len();
     exec.drain_outputs(|t, s| scores.push([t, s as f64]));
     if let Some(out) = out.as_mut() {
-        write_vision_outputs(&mut exec, out, &scores[first..])?;
+        write_vision_outputs(&mut exec, &mut [out], &scores[first..])?;
     }
     if let Some(out) = out {
         out.finish()?;
@@ -177,12 +177,37 @@ pub fn run_log(
     }
     progress(1.0);
     let stats = reader.stats();
-    let c = exec.counters();
-    let mut drops: Vec<(String, u64)> = stats
+    let drops: Vec<(String, u64)> = stats
         .drops_by_reason
         .iter()
         .map(|(k, v)| (format!("{k:?}"), *v))
         .collect();
+    let mut bulk_drops = vec![("bulk_undecodable".to_string(), bulk.undecodable)];
+    bulk_drops.extend(images.drops());
+    if let Some(damage) = &bulk.damage {
+        bulk_drops.push((format!("bulk_stream_ended: {damage}"), 1));
+    }
+    let messages = (stats.messages_read, stats.messages_dropped);
+    Ok(run_report(
+        &exec,
+        scores,
+        messages,
+        [drops, bulk_drops],
+        frames,
+    ))
+}
+
+/// The `run` JSON of `exec` after a run: `messages` = (read, dropped) by the input side;
+/// `drops` = [the input's drop reasons, the bulk stages' drop reasons], listed before and
+/// after the executive's own.
+pub(crate) fn run_report(
+    exec: &Executive,
+    scores: Vec<[f64; 2]>,
+    messages: (u64, u64),
+    [mut drops, bulk_drops]: [Vec<(String, u64)>; 2],
+    frames: Vec<(cotrate_core::vision::LabelledFrame, bool, f64)>,
+) -> RunReport {
+    let c = exec.counters();
     drops.push(("input_queue_full".into(), c.input_queue_dropped));
     let sd = exec.sync_drops();
     drops.push(("sync_non_finite".into(), sd.non_finite));
@@ -192,17 +217,13 @@ pub fn run_log(
     drops.push(("job_set_full".into(), c.job_windows_dropped));
     drops.push(("outputs_overrun".into(), c.outputs_overrun));
     drops.push(("poses_dropped".into(), c.poses_dropped));
-    drops.push(("bulk_undecodable".into(), bulk.undecodable));
-    drops.extend(images.drops());
-    if let Some(damage) = &bulk.damage {
-        drops.push((format!("bulk_stream_ended: {damage}"), 1));
-    }
+    drops.extend(bulk_drops);
     let vc = exec.vision_counters().unwrap_or_default();
-    Ok(RunReport {
+    RunReport {
         scores,
         counters: RunCounters {
-            messages_read: stats.messages_read,
-            messages_dropped: stats.messages_dropped,
+            messages_read: messages.0,
+            messages_dropped: messages.1,
             windows_scored: c.windows_scored,
             train_steps: c.train_steps,
             weight_adoptions: c.weight_adoptions,
@@ -222,20 +243,24 @@ pub fn run_log(
         map: exec.map().map(|m| m.counters()),
         plan: exec.map().and_then(|m| m.plan_status()),
         frames,
-    })
+    }
 }
 
-/// `--out-mcap`: the new scores and the newest traversability map.
-fn write_vision_outputs(
+/// `--out-mcap` (and live topics): the new scores and the newest traversability map.
+pub(crate) fn write_vision_outputs(
     exec: &mut Executive,
-    out: &mut OutMcap,
+    outs: &mut [&mut dyn OutputSink],
     scores: &[[f64; 2]],
 ) -> Result<(), RuntimeError> {
-    for s in scores {
-        out.write_score(s[0], s[1] as f32)?;
+    for out in outs.iter_mut() {
+        for s in scores {
+            out.write_score(s[0], s[1] as f32)?;
+        }
     }
     if let Some(map) = exec.vision_mut().and_then(|v| v.take_map()) {
-        out.write_traversability(map)?;
+        for out in outs.iter_mut() {
+            out.write_traversability(map)?;
+        }
     }
     Ok(())
 }
@@ -312,7 +337,7 @@ impl BulkInput {
 
 /// Decode one bulk message and hand it to the executive's stage for it. An undecodable
 /// message is an adapter error, counted by the caller.
-fn feed_bulk(
+pub(crate) fn feed_bulk(
     exec: &mut Executive,
     images: &mut ImageInput,
     m: &BulkMessage<'_>,
@@ -340,8 +365,8 @@ fn feed_bulk(
 
 /// After the cycles up to `t_ns`: `/cotrate/map` and `/cotrate/costmap` when the planning
 /// group re-cut the map, `/cotrate/path` when it planned (`written`: the counts seen last).
-fn write_map_outputs(
-    out: &mut OutMcap,
+pub(crate) fn write_map_outputs(
+    outs: &mut [&mut dyn OutputSink],
     exec: &Executive,
     t_ns: u64,
     written: &mut (u64, u64),
@@ -350,11 +375,13 @@ fn write_map_outputs(
         return Ok(());
     };
     let c = map.counters();
-    if c.map_updates != written.0 {
-        out.write_map(t_ns, map.elevation(), &exec.profile().plan)?;
-    }
-    if c.plans != written.1 && !map.path().is_empty() {
-        out.write_path(t_ns, map.elevation(), map.path())?;
+    for out in outs.iter_mut() {
+        if c.map_updates != written.0 {
+            out.write_map(t_ns, map.elevation(), &exec.profile().plan)?;
+        }
+        if c.plans != written.1 && !map.path().is_empty() {
+            out.write_path(t_ns, map.elevation(), map.path())?;
+        }
     }
     *written = (c.map_updates, c.plans);
     Ok(())

@@ -79,6 +79,7 @@ pub fn husky_borealtc() -> Profile {
         map: Default::default(),
         plan: Default::default(),
         vision: Default::default(),
+        live: Default::default(),
     };
     p.validate().expect("husky-borealtc profile");
     p
@@ -117,6 +118,7 @@ pub fn wvn_twist() -> Profile {
         map: Default::default(),
         plan: Default::default(),
         vision: Default::default(),
+        live: Default::default(),
     };
     p.validate().expect("wvn-twist profile");
     p
