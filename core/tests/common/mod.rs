@@ -80,6 +80,7 @@ pub fn husky_borealtc() -> Profile {
         plan: Default::default(),
         vision: Default::default(),
         timing: Default::default(),
+        live: Default::default(),
     };
     p.validate().expect("husky-borealtc profile");
     p
@@ -119,6 +120,7 @@ pub fn wvn_twist() -> Profile {
         plan: Default::default(),
         vision: Default::default(),
         timing: Default::default(),
+        live: Default::default(),
     };
     p.validate().expect("wvn-twist profile");
     p
