@@ -254,7 +254,18 @@ fn map_and_plan_tables_default_and_are_checked() {
             ..PlanConfig::default()
         }
     );
-    assert_eq!(p.vision, cotrate_core::vision::VisionConfig::default());
+    // spot-sim's [vision] is what tuning seeds 2 and 3 chose (BENCHMARKS "Vision").
+    use cotrate_core::vision::{ReplaySpace, VisionConfig};
+    assert_eq!(
+        p.vision,
+        VisionConfig {
+            colour_stats_weight: 1.0,
+            head_kernels: [1, 1],
+            replay_space: ReplaySpace::Traversability,
+            head_epochs: 3,
+            ..VisionConfig::default()
+        }
+    );
     let base = bundled_profile_text("jackal").unwrap();
     let with =
         format!("{base}\n[map]\nresolution_m = 0.1\nh_max_m = 0.8\n\n[plan]\nw_trav = 4.0\n");

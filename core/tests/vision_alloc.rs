@@ -56,7 +56,7 @@ fn vision_stages_allocate_nothing_after_new() {
         // The robot drives along -x on the left terrain (odom y > 0 is image left).
         let pose = Isometry3::translation(-(k as f64), 10.0, 0.0);
         let proj = projector
-            .project(&mut store, stamp + 0.5, &pose, 0.8)
+            .project(&mut store, stamp + 0.5, &pose, Some(0.8))
             .unwrap();
         let kf = store.get(store.len() - 1).unwrap();
         let mask = masks

@@ -60,7 +60,7 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
                 .unwrap();
             // The robot drives along -x on the left terrain (odom y > 0 is image left).
             let pose = Isometry3::translation(-(k as f64 % 20.0), 10.0, 0.0);
-            labeller.label(stamp + 0.5, &pose, 0.8).unwrap();
+            labeller.label(stamp + 0.5, &pose, Some(0.8)).unwrap();
             while labeller.next_finished(stamp, &mut frame).unwrap() {
                 finished += 1;
                 stepped += usize::from(learner.learn(&frame, k < 8).unwrap().is_some());

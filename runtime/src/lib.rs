@@ -13,6 +13,7 @@
 //! | [`eval`] | `cotrate eval`: E1-E3 navigation drives, methods, effort / EPL / mIoU, pictures |
 //! | [`live`] | (feature `ros2`) `cotrate live`: the executive fed from a ROS 2 graph |
 //! | [`live_out`] | (feature `ros2`) the live output topics, with the MCAP outputs' encoders |
+//! | [`live_diag`] | `/diagnostics` of `cotrate live`: a DiagnosticArray per second, one status per rate group |
 //! | [`out_mcap`] | `run --out-mcap`: /cotrate/map (GridMap), /cotrate/costmap, /cotrate/path |
 //! | [`map_group`] | the LiDAR and planning rate groups: voxel map, 2.5-D map, A* |
 //! | [`checkpoint`] | atomic checkpoints of all learned and executive state |
@@ -36,6 +37,7 @@ pub mod executive;
 pub mod head_trainer;
 #[cfg(feature = "ros2")]
 pub mod live;
+pub mod live_diag;
 #[cfg(feature = "ros2")]
 pub mod live_out;
 pub mod map_group;

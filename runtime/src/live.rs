@@ -13,6 +13,8 @@
 //! (`out_of_order`), one older than the executive's clock by more than the profile's
 //! `window.hold_limit_s` (`late`), and samples from a writer of another type (`wrong_type`).
 //! The run ends after `duration` or when `stop` is set (SIGINT / SIGTERM in the CLI).
+//! Once per wall second `/diagnostics` carries the executive's per-group timing
+//! ([`crate::live_diag`]), stamped with the input time.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -27,6 +29,7 @@ use cotrate_core::profile::Profile;
 
 use crate::checkpoint;
 use crate::executive::{Executive, ExecutiveConfig, Mode, Sample};
+use crate::live_diag::Diagnostics;
 use crate::live_out::LiveOutputs;
 use crate::out_mcap::{OutMcap, OutputSink};
 use crate::replay::{feed_bulk, run_report, write_map_outputs, write_vision_outputs, RunReport};
@@ -35,6 +38,8 @@ use crate::RuntimeError;
 
 /// Sleep between two polls that found nothing.
 const IDLE: Duration = Duration::from_millis(2);
+/// Wall time between two `/diagnostics` arrays.
+const DIAGNOSTICS_PERIOD: Duration = Duration::from_secs(1);
 
 /// Options of one live run.
 #[derive(Debug, Clone)]
@@ -219,6 +224,8 @@ pub fn run_live(
     // Received payloads are copied out of the node first: handling them publishes on it.
     let mut inbox: Vec<(usize, u64, std::ops::Range<usize>)> = Vec::new();
     let mut arena: Vec<u8> = Vec::new();
+    let mut diag = Diagnostics::default();
+    let mut last_diag = Instant::now();
     let deadline = opts
         .duration_s
         .map(|s| started + Duration::from_secs_f64(s.max(0.0)));
@@ -235,6 +242,13 @@ pub fn run_live(
         }
         for (topic, receive_ns, range) in inbox.drain(..) {
             d.message(&mut node, topic, &arena[range], receive_ns)?;
+        }
+        if last_diag.elapsed() >= DIAGNOSTICS_PERIOD {
+            last_diag = Instant::now();
+            if let Some(now) = d.now {
+                let msg = diag.array((now * 1e9) as u64, &d.exec.timing().report());
+                d.outputs.diagnostics(&mut node, &msg);
+            }
         }
     }
     finish(d, node, opts.domain_id, started)

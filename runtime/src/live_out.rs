@@ -2,15 +2,17 @@
 //! vision and map stages run `/cotrate/traversability`, `/cotrate/map`, `/cotrate/costmap`
 //! and `/cotrate/path`, with the same message types and encoders as `run --out-mcap`
 //! ([`crate::out_mcap`], [`crate::out_vision`]). With `--out-mcap` the same outputs also
-//! go to the MCAP log (the replay's output functions take a list of sinks).
+//! go to the MCAP log (the replay's output functions take a list of sinks). `/diagnostics`
+//! ([`crate::live_diag`]) is live only.
 
 use cotrate_adapters::live::LiveNode;
 use cotrate_adapters::ros2_msgs::{
-    GridMap, Image, MsgDef, OccupancyGrid, Path, Ros2Message, Score,
+    DiagnosticArray, GridMap, Image, MsgDef, OccupancyGrid, Path, Ros2Message, Score,
 };
 use cotrate_core::map::ElevationMap;
 use cotrate_core::plan::{Cell, PlanConfig};
 
+use crate::live_diag::DIAGNOSTICS_TOPIC;
 use crate::out_mcap::{costmap, grid_map, path, OutputSink, COSTMAP_TOPIC, MAP_TOPIC, PATH_TOPIC};
 use crate::out_vision::{VisionMessages, SCORE_TOPIC, TRAVERSABILITY_TOPIC};
 use crate::vision_group::TraversabilityMap;
@@ -20,6 +22,7 @@ use crate::RuntimeError;
 #[derive(Debug, Clone, Copy)]
 struct Writers {
     score: usize,
+    diagnostics: usize,
     traversability: Option<usize>,
     map: Option<usize>,
     costmap: Option<usize>,
@@ -36,7 +39,10 @@ impl LiveOutputs {
     /// The output topics for a run with (or without) the vision and map stages, in the
     /// order [`LiveNode::open`] creates their writers.
     pub fn topics(vision: bool, map: bool) -> (Vec<(&'static str, &'static MsgDef)>, Self) {
-        let mut topics = vec![(SCORE_TOPIC, Score::DEF)];
+        let mut topics = vec![
+            (SCORE_TOPIC, Score::DEF),
+            (DIAGNOSTICS_TOPIC, DiagnosticArray::DEF),
+        ];
         let mut add = |on: bool, topic: &'static str, def: &'static MsgDef| {
             on.then(|| {
                 topics.push((topic, def));
@@ -45,6 +51,7 @@ impl LiveOutputs {
         };
         let writers = Writers {
             score: 0,
+            diagnostics: 1,
             traversability: add(vision, TRAVERSABILITY_TOPIC, Image::DEF),
             map: add(map, MAP_TOPIC, GridMap::DEF),
             costmap: add(map, COSTMAP_TOPIC, OccupancyGrid::DEF),
@@ -55,6 +62,11 @@ impl LiveOutputs {
             msgs: VisionMessages::default(),
         };
         (topics, out)
+    }
+
+    /// Publish one `/diagnostics` array.
+    pub fn diagnostics(&self, node: &mut LiveNode, msg: &DiagnosticArray) {
+        node.publish(self.writers.diagnostics, msg);
     }
 
     /// This sink on `node` for one round of outputs.

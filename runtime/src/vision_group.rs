@@ -329,9 +329,10 @@ impl VisionGroup {
         self.counters.frames_dropped += 1;
     }
 
-    /// Queues a scored window `(t, T_S)` for footprint projection.
+    /// Queues a window `(t, T_S)` for footprint projection (`T_S` NaN: not scored yet; its
+    /// footprint marks coverage only, for `F_A`).
     pub fn push_window(&mut self, t: f64, score: f32) {
-        if score.is_finite() && self.windows.push_back((t, score)).is_err() {
+        if self.windows.push_back((t, score)).is_err() {
             self.counters.windows_dropped += 1;
         }
     }
@@ -354,8 +355,12 @@ impl VisionGroup {
         while let Some((t, score)) = self.windows.pop_front() {
             match pose_at(t) {
                 Some(pose) => {
+                    // NaN: no score yet (before the reference): coverage only.
+                    let score = score.is_finite().then_some(score);
                     let stats = self.labeller.label(t, &pose, score)?;
-                    self.counters.footprint_labels += u64::from(stats.keyframes_labelled);
+                    if score.is_some() {
+                        self.counters.footprint_labels += u64::from(stats.keyframes_labelled);
+                    }
                 }
                 None => self.counters.windows_dropped += 1,
             }

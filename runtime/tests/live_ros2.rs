@@ -119,7 +119,9 @@ fn in_netns(dir: &Path, body: &str, limit: Duration) -> bool {
 
 fn json(path: &Path) -> Value {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(text.lines().last().unwrap_or(""))
+    // The whole file (cotrate's pretty JSON), else its last line (the peer's one-line report).
+    serde_json::from_str(&text)
+        .or_else(|_| serde_json::from_str(text.lines().last().unwrap_or("")))
         .unwrap_or_else(|e| panic!("{}: {e}: {text}", path.display()))
 }
 
@@ -212,6 +214,38 @@ fn cotrate_live_scores_the_cyclone_peers_jackal_imu_and_odometry() {
         "score stamp {first}\n{}",
         why()
     );
+    // /diagnostics: about one array per second, one status per rate group, the proprio
+    // group's figures as key/values, and the JSON's `timing` for the same groups.
+    let diags = peer["diagnostics_received"].as_u64().unwrap_or(0);
+    assert!(diags >= 10, "{diags} diagnostics arrays\n{}", why());
+    assert!(
+        count(&live, "published", "/diagnostics") >= diags,
+        "{}",
+        why()
+    );
+    let names: Vec<&str> = peer["diagnostic_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|v| v.as_str())
+        .collect();
+    for g in ["proprio", "learning", "cycle"] {
+        assert!(
+            names.contains(&format!("cotrate: {g}").as_str()),
+            "{names:?}\n{}",
+            why()
+        );
+        assert!(
+            live["timing"][g]["cycles"].as_u64().unwrap_or(0) > 0,
+            "{}",
+            why()
+        );
+    }
+    let p99: f64 = peer["diagnostic_last_values"]["cotrate: proprio"]["p99_us"]
+        .as_str()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(-1.0);
+    assert!(p99 > 0.0, "proprio p99 {p99}\n{}", why());
     eprintln!(
         "live test: sent imu {sent_imu} odom {}, received {}, published {published}, peer got {got} scores, {:.1} s",
         count(&peer, "sent", ODOM),

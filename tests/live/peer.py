@@ -6,7 +6,7 @@ Publishes the IMU (`/imu/data`, sensor_msgs/msg/Imu) and odometry
 (`/jackal_velocity_controller/odom`, nav_msgs/msg/Odometry) of a recorded ROS 2 MCAP log at
 their recorded rate, on the DDS topics and type names ROS 2 uses (`rt/imu/data`,
 `sensor_msgs::msg::dds_::Imu_`), and subscribes to `rt/cotrate/score`
-(`cotrate_msgs::msg::dds_::Score_`). Prints one JSON object on stdout at the end (also on
+(`cotrate_msgs::msg::dds_::Score_`) and `rt/diagnostics` (`diagnostic_msgs/DiagnosticArray`). Prints one JSON object on stdout at the end (also on
 SIGTERM): messages sent per topic and the scores received.
 
     peer.py --log jackal_imu_odom.mcap --seconds 30 [--skip 10] [--linger 5]
@@ -116,6 +116,27 @@ class Score(IdlStruct, typename="cotrate_msgs::msg::dds_::Score_"):
 
 
 @dataclass
+class KeyValue(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str = ""
+    value: str = ""
+
+
+@dataclass
+class DiagnosticStatus(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: t.uint8 = 0
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: t.sequence[KeyValue] = field(default_factory=list)
+
+
+@dataclass
+class DiagnosticArray(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header = field(default_factory=Header)
+    status: t.sequence[DiagnosticStatus] = field(default_factory=list)
+
+
+@dataclass
 class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
     data: str
 
@@ -123,6 +144,7 @@ class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
 IMU_TOPIC = "/imu/data"
 ODOM_TOPIC = "/jackal_velocity_controller/odom"
 SCORE_TOPIC = "/cotrate/score"
+DIAGNOSTICS_TOPIC = "/diagnostics"
 
 
 def v3(m, cls=Vector3):
@@ -188,14 +210,20 @@ class Peer:
         if args.wrong_type:
             self.wrong = DataWriter(self.dp, Topic(self.dp, dds_name(args.wrong_type), String), qos=wq)
         self.score_reader = None
+        self.diag_reader = None
         if not args.no_score:
             rq = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(100))
             self.score_reader = DataReader(self.dp, Topic(self.dp, dds_name(SCORE_TOPIC), Score), qos=rq)
+            self.diag_reader = DataReader(self.dp, Topic(self.dp, dds_name(DIAGNOSTICS_TOPIC), DiagnosticArray), qos=rq)
         self.sent = {topic: 0 for topic in args.topics}
         if args.wrong_type:
             self.sent[args.wrong_type + " (std_msgs/msg/String)"] = 0
         self.scores = []
         self.score_stamps = []
+        self.diagnostics = 0
+        self.diag_names = set()
+        self.diag_levels = {}
+        self.diag_last = {}
         self.matched = {}
 
     def wait_matched(self, timeout_s):
@@ -216,6 +244,13 @@ class Peer:
             if isinstance(s, Score):
                 self.scores.append(float(s.score))
                 self.score_stamps.append(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9)
+        for a in self.diag_reader.take(N=100):
+            if isinstance(a, DiagnosticArray):
+                self.diagnostics += 1
+                for st in a.status:
+                    self.diag_names.add(st.name)
+                    self.diag_levels[st.name] = max(self.diag_levels.get(st.name, 0), int(st.level))
+                    self.diag_last[st.name] = {kv.key: kv.value for kv in st.values}
 
     def report(self):
         return {
@@ -226,6 +261,10 @@ class Peer:
             "score_max": max(self.scores) if self.scores else None,
             "score_first_stamp": self.score_stamps[0] if self.score_stamps else None,
             "score_last_stamp": self.score_stamps[-1] if self.score_stamps else None,
+            "diagnostics_received": self.diagnostics,
+            "diagnostic_names": sorted(self.diag_names),
+            "diagnostic_max_level": self.diag_levels,
+            "diagnostic_last_values": self.diag_last,
         }
 
     def run(self):

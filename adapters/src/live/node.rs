@@ -216,9 +216,8 @@ impl LiveNode {
                     self.remote_writers.insert(writer.guid, (i, ok));
                 }
                 DomainParticipantStatusEvent::WriterLost { guid, .. } => {
-                    if self.remote_writers.remove(&guid).is_some() {
-                        self.stats.writers_lost += 1;
-                    }
+                    let known = self.remote_writers.remove(&guid).is_some();
+                    self.stats.writers_lost += u64::from(known);
                 }
                 _ => {}
             }

@@ -10,6 +10,7 @@
 //! | [`nav_msgs`] | Odometry, Path, OccupancyGrid + MapMetaData |
 //! | [`grid_map_msgs`] | GridMap + GridMapInfo (ROS 2 grid_map) |
 //! | [`cotrate_msgs`] | COTRATE's outputs: Score |
+//! | [`diagnostic_msgs`] | DiagnosticArray + DiagnosticStatus + KeyValue (`/diagnostics` of `cotrate live`) |
 //! | [`tf2_msgs`] | TFMessage |
 //! | [`cotrate_sim_msgs`] | the simulator's ground truth: TerrainGrid, HeightGrid, TerrainEffortTable |
 //! | [`schema`] | [`MsgDef`] and the schema text |
@@ -29,6 +30,7 @@
 
 pub mod cotrate_msgs;
 pub mod cotrate_sim_msgs;
+pub mod diagnostic_msgs;
 pub mod geometry_msgs;
 pub mod grid_map_msgs;
 pub mod nav_msgs;
@@ -42,6 +44,7 @@ use serde::Serialize;
 
 pub use cotrate_msgs::Score;
 pub use cotrate_sim_msgs::{HeightGrid, TerrainEffortTable, TerrainGrid};
+pub use diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 pub use geometry_msgs::{
     Point, Pose, PoseArray, PoseStamped, PoseWithCovariance, Quaternion, Transform,
     TransformStamped, Twist, TwistStamped, TwistWithCovariance, Vector3,
@@ -172,6 +175,7 @@ ros2_message! {
     TfMessage => tf2_msgs::TF_MESSAGE,
     UInt8 => std_msgs::UINT8,
     Score => cotrate_msgs::SCORE,
+    DiagnosticArray => diagnostic_msgs::DIAGNOSTIC_ARRAY,
     TerrainGrid => cotrate_sim_msgs::TERRAIN_GRID,
     HeightGrid => cotrate_sim_msgs::HEIGHT_GRID,
     TerrainEffortTable => cotrate_sim_msgs::EFFORT_TABLE,

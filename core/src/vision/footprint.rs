@@ -65,14 +65,16 @@ impl FootprintProjector {
     }
 
     /// Labels every keyframe that sees the footprint of the window scored `score` (`T_S`)
-    /// at `stamp` with base pose `odom_from_base`. A non-finite score or pose is an error
-    /// and labels nothing.
+    /// at `stamp` with base pose `odom_from_base`; `None`: a window without a score yet
+    /// (before the reference exists), which only marks where the robot walked (the
+    /// keyframes' `coverage`). A non-finite score, stamp or pose is an error and labels
+    /// nothing.
     pub fn project(
         &self,
         store: &mut KeyframeStore,
         stamp: f64,
         odom_from_base: &Isometry3<f64>,
-        score: f32,
+        score: Option<f32>,
     ) -> Result<ProjectionStats, CoreError> {
         let finite = odom_from_base
             .translation
@@ -80,7 +82,7 @@ impl FootprintProjector {
             .iter()
             .all(|v| v.is_finite())
             && odom_from_base.rotation.coords.iter().all(|v| v.is_finite());
-        if !(score.is_finite() && stamp.is_finite()) {
+        if !(score.is_none_or(f32::is_finite) && stamp.is_finite()) {
             return Err(CoreError::NonFinite {
                 what: "footprint score or stamp",
             });
@@ -93,8 +95,7 @@ impl FootprintProjector {
         let [h, w] = store.grid();
         let mut stats = ProjectionStats::default();
         for i in 0..store.len() {
-            let Some((kf_stamp, odom_from_camera, camera, sums, weights)) = store.labels_mut(i)
-            else {
+            let Some((kf_stamp, odom_from_camera, camera, labels)) = store.labels_mut(i) else {
                 continue;
             };
             let age = stamp - kf_stamp;
@@ -103,7 +104,7 @@ impl FootprintProjector {
                 continue;
             }
             let camera_from_base = odom_from_camera.inverse() * odom_from_base;
-            let landed = self.rasterise(camera, &camera_from_base, [h, w], score, sums, weights);
+            let landed = self.rasterise(camera, &camera_from_base, [h, w], score, labels);
             if landed == 0 {
                 stats.not_seen += 1;
             } else {
@@ -120,9 +121,8 @@ impl FootprintProjector {
         camera: &CameraSpec,
         camera_from_base: &Isometry3<f64>,
         [h, w]: [usize; 2],
-        score: f32,
-        sums: &mut [f32],
-        weights: &mut [f32],
+        score: Option<f32>,
+        [sums, weights, coverage]: [&mut [f32]; 3],
     ) -> u32 {
         let n = self.samples;
         let cell_area = (self.area() / (n * n) as f64) as f32;
@@ -136,8 +136,12 @@ impl FootprintProjector {
                     continue;
                 };
                 let (col, row) = ((u as usize).min(w - 1), (v as usize).min(h - 1));
-                sums[row * w + col] += cell_area * score;
-                weights[row * w + col] += cell_area;
+                let k = row * w + col;
+                coverage[k] += cell_area;
+                if let Some(score) = score {
+                    sums[k] += cell_area * score;
+                    weights[k] += cell_area;
+                }
                 landed += 1;
             }
         }
@@ -176,7 +180,7 @@ mod tests {
         // 2.5 m ahead, 0.4 m right: v = 32 + 32/2.5 = 44.8 px (row 5), u = 32 + 32*0.4/2.5
         // = 37.1 px +- 1.3 (column 4) of 8 px patches.
         let pose = Isometry3::translation(2.5, -0.4, 0.0);
-        let stats = proj.project(&mut store, 11.0, &pose, 0.7).unwrap();
+        let stats = proj.project(&mut store, 11.0, &pose, Some(0.7)).unwrap();
         assert_eq!(stats.keyframes_labelled, 1);
         assert_eq!(stats.samples_landed, 64);
         assert_eq!(labelled(&store), [5 * 8 + 4]);
@@ -192,17 +196,35 @@ mod tests {
         let outside = Isometry3::translation(2.5, 5.0, 0.0);
         let ahead = Isometry3::translation(2.5, -0.4, 0.0);
         for pose in [behind, outside] {
-            let stats = proj.project(&mut store, 11.0, &pose, 0.5).unwrap();
+            let stats = proj.project(&mut store, 11.0, &pose, Some(0.5)).unwrap();
             assert_eq!((stats.keyframes_labelled, stats.not_seen), (0, 1), "{pose}");
         }
         // Older than the 5 s horizon, or a keyframe taken after the window.
         for stamp in [15.5, 9.0] {
-            let stats = proj.project(&mut store, stamp, &ahead, 0.5).unwrap();
+            let stats = proj.project(&mut store, stamp, &ahead, Some(0.5)).unwrap();
             assert_eq!((stats.keyframes_labelled, stats.out_of_horizon), (0, 1));
         }
         assert!(labelled(&store).is_empty());
-        assert!(proj.project(&mut store, 11.0, &ahead, f32::NAN).is_err());
+        assert!(proj
+            .project(&mut store, 11.0, &ahead, Some(f32::NAN))
+            .is_err());
         assert!(labelled(&store).is_empty());
+    }
+
+    /// A window without a score marks coverage only: no label, the same patches covered.
+    #[test]
+    fn vision_unscored_footprint_marks_coverage_only() {
+        let (mut store, proj) = setup(&ground_camera());
+        let ahead = Isometry3::translation(2.5, -0.4, 0.0);
+        let stats = proj.project(&mut store, 11.0, &ahead, None).unwrap();
+        assert_eq!(stats.keyframes_labelled, 1);
+        let kf = store.get(0).unwrap();
+        assert!(kf.weight.iter().all(|w| *w == 0.0));
+        assert!((kf.coverage[44] - 0.04).abs() < 1e-6, "{}", kf.coverage[44]);
+        proj.project(&mut store, 11.0, &ahead, Some(0.7)).unwrap();
+        let kf = store.get(0).unwrap();
+        assert!((kf.coverage[44] - 0.08).abs() < 1e-6 && (kf.weight[44] - 0.04).abs() < 1e-6);
+        assert_eq!(labelled(&store), vec![44]);
     }
 
     #[test]
@@ -212,8 +234,8 @@ mod tests {
         // B: shifted 0.125 m in x: half in column 4, half in column 5.
         let a = Isometry3::translation(0.125, -0.125, 0.0);
         let b = Isometry3::translation(0.25, -0.125, 0.0);
-        proj.project(&mut store, 11.0, &a, 0.8).unwrap();
-        proj.project(&mut store, 11.0, &b, 0.2).unwrap();
+        proj.project(&mut store, 11.0, &a, Some(0.8)).unwrap();
+        proj.project(&mut store, 11.0, &b, Some(0.2)).unwrap();
         assert_eq!(labelled(&store), [4 * 8 + 4, 4 * 8 + 5]);
         let kf = store.get(0).unwrap();
         assert!((kf.weight[36] - 0.06).abs() < 1e-6 && (kf.weight[37] - 0.02).abs() < 1e-6);

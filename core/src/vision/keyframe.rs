@@ -40,16 +40,14 @@ pub struct Keyframe<'a> {
     pub score_sum: &'a [f32],
     /// Per patch: footprint area that hit it (m^2); 0 = unlabelled.
     pub weight: &'a [f32],
+    /// Per patch: footprint area of every window, scored or not (m^2): where the robot
+    /// walked, also before scores exist (the reference interval's terrain for `F_A`).
+    pub coverage: &'a [f32],
 }
 
-/// `(stamp, odom <- optical, patch-unit camera, score sums, weights)` of one keyframe.
-pub(crate) type LabelsMut<'a> = (
-    f64,
-    Isometry3<f64>,
-    &'a CameraSpec,
-    &'a mut [f32],
-    &'a mut [f32],
-);
+/// `(stamp, odom <- optical, patch-unit camera, [score sums, weights, coverage])` of one
+/// keyframe.
+pub(crate) type LabelsMut<'a> = (f64, Isometry3<f64>, &'a CameraSpec, [&'a mut [f32]; 3]);
 
 /// The bounded ring of keyframes.
 #[derive(Debug, Clone)]
@@ -65,6 +63,7 @@ pub struct KeyframeStore {
     features: Vec<f32>,
     score_sum: Vec<f32>,
     weight: Vec<f32>,
+    coverage: Vec<f32>,
     /// Slot of the oldest keyframe.
     head: usize,
     len: usize,
@@ -112,6 +111,7 @@ impl KeyframeStore {
             features: vec![0.0; cap * patches * dim],
             score_sum: vec![0.0; cap * patches],
             weight: vec![0.0; cap * patches],
+            coverage: vec![0.0; cap * patches],
             head: 0,
             len: 0,
             dropped: 0,
@@ -219,6 +219,7 @@ impl KeyframeStore {
         self.features[slot * n..(slot + 1) * n].copy_from_slice(features);
         self.score_sum[slot * p..(slot + 1) * p].fill(0.0);
         self.weight[slot * p..(slot + 1) * p].fill(0.0);
+        self.coverage[slot * p..(slot + 1) * p].fill(0.0);
         Ok(PushOutcome::Stored)
     }
 
@@ -232,6 +233,7 @@ impl KeyframeStore {
                 features: &self.features[s * n..(s + 1) * n],
                 score_sum: &self.score_sum[s * p..(s + 1) * p],
                 weight: &self.weight[s * p..(s + 1) * p],
+                coverage: &self.coverage[s * p..(s + 1) * p],
             }
         })
     }
@@ -245,8 +247,11 @@ impl KeyframeStore {
                 self.stamps[s],
                 self.poses[s],
                 &self.grid_camera,
-                &mut self.score_sum[s * p..(s + 1) * p],
-                &mut self.weight[s * p..(s + 1) * p],
+                [
+                    &mut self.score_sum[s * p..(s + 1) * p],
+                    &mut self.weight[s * p..(s + 1) * p],
+                    &mut self.coverage[s * p..(s + 1) * p],
+                ],
             )
         })
     }

@@ -7,9 +7,13 @@
 //! [`TerrainMasks`]. Frames are offered with their camera pose, scored windows with the base
 //! pose at their stamp; a keyframe is *finished* once no later window can still label it
 //! (it is older than `label_horizon_s`), and [`FrameLabeller::next_finished`] then builds its
-//! masks and hands out its features with `T_V` on the patch grid ([`LabelledFrame`]). A
-//! finished keyframe that no footprint reached is skipped (counted). All buffers come from
-//! `new`; nothing allocates per call.
+//! masks and hands out its features with `T_V` on the patch grid ([`LabelledFrame`]).
+//! Windows offered before scores exist (the VAE's reference interval, before base training)
+//! only mark where the robot walked: a keyframe that only such footprints reached is handed
+//! out without labels, with its terrain region (those footprints grown by the same masks),
+//! which is what `F_A` needs from the reference interval's images. A finished keyframe that
+//! no footprint reached is skipped (counted). All buffers come from `new`; nothing allocates
+//! per call.
 
 use nalgebra::Isometry3;
 
@@ -20,14 +24,16 @@ use crate::vision::{
 };
 use crate::CoreError;
 
-/// A finished keyframe: features `[h*w][D]`, `T_V` per patch (NaN = unlabelled) and the
-/// footprint weight per patch (the area of footprints that hit it; for mask quality).
+/// A finished keyframe: features `[h*w][D]`, `T_V` per patch (NaN = unlabelled), the
+/// footprint weight per patch (the area of scored footprints that hit it; for mask quality)
+/// and the terrain region per patch (in a segment grown from any footprint, scored or not).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LabelledFrame {
     pub stamp: f64,
     pub features: Vec<f32>,
     pub t_v: Vec<f32>,
     pub footprint: Vec<f32>,
+    pub terrain: Vec<bool>,
     pub mask: MaskStats,
 }
 
@@ -38,8 +44,14 @@ impl LabelledFrame {
             features: vec![0.0; patches * dim],
             t_v: vec![f32::NAN; patches],
             footprint: vec![0.0; patches],
+            terrain: vec![false; patches],
             mask: MaskStats::default(),
         }
+    }
+
+    /// Whether any patch has a label (a frame of only unscored footprints has none).
+    pub fn has_labels(&self) -> bool {
+        self.t_v.iter().any(|v| v.is_finite())
     }
 
     /// Copies `other` in (same sizes; no allocation).
@@ -48,6 +60,7 @@ impl LabelledFrame {
         self.features.copy_from_slice(&other.features);
         self.t_v.copy_from_slice(&other.t_v);
         self.footprint.copy_from_slice(&other.footprint);
+        self.terrain.copy_from_slice(&other.terrain);
         self.mask = other.mask;
     }
 }
@@ -112,12 +125,13 @@ impl FrameLabeller {
     }
 
     /// Projects the footprint of the window scored `score` at `stamp` (base pose
-    /// `odom_from_base`) into every keyframe that sees it.
+    /// `odom_from_base`) into every keyframe that sees it (`None`: not scored yet, coverage
+    /// only).
     pub fn label(
         &mut self,
         stamp: f64,
         odom_from_base: &Isometry3<f64>,
-        score: f32,
+        score: Option<f32>,
     ) -> Result<ProjectionStats, CoreError> {
         self.projector
             .project(&mut self.store, stamp, odom_from_base, score)
@@ -136,19 +150,81 @@ impl FrameLabeller {
                 return Ok(false);
             }
             self.last_finished = kf.stamp;
-            if kf.weight.iter().all(|w| *w <= 0.0) {
+            if kf.coverage.iter().all(|w| *w <= 0.0) {
                 self.unlabelled += 1;
                 continue;
             }
-            out.mask = self
-                .masks
-                .build(kf.features, kf.score_sum, kf.weight, self.threshold)?;
             out.stamp = kf.stamp;
             out.features.copy_from_slice(kf.features);
-            out.t_v.copy_from_slice(self.masks.t_v());
             out.footprint.copy_from_slice(kf.weight);
+            // The terrain region: every footprint grown by the masks (T_F = 1 stands in for
+            // the score; only membership is kept).
+            self.masks
+                .build(kf.features, kf.coverage, kf.coverage, self.threshold)?;
+            for (r, v) in out.terrain.iter_mut().zip(self.masks.t_v()) {
+                *r = v.is_finite();
+            }
+            if kf.weight.iter().all(|w| *w <= 0.0) {
+                out.t_v.fill(f32::NAN);
+                out.mask = MaskStats::default();
+            } else {
+                out.mask =
+                    self.masks
+                        .build(kf.features, kf.score_sum, kf.weight, self.threshold)?;
+                out.t_v.copy_from_slice(self.masks.t_v());
+            }
             return Ok(true);
         }
         Ok(false)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::tests::ground_camera;
+    use crate::vision::{HeadLearner, HeadShape, ReplayMode};
+
+    /// Footprints from before scores exist (the reference interval before base training)
+    /// hand out a frame with a terrain region and no labels: enough for `F_A`, not a
+    /// training step; a scored footprint labels the same patch.
+    #[test]
+    fn vision_unscored_footprints_give_a_terrain_region_for_f_a_and_no_labels() {
+        let cfg = VisionConfig {
+            footprint_length_m: 0.2,
+            footprint_width_m: 0.2,
+            label_horizon_s: 5.0,
+            ..VisionConfig::default()
+        };
+        let camera = ground_camera();
+        let (grid, dim) = ([8, 8], 2);
+        let features: Vec<f32> = (0..64).flat_map(|p| [1.0, (p % 8) as f32 * 0.01]).collect();
+        let run = |score: Option<f32>| {
+            let mut l = FrameLabeller::new(&cfg, &camera, [64, 64], grid, dim).unwrap();
+            l.push_frame(10.0, &camera.base_from_camera(), &features)
+                .unwrap();
+            let ahead = Isometry3::translation(2.5, -0.4, 0.0);
+            l.label(11.0, &ahead, score).unwrap();
+            let mut f = LabelledFrame::new(64, dim);
+            assert!(l.next_finished(100.0, &mut f).unwrap());
+            (f, l.unlabelled())
+        };
+        let (unscored, skipped) = run(None);
+        assert_eq!(skipped, 0);
+        assert!(!unscored.has_labels());
+        assert!(unscored.terrain[44], "the footprint's patch is terrain");
+        assert!(unscored.footprint.iter().all(|w| *w == 0.0));
+        let (scored, _) = run(Some(0.6));
+        assert!((scored.t_v[44] - 0.6).abs() < 1e-6);
+        assert_eq!(scored.terrain, unscored.terrain);
+
+        let shape = HeadShape::new(&cfg, grid, dim).unwrap();
+        let mut learner = HeadLearner::new(&cfg, shape, ReplayMode::Features, 1).unwrap();
+        assert!(learner.learn(&unscored, true).unwrap().is_none());
+        assert!(
+            learner.predictor.ready,
+            "F_A from the unlabelled reference frame"
+        );
+        assert_eq!(learner.steps(), 0);
     }
 }

@@ -6,8 +6,10 @@
 //!
 //! * `F_A`: the first `N_A` (= `reference_images`) frames flagged as reference (the VAE's
 //!   reference interval) contribute `reference_samples` head features each from their
-//!   terrain region (positions with a label); `F_A` is their mean, fixed afterwards. Before
-//!   the first reference frame nothing is trained (there is nothing to align with).
+//!   terrain region (the patches their footprints, scored or not, and the masks grown from
+//!   them cover: [`LabelledFrame::terrain`]); `F_A` is their mean, fixed afterwards. Before
+//!   the first reference frame nothing is trained (there is nothing to align with); frames
+//!   without labels (footprints from before scores existed) only serve `F_A`.
 //! * Batches of `batch` = 2 maps ([`HeadTrainer::step`]): by [`ReplayMode`],
 //!   * `Features` (COTRATE): two consecutive frames; feature cut-mix pastes `B^R` features
 //!     into their unlabelled patches with the stored outputs `F^{B_R}` as replay targets
@@ -192,10 +194,10 @@ impl HeadLearner {
             .head
             .forward(&mut self.predictor.params, &frame.features, None)?;
         let shape = self.shape;
-        let t_v = &frame.t_v;
+        let terrain = &frame.terrain;
         let added = self.reference.add_samples(
             out,
-            |q| t_v[patch_of(&shape, q)].is_finite(),
+            |q| terrain[patch_of(&shape, q)],
             self.reference_samples,
             &mut self.rng,
         );
@@ -217,7 +219,7 @@ impl HeadLearner {
         if reference && self.references_used < self.reference_images {
             self.add_reference(frame)?;
         }
-        if !self.predictor.ready {
+        if !self.predictor.ready || !frame.has_labels() {
             return Ok(None);
         }
         self.seen += 1;

@@ -31,7 +31,7 @@
 //! let mut store = KeyframeStore::new(&cfg, &cam, [64, 64], [8, 8], 4).unwrap();
 //! store.push(0.0, &cam.base_from_camera(), &[1.0; 8 * 8 * 4]).unwrap();
 //! let projector = FootprintProjector::new(&cfg).unwrap();
-//! let stats = projector.project(&mut store, 1.0, &Isometry3::identity(), 0.7).unwrap();
+//! let stats = projector.project(&mut store, 1.0, &Isometry3::identity(), Some(0.7)).unwrap();
 //! assert_eq!(stats.keyframes_labelled, 1);
 //! let kf = store.get(0).unwrap();
 //! let mut masks = TerrainMasks::new(64, 4);
