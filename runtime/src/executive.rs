@@ -41,6 +41,9 @@ use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
 use crate::vision_group::{VisionCounters, VisionGroup};
 use crate::RuntimeError;
 
+pub mod labels;
+use labels::{LabelSource, TractionLabels};
+
 /// How the executive treats a late trainer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Mode {
@@ -58,6 +61,8 @@ pub struct ExecutiveConfig {
     pub trainer: TrainerOptions,
     /// Backbone ONNX file: with a profile camera, the vision rate group runs.
     pub vision_model: Option<std::path::PathBuf>,
+    /// The score published and given to the vision group ([`labels`]; default the VAE's).
+    pub labels: LabelSource,
 }
 
 impl Default for ExecutiveConfig {
@@ -67,6 +72,7 @@ impl Default for ExecutiveConfig {
             seed: 0,
             trainer: TrainerOptions::default(),
             vision_model: None,
+            labels: LabelSource::Vae,
         }
     }
 }
@@ -253,6 +259,8 @@ pub struct Executive {
     /// The LiDAR and planning rate groups (profiles with a `[lidar]`). Not part of
     /// checkpoints: a resumed run rebuilds the map from the clouds after the resume point.
     map: Option<MapGroup>,
+    /// Traction scores in place of the VAE's ([`LabelSource::Traction`]).
+    traction: Option<TractionLabels>,
     /// Execution time per rate group ([`crate::timing`]); never read by the groups.
     timing: Timing,
     /// What became of the profile's `[timing]` thread placement for the executive.
@@ -325,6 +333,10 @@ impl Executive {
             map: MapGroup::for_profile(profile, &profile.map, &profile.plan)?,
             vision,
             st,
+            traction: match cfg.labels {
+                LabelSource::Vae => None,
+                LabelSource::Traction => Some(TractionLabels::new(profile)?),
+            },
             timing: Timing::for_profile(profile),
             policy_notes: crate::timing::apply_executive_policy(&profile.timing),
         })
@@ -609,6 +621,11 @@ impl Executive {
         let st = &mut self.st;
         st.counters.rows += 1;
         let t0 = *st.t0.get_or_insert(t);
+        if let Some(traction) = self.traction.as_mut() {
+            let (rel, sched) = (t - t0, &self.profile.schedule);
+            let reference = rel >= sched.reference_start_s && rel <= sched.reference_end_s;
+            traction.push_row(t, &self.row, valid, reference);
+        }
         if valid && st.stage == Stage::Collecting {
             st.norm.update(&self.vae_row);
         }
@@ -650,10 +667,13 @@ impl Executive {
                 return;
             }
             // Scoring is on only once a reference was adopted; NaN otherwise.
-            let raw = st
-                .reference
-                .score(&self.profile.score, &self.mu)
-                .unwrap_or(f32::NAN);
+            let raw = match self.traction.as_mut() {
+                Some(traction) => traction.score(),
+                None => st
+                    .reference
+                    .score(&self.profile.score, &self.mu)
+                    .unwrap_or(f32::NAN),
+            };
             let score = st.tmin.push(t, raw);
             if let Some(v) = self.vision.as_mut() {
                 v.push_window(t, score);

@@ -444,6 +444,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
                 artificial_delay: std::time::Duration::from_millis(a.slow_trainers_ms),
                 ..Default::default()
             },
+            ..ExecutiveConfig::default()
         },
         checkpoint_in: a.checkpoint.clone(),
         save: a.save.clone(),
