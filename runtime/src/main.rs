@@ -59,12 +59,13 @@ struct EvalArgs {
     seed: u64,
     #[arg(long)]
     out_dir: PathBuf,
-    /// Methods, comma separated: euclidean, oracle (navigation); cotrate, no-replay,
-    /// image-replay, joint (vision).
+    /// Methods, comma separated: euclidean, oracle (navigation only); cotrate, no-replay,
+    /// image-replay, joint, wvn-traction, zero-shot (learned: trained on the continual world,
+    /// then driven through E1-E3).
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "euclidean,oracle,cotrate,no-replay,image-replay,joint"
+        default_value = "euclidean,oracle,cotrate,no-replay,image-replay,joint,wvn-traction,zero-shot"
     )]
     methods: Vec<String>,
     /// Backbone ONNX of the learned methods (default: the committed tiny model).
@@ -532,44 +533,6 @@ fn live_cmd(a: &LiveArgs) -> Result<()> {
     Ok(())
 }
 
-fn vision_eval_cmd(a: &EvalArgs, methods: &[String], out_dir: &Path) -> Result<()> {
-    use cotrate::eval_vision::{evaluate, EvalOptions, Method};
-    let opts = EvalOptions {
-        robot: a.robot.parse::<cotrate_sim::Robot>()?,
-        seed: a.seed,
-        out_dir: out_dir.to_path_buf(),
-        methods: methods
-            .iter()
-            .map(|m| Method::parse(m))
-            .collect::<Result<_, _>>()?,
-        model: a
-            .model
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("models/tiny_dinov3.onnx")),
-        seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
-        vision: a.vision.clone(),
-        keep_logs: a.keep_logs,
-        real_images: a.real_images.clone(),
-    };
-    let pb = bar(1000, "eval");
-    let report = evaluate(&opts, &mut |stage, f| {
-        pb.set_message(stage.to_string());
-        pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
-    })?;
-    pb.finish_and_clear();
-    for (name, m) in &report.methods {
-        println!(
-            "{name:>13}: 2-D mIoU {:.3}, {} steps",
-            m.miou_2d, m.train_steps
-        );
-    }
-    println!(
-        "{} train frames, {} test frames, {:.1} s",
-        report.train_frames, report.test_frames, report.timing["wall_s"]
-    );
-    Ok(())
-}
-
 fn demo_cmd(a: &DemoArgs) -> Result<()> {
     let csv_dir = match &a.csv_dir {
         Some(d) => d.clone(),
@@ -793,92 +756,37 @@ fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
     write_json(&a.json, &r)
 }
 
-/// `cotrate eval`: the navigation methods into DIR/eval.json (and E1-E3.png), the vision
-/// methods in DIR/vision/ (eval.json, forgetting.png), whose methods are then merged into
-/// DIR/eval.json and whose forgetting.png is copied to DIR/.
+/// `cotrate eval`: every method's Table I keys into DIR/eval.json, DIR/table.md and the
+/// pictures ([`cotrate::eval::all`]); the table is printed.
 fn eval_cmd(a: &EvalArgs) -> Result<()> {
-    const NAV: [&str; 2] = ["euclidean", "oracle"];
-    let (nav, vision): (Vec<String>, Vec<String>) = a
-        .methods
-        .iter()
-        .cloned()
-        .partition(|m| NAV.contains(&m.as_str()));
-    fs::create_dir_all(&a.out_dir).with_context(|| format!("creating {}", a.out_dir.display()))?;
-    if !nav.is_empty() {
-        nav_eval_cmd(a, &nav)?;
-    }
-    if vision.is_empty() {
-        return Ok(());
-    }
-    let vdir = a.out_dir.join("vision");
-    vision_eval_cmd(a, &vision, &vdir)?;
-    let read = |p: &Path| -> Result<serde_json::Value> {
-        Ok(serde_json::from_str(
-            &fs::read_to_string(p).with_context(|| p.display().to_string())?,
-        )?)
-    };
-    let vjson = read(&vdir.join("eval.json"))?;
-    let main_json = a.out_dir.join("eval.json");
-    let mut merged = if nav.is_empty() {
-        vjson.clone()
-    } else {
-        read(&main_json)?
-    };
-    if let (Some(dst), Some(src)) = (
-        merged["methods"].as_object_mut(),
-        vjson["methods"].as_object(),
-    ) {
-        for (k, v) in src {
-            dst.insert(k.clone(), v.clone());
-        }
-    }
-    merged["timing"]["vision_wall_s"] = vjson["timing"]["wall_s"].clone();
-    merged["backbone"] = vjson["backbone"].clone();
-    fs::write(&main_json, serde_json::to_string_pretty(&merged)?)?;
-    let png = vdir.join("forgetting.png");
-    if png.exists() {
-        fs::copy(&png, a.out_dir.join("forgetting.png"))?;
-    }
-    Ok(())
-}
-
-fn nav_eval_cmd(a: &EvalArgs, methods: &[String]) -> Result<()> {
-    use cotrate::eval::{robot_profile, run_eval, EvalConfig};
+    use cotrate::eval::all::{run_all, AllOptions};
+    use cotrate::eval::robot_profile;
     let robot = a.robot.parse::<cotrate_sim::Robot>()?;
     let profile = load_profile(a.profile.as_deref().unwrap_or(robot_profile(robot)))?;
-    let cfg = EvalConfig {
+    let opts = AllOptions {
         robot,
         seed: a.seed,
         out_dir: a.out_dir.clone(),
-        methods: methods.to_vec(),
-        model: a.model.clone(),
-        seconds: a.seconds.unwrap_or(200.0),
+        methods: a.methods.clone(),
+        model: a
+            .model
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("models/tiny_dinov3.onnx")),
+        drive_seconds: a.seconds.unwrap_or(200.0),
+        world_seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
         keep_logs: a.keep_logs,
+        vision: a.vision.clone(),
+        real_images: a.real_images.clone(),
     };
-    let pb = bar(1, "eval");
-    let report = run_eval(&cfg, &profile, &mut |done, total, what| {
-        pb.set_length(total);
-        pb.set_position(done);
-        pb.set_message(what.to_string());
+    let pb = bar(1000, "eval");
+    let report = run_all(&opts, &profile, &mut |stage, f| {
+        pb.set_message(stage.to_string());
+        pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
     })?;
     pb.finish_and_clear();
-    println!("| method | env | effort | epl | miou_25d | reached |");
-    println!("|---|---|---|---|---|---|");
-    for (name, m) in &report.methods {
-        for (env, r) in &m.envs {
-            let reached = r.paths.iter().filter(|p| p.reached).count();
-            println!(
-                "| {name} | {env} | {:.2} | {:.3} | {} | {reached}/{} |",
-                r.effort,
-                r.epl,
-                r.miou_25d
-                    .map_or("-".into(), |v| format!("{:.1}", 100.0 * v)),
-                r.paths.len()
-            );
-        }
-    }
+    print!("{}", fs::read_to_string(a.out_dir.join("table.md"))?);
     println!(
-        "eval.json and E1.png, E2.png, E3.png in {} ({:.0} s)",
+        "eval.json, table.md, E1.png, E2.png, E3.png in {} ({:.0} s)",
         a.out_dir.display(),
         report.timing.wall_s
     );

@@ -9,17 +9,21 @@
 //!
 //! Methods here: `euclidean` (the map from geometry only, A* with `w_trav = 0`) and `oracle`
 //! ([`oracle::Oracle`]: traversability from the ground-truth label images and the effort
-//! table, the upper bound). Learned methods plug in through [`TravSource`]; their 2-D keys
-//! (`miou_2d`, `iou_2d`, `forgetting`) are `Option`s, absent from the JSON when not given.
+//! table, the upper bound). Learned methods come as trained heads ([`LearnedHeads`],
+//! [`learned::LearnedSource`]); their 2-D keys (`miou_2d`, `iou_2d`, `forgetting`, from
+//! [`crate::eval_vision`]) sit beside `envs`, absent for the methods without a visual model.
 //!
 //! The map of an evaluation is anchored on the environment (extent [`EVAL_EXTENT_M`]) so
 //! every start and goal lies on it; unknown cells follow the profile's `[plan] unknown`
 //! policy (default: free at geometry-only cost with `unknown_traversability`).
 
+pub mod all;
+pub mod learned;
 pub mod metrics;
 pub mod nav;
 pub mod oracle;
 pub mod plot;
+pub mod table;
 pub mod truth;
 
 use std::collections::BTreeMap;
@@ -31,6 +35,7 @@ use serde::Serialize;
 use cotrate_core::map::TravImage;
 use cotrate_core::plan::PlanConfig;
 use cotrate_core::profile::Profile;
+use cotrate_core::vision::HeadPredictor;
 use cotrate_core::CoreError;
 use cotrate_sim::{Robot, Scenario, SimConfig};
 
@@ -97,7 +102,7 @@ pub trait TravSource {
         height: usize,
         label: Option<&[u8]>,
         out: &mut PredictionBuffer,
-    ) -> Result<bool, CoreError>;
+    ) -> Result<bool, RuntimeError>;
 }
 
 /// One planned start/goal pair (exact keys).
@@ -140,9 +145,28 @@ pub struct EnvResult {
 pub struct MethodResult {
     /// `E1`, `E2`, `E3`.
     pub envs: BTreeMap<String, EnvResult>,
-    /// Forgetting of a continually learned method (learned methods).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub forgetting: Option<f64>,
+    /// A learned method's 2-D keys (`miou_2d`, `iou_2d`, `forgetting`, ...), flattened
+    /// beside `envs`.
+    #[serde(flatten)]
+    pub vision: Option<crate::eval_vision::MethodResult>,
+}
+
+/// The learned methods' trained heads (by method name) and the backbone their features
+/// come from, shared by all of them.
+pub struct LearnedHeads {
+    pub cache: learned::FeatureCache,
+    pub heads: BTreeMap<String, HeadPredictor>,
+}
+
+/// How the learned methods' features were computed (`eval.json` `features`).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct FeatureStats {
+    /// Camera frames of the drives run through the backbone.
+    pub computed: u64,
+    /// Requests served from the cache (the second and later learned methods of a drive).
+    pub reused: u64,
+    /// Largest cache (bytes: one drive's features).
+    pub peak_bytes: usize,
 }
 
 /// Wall-clock parts of the run (s).
@@ -152,6 +176,8 @@ pub struct Timing {
     pub simulate_s: f64,
     pub map_s: f64,
     pub plan_s: f64,
+    /// Training and scoring the learned methods' heads ([`all::run_all`]).
+    pub vision_s: f64,
 }
 
 /// `DIR/eval.json` (exact keys).
@@ -163,6 +189,9 @@ pub struct EvalReport {
     pub backbone: Option<String>,
     pub methods: BTreeMap<String, MethodResult>,
     pub timing: Timing,
+    /// Feature sharing of the learned methods (absent without any).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub features: Option<FeatureStats>,
 }
 
 /// The methods `cotrate eval` knows without a model.
@@ -194,20 +223,22 @@ pub fn robot_profile(robot: Robot) -> &'static str {
     }
 }
 
-/// Simulates, maps, plans and scores every environment for every method; writes
-/// `DIR/eval.json`, `DIR/E1.png` ... (ground truth with every method's paths) and
-/// `DIR/map-E1-METHOD.png` ... (each method's 2.5-D map). `progress(done, total, what)` after
-/// each step.
+/// Simulates, maps, plans and scores every environment for every method (a learned one
+/// by its head in `learned`); writes `DIR/eval.json`, `DIR/E1.png` ... (ground truth with
+/// every method's paths) and `DIR/map-E1-METHOD.png` ... (each method's 2.5-D map).
+/// `progress(done, total, what)` after each step.
 pub fn run_eval(
     cfg: &EvalConfig,
     profile: &Profile,
+    mut learned: Option<&mut LearnedHeads>,
     progress: &mut dyn FnMut(u64, u64, &str),
 ) -> Result<EvalReport, RuntimeError> {
     for m in &cfg.methods {
-        if !METHODS.contains(&m.as_str()) {
+        let has_head = learned.as_ref().is_some_and(|l| l.heads.contains_key(m));
+        if !METHODS.contains(&m.as_str()) && !has_head {
             return Err(RuntimeError::Eval {
                 reason: format!(
-                    "unknown method `{m}` (known: {}; learned methods plug in as a TravSource)",
+                    "unknown method `{m}` (known: {}, and the learned methods with a head)",
                     METHODS.join(", ")
                 ),
             });
@@ -226,7 +257,7 @@ pub fn run_eval(
         .map(|m| {
             let r = MethodResult {
                 envs: BTreeMap::new(),
-                forgetting: None,
+                vision: None,
             };
             (m.clone(), r)
         })
@@ -264,7 +295,21 @@ pub fn run_eval(
                 profile.plan
             };
             let mut oracle = oracle::Oracle::new(&gt);
-            let source: Option<&mut dyn TravSource> = (!euclidean).then_some(&mut oracle);
+            let mut head;
+            let source: Option<&mut dyn TravSource> = match name.as_str() {
+                "euclidean" => None,
+                "oracle" => Some(&mut oracle),
+                _ => {
+                    let l = learned.as_deref_mut().ok_or_else(|| RuntimeError::Eval {
+                        reason: format!("no head for `{name}`"),
+                    })?;
+                    let predictor = l.heads.get_mut(name).ok_or_else(|| RuntimeError::Eval {
+                        reason: format!("no head for `{name}`"),
+                    })?;
+                    head = learned::LearnedSource::new(predictor, &mut l.cache)?;
+                    Some(&mut head)
+                }
+            };
             let mut drive = nav::drive(&log, profile, &plan, source)?;
             timing.map_s += t0.elapsed().as_secs_f64();
             let t0 = Instant::now();
@@ -294,6 +339,9 @@ pub fn run_eval(
             .collect();
         let png = cfg.out_dir.join(format!("{}.png", env.name()));
         plot::env_png(&png, env, cfg.seed, &drawn)?;
+        if let Some(l) = learned.as_deref_mut() {
+            l.cache.clear();
+        }
         if !cfg.keep_logs {
             std::fs::remove_file(&log).map_err(io(&log))?;
         }
@@ -306,11 +354,21 @@ pub fn run_eval(
         backbone: cfg.model.as_ref().map(|m| m.display().to_string()),
         methods,
         timing,
+        features: learned.map(|l| FeatureStats {
+            computed: l.cache.computed,
+            reused: l.cache.reused,
+            peak_bytes: l.cache.peak_bytes,
+        }),
     };
-    let json = cfg.out_dir.join("eval.json");
-    let text = serde_json::to_string_pretty(&report).map_err(|e| RuntimeError::Eval {
+    write_report(&cfg.out_dir, &report)?;
+    Ok(report)
+}
+
+/// `DIR/eval.json`.
+pub fn write_report(dir: &Path, report: &EvalReport) -> Result<(), RuntimeError> {
+    let json = dir.join("eval.json");
+    let text = serde_json::to_string_pretty(report).map_err(|e| RuntimeError::Eval {
         reason: format!("eval.json: {e}"),
     })?;
-    std::fs::write(&json, text + "\n").map_err(io(&json))?;
-    Ok(report)
+    std::fs::write(&json, text + "\n").map_err(|source| RuntimeError::Io { path: json, source })
 }

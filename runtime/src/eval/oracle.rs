@@ -11,6 +11,7 @@ use cotrate_core::CoreError;
 
 use super::truth::{GroundTruth, OBSTACLE_ID};
 use super::{PredictionBuffer, TravSource};
+use crate::RuntimeError;
 
 /// Label id -> traversability.
 #[derive(Debug, Clone)]
@@ -43,7 +44,7 @@ impl TravSource for Oracle {
         height: usize,
         label: Option<&[u8]>,
         out: &mut PredictionBuffer,
-    ) -> Result<bool, CoreError> {
+    ) -> Result<bool, RuntimeError> {
         let Some(label) = label else {
             return Ok(false);
         };
@@ -52,7 +53,8 @@ impl TravSource for Oracle {
                 what: "oracle label image (width * height, rgb8 beside it)",
                 expected: width * height,
                 got: label.len(),
-            });
+            }
+            .into());
         }
         let data = out.reset(width, height)?;
         for (t, &id) in data.iter_mut().zip(label) {

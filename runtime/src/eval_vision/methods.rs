@@ -9,6 +9,8 @@
 //! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
 //! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames replayed with each new one |
 //! | `joint` | all frames of the increments so far at once, shuffled, `max(`[`JOINT_EPOCHS`]`, head_epochs)` epochs (upper bound) |
+//! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`crate::executive::labels`]) |
+//! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set |
 //!
 //! The online methods make `vision.head_epochs` passes over each increment's frames.
 
@@ -37,14 +39,29 @@ pub enum Method {
     NoReplay,
     ImageReplay,
     Joint,
+    WvnTraction,
+    ZeroShot,
+}
+
+/// The training keyframes a method learns from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrameSet {
+    /// This robot's world, VAE labels.
+    Vae,
+    /// This robot's world, traction labels.
+    Traction,
+    /// The other robot's world, its VAE's labels.
+    OtherRobot,
 }
 
 impl Method {
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 6] = [
         Method::Cotrate,
         Method::NoReplay,
         Method::ImageReplay,
         Method::Joint,
+        Method::WvnTraction,
+        Method::ZeroShot,
     ];
 
     pub fn name(self) -> &'static str {
@@ -53,6 +70,17 @@ impl Method {
             Method::NoReplay => "no-replay",
             Method::ImageReplay => "image-replay",
             Method::Joint => "joint",
+            Method::WvnTraction => "wvn-traction",
+            Method::ZeroShot => "zero-shot",
+        }
+    }
+
+    /// The keyframes the method trains on.
+    pub fn frames(self) -> FrameSet {
+        match self {
+            Method::WvnTraction => FrameSet::Traction,
+            Method::ZeroShot => FrameSet::OtherRobot,
+            _ => FrameSet::Vae,
         }
     }
 
@@ -61,7 +89,10 @@ impl Method {
             .into_iter()
             .find(|m| m.name() == s)
             .ok_or_else(|| RuntimeError::Eval {
-                reason: format!("unknown method `{s}` (cotrate, no-replay, image-replay, joint)"),
+                reason: format!(
+                    "unknown method `{s}` (cotrate, no-replay, image-replay, joint, \
+                     wvn-traction, zero-shot)"
+                ),
             })
     }
 }
@@ -108,9 +139,9 @@ pub fn run_method(
     seed: u64,
 ) -> Result<(MethodResult, HeadPredictor), RuntimeError> {
     let mode = match method {
-        Method::Cotrate => ReplayMode::Features,
+        Method::Cotrate | Method::ZeroShot => ReplayMode::Features,
         Method::ImageReplay => ReplayMode::Images,
-        Method::NoReplay | Method::Joint => ReplayMode::Off,
+        Method::NoReplay | Method::Joint | Method::WvnTraction => ReplayMode::Off,
     };
     let mut learner = HeadLearner::new(cfg, shape, mode, seed)?;
     let mut forgetting = Vec::new();

@@ -1,13 +1,17 @@
 //! The vision evaluation (`cotrate eval`; paper, "Experimental Settings" and Table I's 2-D
 //! mIoU, "Continual Terrain Learning"'s replay ablation) on simulated `continual` worlds.
 //!
-//! 1. Simulate the training world (seed `S`) and the test world (seed `S + 1000`).
+//! 1. Simulate the training world (seed `S`) and the test world (seed `S + 1000`); for
+//!    `zero-shot` also the other robot's training world (seed `S`).
 //! 2. Replay the training log through the executive with vision on, exactly as `cotrate run
 //!    --model` does (VAE scores -> footprints -> masks), recording every finished keyframe
-//!    with its `T_V` and the terrain block (increment) it was taken in.
+//!    with its `T_V` and the terrain block (increment) it was taken in; for `wvn-traction`
+//!    once more with the traction score labelling the footprints, for `zero-shot` the other
+//!    robot's log with its own profile.
 //! 3. Train each [`Method`] on those frames in order and score it on the test frames
 //!    ([`TestSet`]) after every increment (forgetting curve) and at the end (per-terrain IoU).
-//! 4. Write `eval.json` and `forgetting.png`.
+//! 4. Write `eval.json` and `forgetting.png`; hand each method's trained head back
+//!    ([`Evaluated`]) for the navigation drives ([`crate::eval::learned`]).
 //!
 //! The schedule is shortened for a short log ([`eval_profile`]): base training of the VAE at
 //! 80 % of the reference block, the reference interval its first 75 %, online jobs every
@@ -38,9 +42,10 @@ use cotrate_sim::scenario::continual_blocks;
 use cotrate_sim::terrain::TERRAINS;
 use cotrate_sim::{Robot, Scenario, SimConfig};
 
-pub use methods::{Method, MethodResult, TrainFrame};
+pub use methods::{FrameSet, Method, MethodResult, TrainFrame};
 pub use test_set::TestSet;
 
+use crate::executive::labels::LabelSource;
 use crate::executive::ExecutiveConfig;
 use crate::replay::{run_log, RunOptions};
 use crate::vision_group::load_backbone;
@@ -93,6 +98,21 @@ pub struct EvalReport {
     /// Nearest-centroid accuracy and mask precision / recall of the features
     /// ([`probe::probe`]).
     pub probe: probe::ProbeReport,
+}
+
+/// What [`evaluate`] gives back: the report (also in `eval.json`) and each method's final
+/// head, by method name.
+pub struct Evaluated {
+    pub report: EvalReport,
+    pub heads: BTreeMap<String, HeadPredictor>,
+}
+
+/// The robot `zero-shot` takes its head from.
+pub fn other_robot(robot: Robot) -> Robot {
+    match robot {
+        Robot::Spot => Robot::Husky,
+        Robot::Husky => Robot::Spot,
+    }
 }
 
 /// See [`EvalReport::labels_per_increment`].
@@ -194,7 +214,7 @@ fn increment_at(blocks: &[f64; 11], rel: f64) -> usize {
 pub fn evaluate(
     opts: &EvalOptions,
     progress: &mut dyn FnMut(&str, f64),
-) -> Result<EvalReport, RuntimeError> {
+) -> Result<Evaluated, RuntimeError> {
     let mut timing = BTreeMap::new();
     let start = Instant::now();
     std::fs::create_dir_all(&opts.out_dir).map_err(|e| RuntimeError::Io {
@@ -203,14 +223,22 @@ pub fn evaluate(
     })?;
     let mut profile = eval_profile(opts.robot, opts.seconds)?;
     override_vision(&mut profile, &opts.vision)?;
-    let logs = [("train", opts.seed), ("test", opts.seed + 1000)]
-        .map(|(name, seed)| (opts.out_dir.join(format!("{name}.mcap")), seed));
-    for (path, seed) in &logs {
+    let wants = |set: FrameSet| opts.methods.iter().any(|m| m.frames() == set);
+    let other = other_robot(opts.robot);
+    let mut logs = vec![
+        (opts.out_dir.join("train.mcap"), opts.robot, opts.seed),
+        (opts.out_dir.join("test.mcap"), opts.robot, opts.seed + 1000),
+    ];
+    if wants(FrameSet::OtherRobot) {
+        let path = opts.out_dir.join(format!("train-{}.mcap", other.name()));
+        logs.push((path, other, opts.seed));
+    }
+    for (path, robot, seed) in &logs {
         if opts.keep_logs && path.exists() {
             continue;
         }
         let cfg = SimConfig {
-            robot: opts.robot,
+            robot: *robot,
             scenario: Scenario::Continual,
             seconds: opts.seconds,
             seed: *seed,
@@ -226,10 +254,34 @@ pub fn evaluate(
     timing.insert("simulate_s".into(), start.elapsed().as_secs_f64());
 
     let t = Instant::now();
-    let frames = training_frames(&profile, &logs[0].0, opts, &mut |f| {
+    let frames = training_frames(&profile, &logs[0].0, opts, LabelSource::Vae, &mut |f| {
         progress("train log", f)
     })?;
     timing.insert("train_log_s".into(), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let traction_frames = if wants(FrameSet::Traction) {
+        training_frames(
+            &profile,
+            &logs[0].0,
+            opts,
+            LabelSource::Traction,
+            &mut |f| progress("train log (traction)", f),
+        )?
+    } else {
+        Vec::new()
+    };
+    timing.insert("train_log_traction_s".into(), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let other_profile = eval_profile(other, opts.seconds)?;
+    let other_frames = match logs.get(2) {
+        Some((log, _, _)) => {
+            training_frames(&other_profile, log, opts, LabelSource::Vae, &mut |f| {
+                progress("train log (other robot)", f)
+            })?
+        }
+        None => Vec::new(),
+    };
+    timing.insert("train_log_other_s".into(), t.elapsed().as_secs_f64());
 
     let t = Instant::now();
     let mut backbone = load_backbone(&profile, &opts.model)?;
@@ -252,27 +304,31 @@ pub fn evaluate(
 
     let names: Vec<String> = TERRAINS.iter().map(|t| t.name.to_string()).collect();
     let mut methods = BTreeMap::new();
+    let mut heads = BTreeMap::new();
     for (i, &m) in opts.methods.iter().enumerate() {
         let t = Instant::now();
         progress(m.name(), i as f64 / opts.methods.len() as f64);
-        let (r, predictor) = methods::run_method(
-            m,
-            &profile.vision,
-            shape,
-            &frames,
-            &mut test,
-            &names,
-            opts.seed,
-        )?;
+        let (vision, frames) = match m.frames() {
+            FrameSet::Vae => (&profile.vision, &frames),
+            FrameSet::Traction => (&profile.vision, &traction_frames),
+            FrameSet::OtherRobot => (&other_profile.vision, &other_frames),
+        };
+        if HeadShape::new(vision, [gh, gw], backbone.dim())? != shape {
+            return Err(RuntimeError::Eval {
+                reason: format!("{}: the head's [vision] shape differs", m.name()),
+            });
+        }
+        let (r, mut predictor) =
+            methods::run_method(m, vision, shape, frames, &mut test, &names, opts.seed)?;
         timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
         methods.insert(m.name().to_string(), r);
         if m == Method::Cotrate {
-            let mut predictor = predictor;
             write_test_overlays(opts, &test, &overlay_frames, &mut predictor)?;
             if let Some(dir) = &opts.real_images {
                 write_real_overlays(dir, &opts.out_dir, &mut backbone, &mut predictor)?;
             }
         }
+        heads.insert(m.name().to_string(), predictor);
     }
     timing.insert("wall_s".into(), start.elapsed().as_secs_f64());
     let report = EvalReport {
@@ -289,10 +345,10 @@ pub fn evaluate(
         probe,
     };
     write_outputs(opts, &report)?;
-    for (path, _) in logs.iter().filter(|_| !opts.keep_logs) {
+    for (path, _, _) in logs.iter().filter(|_| !opts.keep_logs) {
         let _ = std::fs::remove_file(path);
     }
-    Ok(report)
+    Ok(Evaluated { report, heads })
 }
 
 /// `eval.json` and `forgetting.png` into the output directory.
@@ -333,12 +389,14 @@ fn training_frames(
     profile: &Profile,
     log: &Path,
     opts: &EvalOptions,
+    labels: LabelSource,
     progress: &mut dyn FnMut(f64),
 ) -> Result<Vec<TrainFrame>, RuntimeError> {
     let run = RunOptions {
         exec: ExecutiveConfig {
             seed: opts.seed,
             vision_model: Some(opts.model.clone()),
+            labels,
             ..ExecutiveConfig::default()
         },
         record_frames: true,

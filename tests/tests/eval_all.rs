@@ -1,0 +1,64 @@
+//! `cotrate eval` end to end with every method on short worlds (issue 11): one `eval.json`
+//! where every method has `envs.E1..E3.{effort, epl, miou_25d, paths}`, the learned ones
+//! also `miou_2d`, `iou_2d`, `forgetting`; `table.md` with a row per method; the pictures;
+//! the backbone features of each drive computed once for all learned methods.
+
+use std::path::PathBuf;
+
+use cotrate::eval::all::{run_all, AllOptions, ALL_METHODS};
+use cotrate_adapters::profile::load_profile;
+use cotrate_sim::Robot;
+
+#[test]
+fn a_short_eval_with_every_method_writes_every_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("eval");
+    let opts = AllOptions {
+        robot: Robot::Spot,
+        seed: 0,
+        out_dir: out.clone(),
+        methods: ALL_METHODS.iter().map(|m| m.to_string()).collect(),
+        model: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/tiny_dinov3.onnx"),
+        drive_seconds: 12.0,
+        world_seconds: 60.0,
+        keep_logs: false,
+        vision: Vec::new(),
+        real_images: None,
+    };
+    let profile = load_profile("spot-sim").unwrap();
+    let report = run_all(&opts, &profile, &mut |_, _| {}).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval.json")).unwrap()).unwrap();
+    let methods = json["methods"].as_object().unwrap();
+    assert_eq!(methods.len(), ALL_METHODS.len());
+    for name in ALL_METHODS {
+        let m = &methods[name];
+        for env in ["E1", "E2", "E3"] {
+            let e = &m["envs"][env];
+            assert!(e["effort"].as_f64().unwrap() > 0.0, "{name} {env}");
+            assert!(e["epl"].as_f64().unwrap() > 0.0, "{name} {env}");
+            assert_eq!(e["paths"].as_array().unwrap().len(), 3, "{name} {env}");
+            assert_eq!(e["miou_25d"].is_null(), name == "euclidean", "{name} {env}");
+        }
+        let learned = !["euclidean", "oracle"].contains(&name);
+        for key in ["miou_2d", "iou_2d", "forgetting"] {
+            assert_eq!(m.get(key).is_some(), learned, "{name}: {key}");
+        }
+        if learned {
+            let miou = m["miou_2d"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&miou), "{name}: {miou}");
+            assert!(!m["forgetting"].as_array().unwrap().is_empty(), "{name}");
+        }
+    }
+    // Six learned methods over three drives, each drive's features computed once.
+    let f = report.features.expect("learned methods ran");
+    assert!(f.computed > 0);
+    assert_eq!(f.reused, 5 * f.computed, "{f:?}");
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    for name in ALL_METHODS {
+        assert!(table.contains(&format!("| {name} |")), "{name}:\n{table}");
+    }
+    for png in ["E1.png", "E2.png", "E3.png", "forgetting.png"] {
+        assert!(out.join(png).metadata().unwrap().len() > 1000, "{png}");
+    }
+}
