@@ -54,11 +54,20 @@ fn a_short_eval_with_every_method_writes_every_key() {
     let f = report.features.expect("learned methods ran");
     assert!(f.computed > 0);
     assert_eq!(f.reused, 5 * f.computed, "{f:?}");
+    // One overlay column per learned method, named beside the picture.
+    let columns = std::fs::read_to_string(out.join("overlays.txt")).unwrap();
+    assert_eq!(columns.lines().count(), 1 + 6, "{columns}");
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     for name in ALL_METHODS {
         assert!(table.contains(&format!("| {name} |")), "{name}:\n{table}");
     }
-    for png in ["E1.png", "E2.png", "E3.png", "forgetting.png"] {
+    for png in [
+        "E1.png",
+        "E2.png",
+        "E3.png",
+        "forgetting.png",
+        "overlays.png",
+    ] {
         assert!(out.join(png).metadata().unwrap().len() > 1000, "{png}");
     }
 }

@@ -323,13 +323,13 @@ pub fn evaluate(
         timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
         methods.insert(m.name().to_string(), r);
         if m == Method::Cotrate {
-            write_test_overlays(opts, &test, &overlay_frames, &mut predictor)?;
             if let Some(dir) = &opts.real_images {
                 write_real_overlays(dir, &opts.out_dir, &mut backbone, &mut predictor)?;
             }
         }
         heads.insert(m.name().to_string(), predictor);
     }
+    write_test_overlays(opts, &test, &overlay_frames, &mut heads)?;
     timing.insert("wall_s".into(), start.elapsed().as_secs_f64());
     let report = EvalReport {
         robot: opts.robot.name().to_string(),
@@ -421,17 +421,23 @@ const OVERLAY_EVERY: usize = 60;
 /// A test frame kept for the overlays: index in the test set, image, label ids per pixel.
 type KeptFrame = (usize, Rgb8Frame, Vec<u8>);
 
-/// `DIR/overlays.png`: the kept test frames with `predictor`'s traversability.
+/// `DIR/overlays.png`: the kept test frames with every method's traversability side by
+/// side (columns in `heads`' order, named in `DIR/overlays.txt`).
 fn write_test_overlays(
     opts: &EvalOptions,
     test: &TestSet,
     kept: &[KeptFrame],
-    predictor: &mut HeadPredictor,
+    heads: &mut BTreeMap<String, HeadPredictor>,
 ) -> Result<(), RuntimeError> {
-    let grid = predictor.shape().label_grid();
-    let mut values = vec![vec![f32::NAN; grid[0] * grid[1]]; kept.len()];
+    let Some(grid) = heads.values().next().map(|h| h.shape().label_grid()) else {
+        return Ok(());
+    };
+    // values[frame][method]
+    let mut values = vec![vec![vec![f32::NAN; grid[0] * grid[1]]; heads.len()]; kept.len()];
     for ((i, _, _), v) in kept.iter().zip(values.iter_mut()) {
-        predictor.predict(test.features(*i), v)?;
+        for (head, out) in heads.values_mut().zip(v.iter_mut()) {
+            head.predict(test.features(*i), out)?;
+        }
     }
     let frames: Vec<overlay::OverlayFrame> = kept
         .iter()
@@ -441,17 +447,22 @@ fn write_test_overlays(
             height: rgb.height,
             rgb: &rgb.rgb,
             grid,
-            prediction: v,
+            predictions: v.iter().map(Vec::as_slice).collect(),
             terrain: Some(ids),
         })
         .collect();
-    let scale = overlay::write_overlays(&opts.out_dir.join("overlays.png"), &frames, 320)?;
-    write_scale(&opts.out_dir.join("overlays.txt"), scale)
+    let scales = overlay::write_overlays(&opts.out_dir.join("overlays.png"), &frames, 320)?;
+    let names: Vec<&str> = heads.keys().map(String::as_str).collect();
+    write_scales(&opts.out_dir.join("overlays.txt"), &names, &scales)
 }
 
-/// The colour scale of an overlay PNG, beside it.
-fn write_scale(path: &Path, [lo, hi]: [f32; 2]) -> Result<(), RuntimeError> {
-    let text = format!("red = {lo:.3}, green = {hi:.3} (cotrate's traversability)\n");
+/// The columns of an overlay PNG and their colour scales, beside it.
+fn write_scales(path: &Path, names: &[&str], scales: &[[f32; 2]]) -> Result<(), RuntimeError> {
+    let mut text = "columns: image, one traversability overlay per method, ground-truth terrains\n"
+        .to_string();
+    for (name, [lo, hi]) in names.iter().zip(scales) {
+        text.push_str(&format!("{name}: red = {lo:.3}, green = {hi:.3}\n"));
+    }
     std::fs::write(path, text).map_err(|e| RuntimeError::Io {
         path: path.to_path_buf(),
         source: e,
@@ -497,12 +508,12 @@ fn write_real_overlays(
             height: img.height() as usize,
             rgb: img.as_raw(),
             grid,
-            prediction: v,
+            predictions: vec![v.as_slice()],
             terrain: None,
         })
         .collect();
-    let scale = overlay::write_overlays(&out_dir.join("real_frames.png"), &frames, 320)?;
-    write_scale(&out_dir.join("real_frames.txt"), scale)
+    let scales = overlay::write_overlays(&out_dir.join("real_frames.png"), &frames, 320)?;
+    write_scales(&out_dir.join("real_frames.txt"), &["cotrate"], &scales)
 }
 
 /// Backbone features and label grids of every [`TEST_STRIDE`]-th camera frame of the test

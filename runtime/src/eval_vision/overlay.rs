@@ -1,10 +1,11 @@
 //! Overlays of predicted traversability on camera frames (issue 9, "Must show": overlays on
-//! test frames; paper, Fig. "terrain masks" and the qualitative results): for each frame a
-//! row of three panels, the image, the image blended with the prediction (red = the lowest
-//! prediction over all frames drawn, green = the highest: the head's outputs span a narrow
-//! part of [0, 1], which a fixed scale would paint one colour) and the ground-truth terrain
-//! ids in false colour (a black panel where there is none, e.g. for real images). The
-//! prediction is on the head's label grid and drawn nearest-neighbour.
+//! test frames; issue 11: each method's overlay side by side; paper, Fig. "terrain masks" and
+//! the qualitative results): for each frame a row of panels, the image, the image blended
+//! with each prediction in turn (one column per method; red = the lowest prediction of that
+//! column over all frames drawn, green = the highest: a head's outputs span a narrow part of
+//! [0, 1], which a fixed scale would paint one colour) and the ground-truth terrain ids in
+//! false colour (a black panel where there is none, e.g. for real images). Predictions are
+//! on the head's label grid and drawn nearest-neighbour.
 
 use std::path::Path;
 
@@ -12,14 +13,14 @@ use image::{Rgb, RgbImage};
 
 use crate::RuntimeError;
 
-/// One frame to draw: `rgb` (`width x height`), the prediction on a `grid` (NaN = none)
-/// and optional ground-truth ids per pixel (255 = no terrain).
+/// One frame to draw: `rgb` (`width x height`), the predictions (one per column, each on
+/// `grid`, NaN = none) and optional ground-truth ids per pixel (255 = no terrain).
 pub struct OverlayFrame<'a> {
     pub width: usize,
     pub height: usize,
     pub rgb: &'a [u8],
     pub grid: [usize; 2],
-    pub prediction: &'a [f32],
+    pub predictions: Vec<&'a [f32]>,
     pub terrain: Option<&'a [u8]>,
 }
 
@@ -43,24 +44,31 @@ fn terrain_colour(id: u8) -> [u8; 3] {
 }
 
 /// Writes the frames as rows of a PNG at `path`, every panel resized to `panel_w` wide;
-/// returns the colour scale `[lo, hi]` (the predictions' range).
+/// returns each prediction column's colour scale `[lo, hi]` (its range over the frames).
 pub fn write_overlays(
     path: &Path,
     frames: &[OverlayFrame<'_>],
     panel_w: u32,
-) -> Result<[f32; 2], RuntimeError> {
+) -> Result<Vec<[f32; 2]>, RuntimeError> {
     let Some(first) = frames.first() else {
-        return Ok([0.0, 1.0]);
+        return Ok(Vec::new());
     };
-    let finite = frames
-        .iter()
-        .flat_map(|f| f.prediction.iter().copied())
-        .filter(|v| v.is_finite());
-    let scale = finite.fold([f32::INFINITY, f32::NEG_INFINITY], |[lo, hi], v| {
-        [lo.min(v), hi.max(v)]
-    });
+    let columns = first.predictions.len();
+    let scales: Vec<[f32; 2]> = (0..columns)
+        .map(|c| {
+            let finite = frames
+                .iter()
+                .filter_map(|f| f.predictions.get(c))
+                .flat_map(|p| p.iter().copied())
+                .filter(|v| v.is_finite());
+            finite.fold([f32::INFINITY, f32::NEG_INFINITY], |[lo, hi], v| {
+                [lo.min(v), hi.max(v)]
+            })
+        })
+        .collect();
     let panel_h = (panel_w as usize * first.height / first.width.max(1)) as u32;
-    let mut out = RgbImage::new(3 * panel_w, panel_h * frames.len() as u32);
+    let panels = 2 + columns as u32;
+    let mut out = RgbImage::new(panels * panel_w, panel_h * frames.len() as u32);
     for (row, f) in frames.iter().enumerate() {
         let [gh, gw] = f.grid;
         for py in 0..panel_h {
@@ -69,23 +77,25 @@ pub fn write_overlays(
                 let x = (px as usize * f.width / panel_w as usize).min(f.width - 1);
                 let i = y * f.width + x;
                 let src = [f.rgb[3 * i], f.rgb[3 * i + 1], f.rgb[3 * i + 2]];
-                let v = f.prediction[(y * gh / f.height) * gw + x * gw / f.width];
-                let blended = if v.is_finite() {
-                    let c = colour_of(v, scale);
-                    [0, 1, 2].map(|k| (0.4 * f32::from(src[k]) + 0.6 * c[k]) as u8)
-                } else {
-                    src
-                };
-                let truth = f.terrain.map_or([0, 0, 0], |t| terrain_colour(t[i]));
                 let oy = row as u32 * panel_h + py;
                 out.put_pixel(px, oy, Rgb(src));
-                out.put_pixel(panel_w + px, oy, Rgb(blended));
-                out.put_pixel(2 * panel_w + px, oy, Rgb(truth));
+                for (c, (p, &scale)) in f.predictions.iter().zip(&scales).enumerate() {
+                    let v = p[(y * gh / f.height) * gw + x * gw / f.width];
+                    let blended = if v.is_finite() {
+                        let rgb = colour_of(v, scale);
+                        [0, 1, 2].map(|k| (0.4 * f32::from(src[k]) + 0.6 * rgb[k]) as u8)
+                    } else {
+                        src
+                    };
+                    out.put_pixel((1 + c as u32) * panel_w + px, oy, Rgb(blended));
+                }
+                let truth = f.terrain.map_or([0, 0, 0], |t| terrain_colour(t[i]));
+                out.put_pixel((panels - 1) * panel_w + px, oy, Rgb(truth));
             }
         }
     }
     out.save(path).map_err(|e| RuntimeError::Eval {
         reason: format!("writing {}: {e}", path.display()),
     })?;
-    Ok(scale)
+    Ok(scales)
 }
