@@ -4,13 +4,14 @@
 
 use std::path::PathBuf;
 
+mod e2_log;
+
 use cotrate::eval::learned::{FeatureCache, LearnedSource};
 use cotrate::eval::nav::{drive, read_truth, score};
 use cotrate::eval::TravSource;
 use cotrate::vision_group::load_backbone;
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::vision::{HeadPredictor, HeadShape};
-use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 
 fn tiny_model() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/tiny_dinov3.onnx")
@@ -19,17 +20,7 @@ fn tiny_model() -> PathBuf {
 #[test]
 fn a_head_maps_an_e_drive_and_features_are_computed_once() {
     let dir = tempfile::tempdir().unwrap();
-    let log = dir.path().join("spot_e2.mcap");
-    let cfg = SimConfig {
-        robot: Robot::Spot,
-        scenario: Scenario::E2,
-        seconds: 20.0,
-        seed: 0,
-        camera_hz: 2.0,
-        camera_size: (80, 60),
-        ..SimConfig::default()
-    };
-    simulate(&cfg, &log, &mut |_| {}).unwrap();
+    let log = e2_log::spot_e2_log(dir.path());
     let profile = load_profile("spot-sim").unwrap();
     let gt = read_truth(&log).unwrap();
     let mut cache = FeatureCache::new(load_backbone(&profile, &tiny_model()).unwrap());

@@ -3,34 +3,18 @@
 //! and `oracle` (label images through the effort table) mapped from the same drive, every
 //! start/goal pair planned and scored; the oracle's map carries the terrains' `1 - u`.
 
-use std::path::Path;
+mod e2_log;
 
 use cotrate::eval::nav::{drive, read_truth, score};
 use cotrate::eval::oracle::Oracle;
 use cotrate::eval::TravSource;
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::plan::PlanConfig;
-use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
-
-fn sim_log(dir: &Path) -> std::path::PathBuf {
-    let out = dir.join("spot_e2.mcap");
-    let cfg = SimConfig {
-        robot: Robot::Spot,
-        scenario: Scenario::E2,
-        seconds: 20.0,
-        seed: 0,
-        camera_hz: 2.0,
-        camera_size: (80, 60),
-        ..SimConfig::default()
-    };
-    simulate(&cfg, &out, &mut |_| {}).unwrap();
-    out
-}
 
 #[test]
 fn euclidean_and_oracle_map_plan_and_score_a_drive() {
     let dir = tempfile::tempdir().unwrap();
-    let log = sim_log(dir.path());
+    let log = e2_log::spot_e2_log(dir.path());
     let profile = load_profile("spot-sim").unwrap();
     let gt = read_truth(&log).unwrap();
     assert_eq!(gt.goals.len(), 3);
