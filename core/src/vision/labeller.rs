@@ -157,21 +157,31 @@ impl FrameLabeller {
             out.stamp = kf.stamp;
             out.features.copy_from_slice(kf.features);
             out.footprint.copy_from_slice(kf.weight);
-            // The terrain region: every footprint grown by the masks (T_F = 1 stands in for
-            // the score; only membership is kept).
-            self.masks
-                .build(kf.features, kf.coverage, kf.coverage, self.threshold)?;
-            for (r, v) in out.terrain.iter_mut().zip(self.masks.t_v()) {
-                *r = v.is_finite();
+            // The terrain region: every footprint grown by the masks. With unscored
+            // footprints the masks are grown from the coverage first (T_F = 1 stands in for
+            // the score; only membership is kept); otherwise it is the labelled region. The
+            // scored build comes last: it is what `masks()` shows.
+            let unscored = kf.coverage != kf.weight;
+            if unscored {
+                self.masks
+                    .build(kf.features, kf.coverage, kf.coverage, self.threshold)?;
+                for (r, v) in out.terrain.iter_mut().zip(self.masks.t_v()) {
+                    *r = v.is_finite();
+                }
             }
-            if kf.weight.iter().all(|w| *w <= 0.0) {
-                out.t_v.fill(f32::NAN);
-                out.mask = MaskStats::default();
-            } else {
+            if kf.weight.iter().any(|w| *w > 0.0) {
                 out.mask =
                     self.masks
                         .build(kf.features, kf.score_sum, kf.weight, self.threshold)?;
                 out.t_v.copy_from_slice(self.masks.t_v());
+            } else {
+                out.t_v.fill(f32::NAN);
+                out.mask = MaskStats::default();
+            }
+            if !unscored {
+                for (r, v) in out.terrain.iter_mut().zip(&out.t_v) {
+                    *r = v.is_finite();
+                }
             }
             return Ok(true);
         }
