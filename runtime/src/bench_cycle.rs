@@ -2,6 +2,8 @@
 //! timing of [`crate::timing`]: once with the trainers busy (the run as `run` does it) and
 //! once with them idle (after the VAE's base job, every job comes back at once with the
 //! weights unchanged, so the executive does the same work with the trainer's CPU free).
+//! `pace` replays at a fixed multiple of log time instead (1.0: sensor rate, as on a robot),
+//! so the executive idles between cycles the way a host's would.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -40,6 +42,8 @@ pub struct BenchCycleReport {
     pub model: Option<String>,
     /// `deterministic` (replay semantics: adoption waits for a late trainer) or `live`.
     pub mode: crate::executive::Mode,
+    /// Log seconds per wall second the replay was held to (`null`: as fast as possible).
+    pub pace: Option<f64>,
     /// The busy run's timing (the object `run` writes).
     pub timing: BTreeMap<String, GroupReport>,
     pub busy: CycleRun,
@@ -54,6 +58,7 @@ pub fn bench_cycle(
     profile: &Profile,
     log: &Path,
     exec: &ExecutiveConfig,
+    pace: Option<f64>,
     progress: &mut dyn FnMut(usize, f64),
 ) -> Result<BenchCycleReport, RuntimeError> {
     let mut runs = Vec::with_capacity(2);
@@ -63,6 +68,7 @@ pub fn bench_cycle(
         cfg.trainer.idle_after_base = idle;
         let opts = RunOptions {
             exec: cfg,
+            pace,
             ..RunOptions::default()
         };
         let t = Instant::now();
@@ -88,6 +94,7 @@ pub fn bench_cycle(
         log: log.display().to_string(),
         model: exec.vision_model.as_ref().map(|m| m.display().to_string()),
         mode: exec.mode,
+        pace,
         timing: busy.timing.clone(),
         busy,
         idle,

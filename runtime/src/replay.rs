@@ -35,6 +35,9 @@ pub struct RunOptions {
     pub map_png: Option<PathBuf>,
     /// Keep every finished keyframe of the vision group in [`RunReport::frames`] (eval).
     pub record_frames: bool,
+    /// Replay at this many log seconds per wall second (sleeping between messages) instead
+    /// of as fast as possible: what a host running at sensor rate sees (`bench cycle --pace`).
+    pub pace: Option<f64>,
 }
 
 /// Counters of the `run` JSON (exact keys: other tools read them).
@@ -119,6 +122,7 @@ pub fn run_log(
     let mut seen = 0u64;
     let mut consumed = 0u64;
     let mut stopped_early = false;
+    let mut pacer = opts.pace.map(Pacer::new);
     while let Some((log_ns, t_ns)) = reader.next_stamped(&mut values) {
         seen += 1;
         if seen.is_multiple_of(1024) {
@@ -136,6 +140,9 @@ pub fn run_log(
             break;
         }
         consumed = seen;
+        if let Some(p) = pacer.as_mut() {
+            p.wait_for(t);
+        }
         // Bulk messages (poses, images, clouds, goals) logged up to this one go first.
         bulk.until(log_ns, &mut |m| feed_bulk(&mut exec, &mut images, &m))?;
         exec.advance_to(t)?;
@@ -202,6 +209,42 @@ pub fn run_log(
         [drops, bulk_drops],
         frames,
     ))
+}
+
+/// Sleeps so that log time `t` is reached no earlier than `(t - t_first) / rate` wall
+/// seconds after the first message. Up to [`Pacer::MAX_LAG_S`] behind it catches up, as a
+/// host drains its input queue; further behind it re-anchors (no message is skipped).
+struct Pacer {
+    rate: f64,
+    start: Option<(f64, std::time::Instant)>,
+}
+
+impl Pacer {
+    const MAX_LAG_S: f64 = 0.5;
+
+    fn new(rate: f64) -> Self {
+        Self {
+            rate: if rate.is_finite() && rate > 0.0 {
+                rate
+            } else {
+                1.0
+            },
+            start: None,
+        }
+    }
+
+    fn wait_for(&mut self, t: f64) {
+        let (t0, w0) = *self.start.get_or_insert((t, std::time::Instant::now()));
+        let due = (t - t0) / self.rate;
+        let ahead = due - w0.elapsed().as_secs_f64();
+        if ahead > 0.0 {
+            std::thread::sleep(std::time::Duration::from_secs_f64(ahead));
+        } else if ahead < -Self::MAX_LAG_S {
+            // Far behind (a deterministic wait for a trainer, a long stall): go on at the
+            // pace from here instead of racing through the backlog.
+            self.start = Some((t, std::time::Instant::now()));
+        }
+    }
 }
 
 /// The `run` JSON of `exec` after a run: `messages` = (read, dropped) by the input side;
@@ -395,4 +438,30 @@ pub(crate) fn write_map_outputs(
     }
     *written = (c.map_updates, c.plans);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Pacer;
+    use std::time::{Duration, Instant};
+
+    #[test]
+    fn pacer_holds_replay_to_log_time() {
+        let mut p = Pacer::new(10.0);
+        let start = Instant::now();
+        p.wait_for(100.0);
+        p.wait_for(100.3); // 0.3 log s at 10x: at least 30 ms of wall time
+        assert!(start.elapsed() >= Duration::from_millis(30));
+        // 10 log s behind: re-anchored, the next message is due 0.1 s later, not at once.
+        let mut p = Pacer::new(1.0);
+        p.wait_for(0.0);
+        p.start = p.start.map(|(t, w)| (t + 10.0, w));
+        p.wait_for(0.0);
+        let anchored = Instant::now();
+        p.wait_for(0.05);
+        assert!(anchored.elapsed() >= Duration::from_millis(40));
+        // A bad rate falls back to sensor rate instead of dividing by zero.
+        assert_eq!(Pacer::new(0.0).rate, 1.0);
+        assert_eq!(Pacer::new(f64::NAN).rate, 1.0);
+    }
 }

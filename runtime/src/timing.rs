@@ -280,9 +280,35 @@ pub fn apply_executive_policy(spec: &TimingSpec) -> Vec<String> {
         notes.push(format!("executive_cpu {cpu}: {}", pin_to(cpu)));
     }
     if let Some(p) = spec.executive_fifo {
-        notes.push(format!("executive_fifo {p}: {}", set_fifo(p)));
+        let applied = set_fifo(p);
+        let ok = applied == "applied";
+        notes.push(format!("executive_fifo {p}: {applied}"));
+        if let (true, Some(note)) = (ok, rt_throttling_note()) {
+            notes.push(note);
+        }
     }
     notes
+}
+
+/// Linux RT throttling (`/proc/sys/kernel/sched_rt_runtime_us` of `sched_rt_period_us`): a
+/// `SCHED_FIFO` thread that stays runnable longer than the runtime within one period is
+/// stopped for the rest of it (50 ms per second by default). An executive at sensor rate
+/// never gets there; a replay as fast as possible does, once per second of busy replay.
+fn rt_throttling_note() -> Option<String> {
+    let read = |f: &str| {
+        std::fs::read_to_string(format!("/proc/sys/kernel/{f}"))
+            .ok()
+            .and_then(|s| s.trim().parse::<i64>().ok())
+    };
+    let (runtime, period) = (read("sched_rt_runtime_us")?, read("sched_rt_period_us")?);
+    (runtime >= 0 && runtime < period).then(|| {
+        format!(
+            "rt throttling: sched_rt_runtime_us {runtime} of {period}: a SCHED_FIFO executive \
+             busy for more than that per period is stopped for {} ms (a replay as fast as \
+             possible hits it, `--pace 1` or a host at sensor rate does not)",
+            (period - runtime) / 1000
+        )
+    })
 }
 
 /// Apply `[timing]`'s trainer placement to the calling thread (nice value, affinity).
