@@ -686,6 +686,11 @@ impl Executive {
                 st.counters.outputs_overrun += 1;
             }
             let _ = self.outputs.push_back((t, score));
+        } else if let Some(v) = self.vision.as_mut() {
+            // No score before the VAE's reference exists, but the footprint still marks
+            // which keyframe patches the robot walked on: the terrain regions `F_A` is
+            // sampled from (the reference interval usually ends before base training).
+            v.push_window(t, f32::NAN);
         }
     }
 
