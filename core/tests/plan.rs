@@ -70,7 +70,8 @@ fn astar_is_optimal_against_brute_force_dijkstra() {
             ..PlanConfig::default()
         };
         let mut astar = AStar::new(&cfg, w, h).unwrap();
-        let cost = *astar.cost_model();
+        let mut cost = *astar.cost_model();
+        cost.prepare(&grid);
         let mut path = astar.path_buffer();
         for _ in 0..6 {
             let s: Cell = [rng.gen_range(0..w as u32), rng.gen_range(0..h as u32)];

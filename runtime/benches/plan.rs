@@ -19,7 +19,9 @@ fn bench_plan(c: &mut Criterion) {
     let (elev, trav) = terrain(SIZE);
     let grid = GridView::new(SIZE, SIZE, RESOLUTION_M, [0.0, 0.0], &elev, &trav).unwrap();
     let mut astar = AStar::new(&PlanConfig::default(), SIZE, SIZE).unwrap();
-    let theirs = Theirs::new(grid, *astar.cost_model());
+    let mut their_cost = *astar.cost_model();
+    their_cost.prepare(&grid);
+    let theirs = Theirs::new(grid, their_cost);
     let mut path = astar.path_buffer();
     let (start, goal) = corners(SIZE);
     let check = equal_cost(&mut astar, &theirs, start, goal, &mut path).unwrap();

@@ -194,7 +194,9 @@ pub fn bench_plan(
     let (elev, trav) = terrain(size);
     let grid = GridView::new(size, size, RESOLUTION_M, [0.0, 0.0], &elev, &trav)?;
     let mut astar = AStar::new(&PlanConfig::default(), size, size)?;
-    let theirs = Theirs::new(grid, *astar.cost_model());
+    let mut their_cost = *astar.cost_model();
+    their_cost.prepare(&grid);
+    let theirs = Theirs::new(grid, their_cost);
     let mut path = astar.path_buffer();
     let (start, goal) = corners(size);
     let check = equal_cost(&mut astar, &theirs, start, goal, &mut path)?;

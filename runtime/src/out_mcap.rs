@@ -8,7 +8,8 @@
 //!   `info.pose` the map centre;
 //! * `/cotrate/costmap` (`nav_msgs/msg/OccupancyGrid`, row-major from the minimum corner):
 //!   -1 unknown elevation, 100 an obstacle of the step limit, else
-//!   `round(99 (1 - T))` (`T` the cell's traversability, or `[plan] unknown_traversability`);
+//!   `round(99 (1 - T))` (`T` the cell's traversability, or what the planner gives unknown
+//!   ones, `[plan] unknown_traversability_from`);
 //! * `/cotrate/path` (`nav_msgs/msg/Path`): the planned cells' centres at their elevation,
 //!   each oriented along the path.
 //!
@@ -108,8 +109,9 @@ pub fn costmap(
     map: &ElevationMap,
     plan: &PlanConfig,
 ) -> Result<OccupancyGrid, RuntimeError> {
-    let cost = CostModel::new(plan)?;
+    let mut cost = CostModel::new(plan)?;
     let grid = map.grid();
+    cost.prepare(&grid);
     let (n, r) = (map.cells(), map.resolution());
     let [ox, oy] = map.origin_m();
     let data = (0..n * n)
@@ -121,7 +123,7 @@ pub fn costmap(
             } else {
                 let t = map.traversability()[i];
                 let t = if t.is_nan() {
-                    plan.unknown_traversability
+                    cost.unknown_traversability()
                 } else {
                     f64::from(t).clamp(0.0, 1.0)
                 };

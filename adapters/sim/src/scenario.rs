@@ -321,7 +321,11 @@ fn environment(scenario: Scenario, seconds: f64, rng: &mut ChaCha8Rng) -> Scenar
             vec![
                 ([9.0, 9.0], [42.0, 42.0]),
                 ([6.0 + o3, 40.0], [40.0, 6.0]),
-                ([30.0, 20.0], [12.0, 30.0]),
+                // Beside the asphalt walkway, 3 m from its centre line on grass: the
+                // straight line stays on grass, the walkway is the cheaper way for a robot
+                // that knows the terrain (on Spot the E2 terrains differ little in effort,
+                // so the two diagonals alone leave no choice worth a detour).
+                ([8.0 + o3, 18.0], [8.0 + o3, 40.0]),
             ],
         ),
         _ => (

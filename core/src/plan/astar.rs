@@ -128,6 +128,7 @@ impl AStar {
                 return Err(CoreError::OutsideMap { what, x, y });
             }
         }
+        self.cost.prepare(grid);
         path.clear();
         let (s, t) = (grid.index(start), grid.index(goal));
         let expanded = self.search(grid, s, t);

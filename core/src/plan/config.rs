@@ -20,6 +20,21 @@ pub enum UnknownCells {
     Obstacle,
 }
 
+/// Where the `T` of a cell without a traversability comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum UnknownTraversability {
+    /// The mean `T` of the grid's cells that have one, taken once per plan
+    /// (`unknown_traversability` while none has): an unseen cell costs what a seen one costs
+    /// on average, neither a lure nor a wall, whatever the scale of the predictions (a head
+    /// that predicts 0.9-1.0 everywhere would otherwise make every unseen cell five times
+    /// dearer than a seen one at `w_trav = 8` and its paths hug the mapped area).
+    #[default]
+    MapMean,
+    /// `unknown_traversability` as given.
+    Fixed,
+}
+
 /// Planner parameters; checked by [`PlanConfig::validate`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -34,8 +49,11 @@ pub struct PlanConfig {
     /// Cells of unknown elevation.
     pub unknown: UnknownCells,
     /// `T` of a cell whose traversability is unknown (unmapped, or mapped but never seen
-    /// by the camera), in [0, 1]. Default 0.5.
+    /// by the camera), in [0, 1], under `unknown_traversability_from = "fixed"` or while
+    /// no cell has a `T`. Default 0.5.
     pub unknown_traversability: f64,
+    /// `"map-mean"` (default) or `"fixed"`: see [`UnknownTraversability`].
+    pub unknown_traversability_from: UnknownTraversability,
 }
 
 impl Default for PlanConfig {
@@ -45,6 +63,7 @@ impl Default for PlanConfig {
             step_limit_m: 0.3,
             unknown: UnknownCells::Traversable,
             unknown_traversability: 0.5,
+            unknown_traversability_from: UnknownTraversability::MapMean,
         }
     }
 }

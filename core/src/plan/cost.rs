@@ -5,13 +5,14 @@
 //! differs from any known 8-neighbour's by more than the step limit (so a step blocks the
 //! cells on both of its sides: one cell of margin), and unknown cells under
 //! [`UnknownCells::Obstacle`]. Unknown elevation counts as `dz = 0`, unknown traversability
-//! as `unknown_traversability`. Because `R_edge >= l`, the Euclidean distance is an
+//! as the mean of the known ones ([`CostModel::prepare`], once per plan) or as
+//! `unknown_traversability` ([`UnknownTraversability`]). Because `R_edge >= l`, the Euclidean distance is an
 //! admissible heuristic.
 //!
 //! The planner, the brute-force check in the tests and the `pathfinding` comparison of
 //! `runtime/benches/plan.rs` (`cotrate::bench_plan`) all take their costs from here.
 
-use super::{GridView, PlanConfig, UnknownCells};
+use super::{GridView, PlanConfig, UnknownCells, UnknownTraversability};
 use crate::CoreError;
 
 /// The 8 neighbour offsets `(dcol, drow)`.
@@ -32,6 +33,9 @@ pub struct CostModel {
     w_trav: f64,
     step_limit: f64,
     unknown: UnknownCells,
+    unknown_from: UnknownTraversability,
+    fixed_unknown_t: f64,
+    /// The `T` unknown cells get, set by [`CostModel::prepare`].
     unknown_t: f64,
 }
 
@@ -42,8 +46,35 @@ impl CostModel {
             w_trav: cfg.w_trav,
             step_limit: cfg.step_limit_m,
             unknown: cfg.unknown,
+            unknown_from: cfg.unknown_traversability_from,
+            fixed_unknown_t: cfg.unknown_traversability,
             unknown_t: cfg.unknown_traversability,
         })
+    }
+
+    /// Sets the `T` of unknown cells for plans on `grid` (the planner calls it before each
+    /// plan; one pass over the layer, no allocation).
+    pub fn prepare(&mut self, grid: &GridView) {
+        self.unknown_t = match self.unknown_from {
+            UnknownTraversability::Fixed => self.fixed_unknown_t,
+            UnknownTraversability::MapMean => {
+                let (mut sum, mut n) = (0.0f64, 0u64);
+                for &t in grid.traversability.iter().filter(|t| t.is_finite()) {
+                    sum += f64::from(t).clamp(0.0, 1.0);
+                    n += 1;
+                }
+                if n == 0 {
+                    self.fixed_unknown_t
+                } else {
+                    sum / n as f64
+                }
+            }
+        };
+    }
+
+    /// The `T` unknown cells get (after [`CostModel::prepare`]).
+    pub fn unknown_traversability(&self) -> f64 {
+        self.unknown_t
     }
 
     /// The in-grid 8-neighbours of cell `i` (row-major index) with their horizontal
@@ -116,6 +147,7 @@ mod tests {
         let cfg = PlanConfig {
             w_trav: 2.0,
             unknown_traversability: 0.25,
+            unknown_traversability_from: UnknownTraversability::Fixed,
             ..PlanConfig::default()
         };
         let m = CostModel::new(&cfg).unwrap();
@@ -129,5 +161,21 @@ mod tests {
             [false, true, true]
         );
         assert_eq!(CostModel::neighbours(&grid, 0).count(), 1);
+    }
+
+    #[test]
+    fn unknown_cells_cost_the_mean_of_the_known_ones() {
+        let (elev, trav) = ([0.0; 4], [0.9, 0.7, f32::NAN, f32::NAN]);
+        let grid = GridView::new(4, 1, 1.0, [0.0, 0.0], &elev, &trav).unwrap();
+        let mut m = CostModel::new(&PlanConfig::default()).unwrap();
+        m.prepare(&grid);
+        assert!((m.unknown_traversability() - 0.8).abs() < 1e-6);
+        // Unknown to unknown: T_G = 0.8, w_trav 1.
+        assert!((m.edge(&grid, 2, 3, 1.0) - 1.2).abs() < 1e-6);
+        // Nothing known yet: the fixed value.
+        let none = [f32::NAN; 4];
+        let blind = GridView::new(4, 1, 1.0, [0.0, 0.0], &elev, &none).unwrap();
+        m.prepare(&blind);
+        assert_eq!(m.unknown_traversability(), 0.5);
     }
 }

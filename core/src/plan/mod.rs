@@ -11,6 +11,6 @@ mod grid;
 mod heap;
 
 pub use astar::{AStar, PlanStats};
-pub use config::{PlanConfig, UnknownCells};
+pub use config::{PlanConfig, UnknownCells, UnknownTraversability};
 pub use cost::CostModel;
 pub use grid::{Cell, GridView};

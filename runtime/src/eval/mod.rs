@@ -15,7 +15,7 @@
 //!
 //! The map of an evaluation is anchored on the environment (extent [`EVAL_EXTENT_M`]) so
 //! every start and goal lies on it; unknown cells follow the profile's `[plan] unknown`
-//! policy (default: free at geometry-only cost with `unknown_traversability`).
+//! policy (default: free at geometry-only cost, `T` the mean of the known cells).
 
 pub mod all;
 pub mod learned;
