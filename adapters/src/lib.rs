@@ -35,6 +35,7 @@ pub mod image_decode;
 pub mod labelled_log;
 #[cfg(feature = "ros2")]
 pub mod live;
+pub mod mcap_merge;
 pub mod mcap_reader;
 pub mod mcap_records;
 pub mod mcap_scan;

@@ -29,6 +29,7 @@ pub mod bench_cycle;
 pub mod bench_map;
 pub mod bench_plan;
 pub mod checkpoint;
+pub mod demo;
 pub mod digest;
 pub mod error;
 pub mod eval;

@@ -229,6 +229,20 @@ struct DemoArgs {
     /// BorealTC-style data directory (default: the shared dev data).
     #[arg(long)]
     csv_dir: Option<PathBuf>,
+    /// Length of the simulated world the pipeline runs on (s).
+    #[arg(long, default_value_t = 120.0)]
+    seconds: f64,
+    /// Length of the continual worlds and E drives of the metrics table (s).
+    #[arg(long, default_value_t = 60.0)]
+    table_seconds: f64,
+    /// Skip the metrics table (Table I protocol on E1-E3).
+    #[arg(long)]
+    no_table: bool,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Backbone ONNX (default: the committed tiny model).
+    #[arg(long)]
+    model: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -282,6 +296,10 @@ struct BenchCycleArgs {
     /// the learning and vision groups wait for a late trainer at their adoption cycles.
     #[arg(long)]
     live: bool,
+    /// Replay at this many log seconds per wall second (1 = sensor rate, as on the robot)
+    /// instead of as fast as possible.
+    #[arg(long)]
+    pace: Option<f64>,
 }
 
 #[derive(Args)]
@@ -534,6 +552,7 @@ fn live_cmd(a: &LiveArgs) -> Result<()> {
 }
 
 fn demo_cmd(a: &DemoArgs) -> Result<()> {
+    let started = std::time::Instant::now();
     let csv_dir = match &a.csv_dir {
         Some(d) => d.clone(),
         None => default_data_dir().join("borealtc"),
@@ -575,8 +594,124 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
             r.source, r.pearson_effort, r.pairwise_overlap, r.average_range, r.stability
         );
     }
-    println!("\nJSON and PNG files in {}", a.out_dir.display());
+    let model = a.model.clone().unwrap_or_else(default_model);
+
+    println!(
+        "\nThe pipeline: scores -> camera -> map -> path on a {:.0} s simulated Spot world",
+        a.seconds
+    );
+    let pb = bar(1000, "pipeline");
+    let opts = cotrate::demo::DemoOptions {
+        out_dir: a.out_dir.join("pipeline"),
+        model: model.clone(),
+        seconds: a.seconds,
+        seed: a.seed,
+    };
+    let p = cotrate::demo::pipeline(&opts, &mut |stage, f| {
+        pb.set_message(stage.to_string());
+        pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    })?;
+    pb.finish_and_clear();
+    let c = &p.run.counters;
+    println!(
+        "windows scored {} | VAE steps {} | camera frames {} | footprint labels {} | head steps {} \
+         (adopted {}) | digest {}",
+        c.windows_scored,
+        c.train_steps,
+        c.frames_read,
+        c.footprint_labels,
+        c.head_train_steps,
+        c.head_adoptions,
+        p.run.digest
+    );
+    if let (Some(m), Some(plan)) = (&p.run.map, &p.run.plan) {
+        println!(
+            "map: {} clouds, {} points | plan back to the start ({:.1}, {:.1}): {plan:?}",
+            m.clouds_fused, m.points_fused, p.goal[0], p.goal[1]
+        );
+    }
+    println!(
+        "{} messages on {} topics in {} (simulate {:.0} s, run {:.0} s, merge {:.0} s)",
+        p.topics.values().sum::<u64>(),
+        p.topics.len(),
+        p.mcap.display(),
+        p.simulate_s,
+        p.run_s,
+        p.merge_s
+    );
+    let mut files: Vec<PathBuf> = p.files.clone();
+
+    if !a.no_table {
+        use cotrate::eval::all::{run_all, AllOptions};
+        let robot = cotrate_sim::Robot::Spot;
+        let dir = a.out_dir.join("table");
+        println!(
+            "\nThe metrics (Table I protocol): {:.0} s continual worlds, {:.0} s drives of E1-E3",
+            a.table_seconds, a.table_seconds
+        );
+        let profile = load_profile(cotrate::eval::robot_profile(robot))?;
+        let opts = AllOptions {
+            robot,
+            seed: a.seed,
+            out_dir: dir.clone(),
+            methods: [
+                "euclidean",
+                "oracle",
+                "cotrate",
+                "no-replay",
+                "image-replay",
+            ]
+            .map(String::from)
+            .to_vec(),
+            model,
+            drive_seconds: a.table_seconds,
+            world_seconds: a.table_seconds,
+            keep_logs: false,
+            vision: Vec::new(),
+            real_images: None,
+        };
+        let pb = bar(1000, "eval");
+        let report = run_all(&opts, &profile, &mut |stage, f| {
+            pb.set_message(stage.to_string());
+            pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+        })?;
+        pb.finish_and_clear();
+        print!("{}", fs::read_to_string(dir.join("table.md"))?);
+        println!("({:.0} s)", report.timing.wall_s);
+        for f in fs::read_dir(&dir)? {
+            let f = f?.path();
+            if f.extension()
+                .is_some_and(|e| e == "png" || e == "json" || e == "md")
+            {
+                files.push(f);
+            }
+        }
+    }
+    for r in &rows {
+        for ext in ["json", "png"] {
+            files.push(a.out_dir.join(format!("score-eval-{}.{ext}", r.source)));
+        }
+    }
+    files.sort();
+    println!(
+        "\nFiles written ({:.0} s in all):",
+        started.elapsed().as_secs_f64()
+    );
+    for f in &files {
+        let size = fs::metadata(f).map(|m| m.len()).unwrap_or(0);
+        println!("  {:>10}  {}", size, f.display());
+    }
     Ok(())
+}
+
+/// The committed tiny backbone: `models/tiny_dinov3.onnx` from the working directory, or
+/// next to this crate.
+fn default_model() -> PathBuf {
+    let here = PathBuf::from("models/tiny_dinov3.onnx");
+    if here.exists() {
+        return here;
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/tiny_dinov3.onnx")
 }
 
 /// `../shared/data` next to the repository (the bundled development data).
@@ -716,7 +851,7 @@ fn bench_cycle_cmd(a: &BenchCycleArgs) -> Result<()> {
         ..ExecutiveConfig::default()
     };
     let pb = bar(2000, "replay busy, then idle");
-    let r = cotrate::bench_cycle::bench_cycle(&profile, &a.log, &exec, &mut |run, f| {
+    let r = cotrate::bench_cycle::bench_cycle(&profile, &a.log, &exec, a.pace, &mut |run, f| {
         pb.set_position(run as u64 * 1000 + (f * 1000.0) as u64)
     })?;
     pb.finish_and_clear();
