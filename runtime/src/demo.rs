@@ -53,11 +53,12 @@ pub struct PipelineReport {
 /// the path crosses terrain, inside the robot-centred map (40 m square by default).
 const GOAL_DISTANCE_M: (f64, f64) = (10.0, 17.0);
 
-/// The goal to plan to: the last true position (`/gt/pose`) of the log that lies
+/// The goal to plan to: the last odometry position (`pose_topic`, the frame the executive
+/// plans in; the simulated odometry drifts away from the true pose) of the log that lies
 /// [`GOAL_DISTANCE_M`] from where the robot ends (the farthest point within reach when the
 /// walk never got that far): "take me back to where I was", on terrain it has felt.
-pub fn goal_behind(log: &Path) -> Result<[f64; 2], RuntimeError> {
-    use cotrate_adapters::ros2_msgs::{PoseStamped, Ros2Message};
+pub fn goal_behind(log: &Path, pose_topic: &str) -> Result<[f64; 2], RuntimeError> {
+    use cotrate_adapters::bulk_reader::decode_odometry_pose;
     let bytes = std::fs::read(log).map_err(|source| RuntimeError::Io {
         path: log.to_path_buf(),
         source,
@@ -69,18 +70,14 @@ pub fn goal_behind(log: &Path) -> Result<[f64; 2], RuntimeError> {
     let mut poses = Vec::new();
     for m in mcap::MessageStream::new(&bytes).map_err(bad)? {
         let m = m.map_err(bad)?;
-        if m.channel.topic == crate::eval::nav::POSE_TOPIC {
-            let p = PoseStamped::decode(&m.data)?;
-            poses.push([p.pose.position.x, p.pose.position.y]);
+        if m.channel.topic == pose_topic {
+            let (_, pose) = decode_odometry_pose(&m.data, m.log_time)?;
+            poses.push([pose.translation.x, pose.translation.y]);
         }
     }
     let Some(&end) = poses.last() else {
         return Err(RuntimeError::Eval {
-            reason: format!(
-                "{}: no {} to pick a goal from",
-                log.display(),
-                crate::eval::nav::POSE_TOPIC
-            ),
+            reason: format!("{}: no {pose_topic} to pick a goal from", log.display()),
         });
     };
     let dist = |p: &[f64; 2]| (p[0] - end[0]).hypot(p[1] - end[1]);
@@ -121,10 +118,13 @@ pub fn pipeline(
         }
     })?;
     let simulate_s = t.elapsed().as_secs_f64();
-    let goal = goal_behind(&world)?;
-
     // The bundled Spot profile with the schedule of a short log (reference, base training).
     let profile = eval_profile(Robot::Spot, opts.seconds)?;
+    let pose_topic = profile
+        .pose
+        .as_ref()
+        .map_or("/odometry", |p| p.topic.as_str());
+    let goal = goal_behind(&world, pose_topic)?;
     let map_png = opts.out_dir.join("map.png");
     let run_opts = RunOptions {
         exec: ExecutiveConfig {

@@ -626,7 +626,7 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
     );
     if let (Some(m), Some(plan)) = (&p.run.map, &p.run.plan) {
         println!(
-            "map: {} clouds, {} points | plan back to the start ({:.1}, {:.1}): {plan:?}",
+            "map: {} clouds, {} points | plan back to ({:.1}, {:.1}) m in odom: {plan:?}",
             m.clouds_fused, m.points_fused, p.goal[0], p.goal[1]
         );
     }
