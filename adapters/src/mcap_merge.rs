@@ -3,7 +3,7 @@
 //! robotics viewer shows the camera, the traversability image, the map and the path together.
 //!
 //! Schemas and channels are copied as they are (name, encoding, schema text, metadata); a
-//! topic present in several inputs with the same schema becomes one channel. A damaged input
+//! topic present in several inputs with the same schema and metadata becomes one channel. A damaged input
 //! is an error naming the file: the merge is an offline tool, never part of a cycle.
 
 use std::collections::BTreeMap;
@@ -63,41 +63,47 @@ pub fn merge(inputs: &[&Path], out: &Path) -> Result<MergeStats, AdapterError> {
         .compression_threads(0)
         .create(std::io::BufWriter::new(file))
         .map_err(write_err)?;
-    // (topic, schema name, schema data) -> (channel id, next sequence)
-    let mut ids: BTreeMap<(String, String, Vec<u8>), (u16, u32)> = BTreeMap::new();
-    let mut stats = MergeStats::default();
+    // Input channel (its `Arc`, shared by all its messages) -> output channel id. The writer
+    // returns the existing id for a schema or channel of the same content, so a topic in
+    // several inputs becomes one channel.
+    let mut ids: BTreeMap<*const mcap::Channel, u16> = BTreeMap::new();
+    // Output channel id -> (topic, messages written: the next sequence number).
+    let mut written: BTreeMap<u16, (&str, u64)> = BTreeMap::new();
     for m in &messages {
         let ch = &m.channel;
-        let (name, encoding, data) = match &ch.schema {
-            Some(s) => (s.name.clone(), s.encoding.clone(), s.data.to_vec()),
-            None => (String::new(), String::new(), Vec::new()),
-        };
-        let key = (ch.topic.clone(), name.clone(), data.clone());
-        let (id, seq) = match ids.get_mut(&key) {
-            Some(v) => v,
+        let id = match ids.get(&std::sync::Arc::as_ptr(ch)) {
+            Some(&id) => id,
             None => {
-                let schema_id = if name.is_empty() && encoding.is_empty() {
-                    0
-                } else {
-                    w.add_schema(&name, &encoding, &data).map_err(write_err)?
+                let schema_id = match &ch.schema {
+                    Some(s) => w
+                        .add_schema(&s.name, &s.encoding, &s.data)
+                        .map_err(write_err)?,
+                    None => 0,
                 };
                 let id = w
                     .add_channel(schema_id, &ch.topic, &ch.message_encoding, &ch.metadata)
                     .map_err(write_err)?;
-                ids.entry(key).or_insert((id, 0))
+                ids.insert(std::sync::Arc::as_ptr(ch), id);
+                id
             }
         };
+        let count = &mut written.entry(id).or_insert((&ch.topic, 0)).1;
         let header = MessageHeader {
-            channel_id: *id,
-            sequence: *seq,
+            channel_id: id,
+            sequence: *count as u32,
             log_time: m.log_time,
             publish_time: m.publish_time,
         };
-        *seq = seq.wrapping_add(1);
+        *count += 1;
         w.write_to_known_channel(&header, &m.data)
             .map_err(write_err)?;
-        stats.messages += 1;
-        *stats.topics.entry(ch.topic.clone()).or_insert(0) += 1;
+    }
+    let mut stats = MergeStats {
+        messages: messages.len() as u64,
+        ..MergeStats::default()
+    };
+    for (topic, n) in written.into_values() {
+        *stats.topics.entry(topic.to_string()).or_insert(0) += n;
     }
     w.finish().map_err(write_err)?;
     Ok(stats)

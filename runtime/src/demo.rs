@@ -58,22 +58,12 @@ const GOAL_DISTANCE_M: (f64, f64) = (10.0, 17.0);
 /// [`GOAL_DISTANCE_M`] from where the robot ends (the farthest point within reach when the
 /// walk never got that far): "take me back to where I was", on terrain it has felt.
 pub fn goal_behind(log: &Path, pose_topic: &str) -> Result<[f64; 2], RuntimeError> {
-    use cotrate_adapters::bulk_reader::decode_odometry_pose;
-    let bytes = std::fs::read(log).map_err(|source| RuntimeError::Io {
-        path: log.to_path_buf(),
-        source,
-    })?;
-    let bad = |source| cotrate_adapters::AdapterError::McapRead {
-        path: log.to_path_buf(),
-        source,
-    };
+    use cotrate_adapters::bulk_reader::{decode_odometry_pose, BulkKind, BulkReader};
+    let mut reader = BulkReader::open(log, &[(pose_topic.to_string(), BulkKind::Odometry)])?;
     let mut poses = Vec::new();
-    for m in mcap::MessageStream::new(&bytes).map_err(bad)? {
-        let m = m.map_err(bad)?;
-        if m.channel.topic == pose_topic {
-            let (_, pose) = decode_odometry_pose(&m.data, m.log_time)?;
-            poses.push([pose.translation.x, pose.translation.y]);
-        }
+    while let Some(m) = reader.next()? {
+        let (_, pose) = decode_odometry_pose(m.payload, m.log_time_ns)?;
+        poses.push([pose.translation.x, pose.translation.y]);
     }
     let Some(&end) = poses.last() else {
         return Err(RuntimeError::Eval {

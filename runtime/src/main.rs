@@ -372,6 +372,29 @@ fn bar(len: u64, what: &str) -> ProgressBar {
     pb
 }
 
+/// A bar for a `progress(stage, fraction)` callback: the stage as message, the fraction as
+/// position.
+fn stage_bar(what: &str) -> (ProgressBar, impl FnMut(&str, f64)) {
+    let pb = bar(1000, what);
+    let shown = pb.clone();
+    (pb, move |stage: &str, f: f64| {
+        shown.set_message(stage.to_string());
+        shown.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+    })
+}
+
+/// `eval`'s run with a progress bar; prints the `table.md` it wrote.
+fn eval_with_bar(
+    opts: &cotrate::eval::all::AllOptions,
+    profile: &cotrate_core::profile::Profile,
+) -> Result<cotrate::eval::EvalReport> {
+    let (pb, mut progress) = stage_bar("eval");
+    let report = cotrate::eval::all::run_all(opts, profile, &mut progress)?;
+    pb.finish_and_clear();
+    print!("{}", fs::read_to_string(opts.out_dir.join("table.md"))?);
+    Ok(report)
+}
+
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
     let text = serde_json::to_string_pretty(value)?;
     fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
@@ -600,17 +623,14 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
         "\nThe pipeline: scores -> camera -> map -> path on a {:.0} s simulated Spot world",
         a.seconds
     );
-    let pb = bar(1000, "pipeline");
     let opts = cotrate::demo::DemoOptions {
         out_dir: a.out_dir.join("pipeline"),
         model: model.clone(),
         seconds: a.seconds,
         seed: a.seed,
     };
-    let p = cotrate::demo::pipeline(&opts, &mut |stage, f| {
-        pb.set_message(stage.to_string());
-        pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
-    })?;
+    let (pb, mut progress) = stage_bar("pipeline");
+    let p = cotrate::demo::pipeline(&opts, &mut progress)?;
     pb.finish_and_clear();
     let c = &p.run.counters;
     println!(
@@ -642,7 +662,7 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
     let mut files: Vec<PathBuf> = p.files.clone();
 
     if !a.no_table {
-        use cotrate::eval::all::{run_all, AllOptions};
+        use cotrate::eval::all::AllOptions;
         let robot = cotrate_sim::Robot::Spot;
         let dir = a.out_dir.join("table");
         println!(
@@ -670,13 +690,7 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
             vision: Vec::new(),
             real_images: None,
         };
-        let pb = bar(1000, "eval");
-        let report = run_all(&opts, &profile, &mut |stage, f| {
-            pb.set_message(stage.to_string());
-            pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
-        })?;
-        pb.finish_and_clear();
-        print!("{}", fs::read_to_string(dir.join("table.md"))?);
+        let report = eval_with_bar(&opts, &profile)?;
         println!("({:.0} s)", report.timing.wall_s);
         for f in fs::read_dir(&dir)? {
             let f = f?.path();
@@ -894,7 +908,7 @@ fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
 /// `cotrate eval`: every method's Table I keys into DIR/eval.json, DIR/table.md and the
 /// pictures ([`cotrate::eval::all`]); the table is printed.
 fn eval_cmd(a: &EvalArgs) -> Result<()> {
-    use cotrate::eval::all::{run_all, AllOptions};
+    use cotrate::eval::all::AllOptions;
     use cotrate::eval::robot_profile;
     let robot = a.robot.parse::<cotrate_sim::Robot>()?;
     let profile = load_profile(a.profile.as_deref().unwrap_or(robot_profile(robot)))?;
@@ -903,23 +917,14 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
         seed: a.seed,
         out_dir: a.out_dir.clone(),
         methods: a.methods.clone(),
-        model: a
-            .model
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("models/tiny_dinov3.onnx")),
+        model: a.model.clone().unwrap_or_else(default_model),
         drive_seconds: a.seconds.unwrap_or(200.0),
         world_seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
         keep_logs: a.keep_logs,
         vision: a.vision.clone(),
         real_images: a.real_images.clone(),
     };
-    let pb = bar(1000, "eval");
-    let report = run_all(&opts, &profile, &mut |stage, f| {
-        pb.set_message(stage.to_string());
-        pb.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
-    })?;
-    pb.finish_and_clear();
-    print!("{}", fs::read_to_string(a.out_dir.join("table.md"))?);
+    let report = eval_with_bar(&opts, &profile)?;
     println!(
         "eval.json, table.md, E1.png, E2.png, E3.png in {} ({:.0} s)",
         a.out_dir.display(),

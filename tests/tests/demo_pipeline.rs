@@ -1,7 +1,7 @@
 //! `cotrate demo`'s pipeline (issue 11, item 4) on a short world: the scores label the camera,
 //! the head trains online, the map is built and a path planned, and the one MCAP with the
 //! inputs and every `/cotrate/*` output decodes whole with the PyPI `mcap` +
-//! `mcap-ros2-support` packages (`tests/python/decode_demo_mcap.py`).
+//! `mcap-ros2-support` packages (`adapters/tests/python/decode_output_mcap.py --summary`).
 
 use std::path::Path;
 
@@ -9,6 +9,7 @@ use cotrate::demo::{pipeline, DemoOptions};
 use cotrate::map_group::PlanStatus;
 
 #[path = "../../adapters/tests/common/python.rs"]
+#[allow(dead_code)] // the shared runner: this test uses `run_json_with` only
 mod python;
 
 #[test]
@@ -64,8 +65,8 @@ fn demo_pipeline_writes_one_mcap_of_inputs_and_outputs_that_python_decodes() {
     if !python::python_ready() {
         return;
     }
-    let script = root.join("tests/python/decode_demo_mcap.py");
-    let (out, json) = python::run_json(&script, &p.mcap);
+    let script = root.join("adapters/tests/python/decode_output_mcap.py");
+    let (out, json) = python::run_json_with(&script, &p.mcap, &["--summary"]);
     assert!(
         out.status.success() && json["errors"].as_array().unwrap().is_empty(),
         "{}\n{}",

@@ -27,10 +27,16 @@ pub fn python_ready() -> bool {
 
 /// Run `script LOG --json OUT` and return the process output and the JSON it wrote.
 pub fn run_json(script: &Path, log: &Path) -> (Output, serde_json::Value) {
+    run_json_with(script, log, &[])
+}
+
+/// [`run_json`] with more arguments after `LOG` (e.g. `--summary`).
+pub fn run_json_with(script: &Path, log: &Path, args: &[&str]) -> (Output, serde_json::Value) {
     let json = log.with_extension("json");
     let out = Command::new("python3")
         .arg(script)
         .arg(log)
+        .args(args)
         .arg("--json")
         .arg(&json)
         .output()

@@ -10,8 +10,15 @@ cotrate_msgs Score), for the Rust test to compare with what it wrote. Exit code 
 message decoded.
 
     python3 adapters/tests/python/decode_output_mcap.py LOG.mcap --json OUT.json
+
+`--summary` (the `cotrate demo` MCAP, inputs beside outputs): every message of every topic is
+decoded and counted, and only the `/cotrate/*` topics report their last message, as a short
+summary (image encoding and value range, map layers, path length, score) instead of all
+fields.
 """
 import json
+import math
+import struct
 import sys
 
 from mcap.reader import make_reader
@@ -60,18 +67,48 @@ def fields(name, m):
     raise ValueError(f"no field dump for {name}")
 
 
+def summary(name, m):
+    if name == "sensor_msgs/msg/Image":
+        out = {"encoding": m.encoding, "width": m.width, "height": m.height,
+               "frame_id": m.header.frame_id}
+        if m.encoding == "32FC1":
+            fmt = (">" if m.is_bigendian else "<") + "f" * (m.width * m.height)
+            vals = struct.unpack(fmt, bytes(m.data)[: 4 * m.width * m.height])
+            finite = [v for v in vals if not math.isnan(v)]
+            out["finite"] = len(finite)
+            out["min"] = min(finite) if finite else None
+            out["max"] = max(finite) if finite else None
+        return out
+    if name == "grid_map_msgs/msg/GridMap":
+        return {"layers": list(m.layers), "frame_id": m.header.frame_id,
+                "cells": len(m.data[0].data) if m.data else 0}
+    if name == "nav_msgs/msg/OccupancyGrid":
+        return {"width": m.info.width, "height": m.info.height, "frame_id": m.header.frame_id}
+    if name == "nav_msgs/msg/Path":
+        return {"poses": len(m.poses), "frame_id": m.header.frame_id}
+    if name == "cotrate_msgs/msg/Score":
+        return {"score": None if math.isnan(m.score) else m.score}
+    return None
+
+
 def main() -> int:
     if len(sys.argv) < 2:
         print(__doc__)
         return 2
     topics, errors = {}, []
+    brief = "--summary" in sys.argv
     try:
         with open(sys.argv[1], "rb") as f:
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             for schema, channel, _message, msg in reader.iter_decoded_messages():
                 t = topics.setdefault(channel.topic, {"schema": schema.name, "messages": 0})
                 t["messages"] += 1
-                t["fields"] = fields(schema.name, msg)
+                if not brief:
+                    t["fields"] = fields(schema.name, msg)
+                elif channel.topic.startswith("/cotrate/"):
+                    s = summary(schema.name, msg)
+                    if s is not None:
+                        t["last"] = s
     except Exception as e:  # the report names the failure instead of a bare traceback
         errors.append(f"{type(e).__name__}: {e}")
     result = {"topics": topics, "errors": errors}
