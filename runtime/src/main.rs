@@ -90,6 +90,10 @@ struct EvalArgs {
     /// (qualitative; DIR/vision/real_frames.png), e.g. ../shared/data/wvn_images.
     #[arg(long)]
     real_images: Option<PathBuf>,
+    /// Only the learned methods' 2-D metrics on the continual worlds (DIR/eval.json as the
+    /// vision evaluation writes it), no E1-E3 drives: for tuning.
+    #[arg(long)]
+    no_drives: bool,
 }
 
 fn parse_key_value(s: &str) -> Result<(String, String), String> {
@@ -907,11 +911,43 @@ fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
 
 /// `cotrate eval`: every method's Table I keys into DIR/eval.json, DIR/table.md and the
 /// pictures ([`cotrate::eval::all`]); the table is printed.
+fn eval_vision_only(a: &EvalArgs, robot: cotrate_sim::Robot) -> Result<()> {
+    use cotrate::eval_vision::{evaluate, EvalOptions, Method};
+    let methods = a
+        .methods
+        .iter()
+        .filter(|m| !cotrate::eval::METHODS.contains(&m.as_str()))
+        .map(|m| Method::parse(m))
+        .collect::<Result<Vec<_>, _>>()?;
+    let opts = EvalOptions {
+        robot,
+        seed: a.seed,
+        out_dir: a.out_dir.clone(),
+        methods,
+        model: a.model.clone().unwrap_or_else(default_model),
+        seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
+        vision: a.vision.clone(),
+        keep_logs: a.keep_logs,
+        real_images: a.real_images.clone(),
+    };
+    let (pb, mut progress) = stage_bar("eval (no drives)");
+    let v = evaluate(&opts, &mut progress)?;
+    pb.finish_and_clear();
+    for (name, m) in &v.report.methods {
+        println!("{name:<14} 2-D mIoU {:.3}", m.miou_2d);
+    }
+    println!("eval.json, forgetting.png in {}", a.out_dir.display());
+    Ok(())
+}
+
 fn eval_cmd(a: &EvalArgs) -> Result<()> {
     use cotrate::eval::all::AllOptions;
     use cotrate::eval::robot_profile;
     let robot = a.robot.parse::<cotrate_sim::Robot>()?;
     let profile = load_profile(a.profile.as_deref().unwrap_or(robot_profile(robot)))?;
+    if a.no_drives {
+        return eval_vision_only(a, robot);
+    }
     let opts = AllOptions {
         robot,
         seed: a.seed,

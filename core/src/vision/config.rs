@@ -22,6 +22,19 @@ pub enum ReplaySpace {
     Traversability,
 }
 
+/// When the stored outputs `F^{B_R}` are written (paper: "we perform a forward pass through
+/// our decoder and save their correlating current predictions `F^{B_R}`").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplayTargets {
+    /// Once, when a feature enters `B^R`; a feature FPS keeps at a later `t_b` keeps the
+    /// output stored when it entered (what the head predicted right after learning it).
+    Kept,
+    /// For the whole new `B^R` at every `t_b` (the replay then only holds the head to its
+    /// state `t_b` steps ago).
+    Refreshed,
+}
+
 /// Vision parameters; [`VisionConfig::validate`] once, then plain values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -91,6 +104,12 @@ pub struct VisionConfig {
     pub colour_stats_weight: f32,
     /// What `L_replay` compares (see [`ReplaySpace`]). Default `features`.
     pub replay_space: ReplaySpace,
+    /// When `F^{B_R}` is stored (see [`ReplayTargets`]). Default `kept`.
+    pub replay_targets: ReplayTargets,
+    /// Fraction of a training map's unlabelled patches that feature cut-mix replaces with
+    /// `B^R` features (evenly spaced over them; the rest keep their own features and take no
+    /// loss). Default 1 (all).
+    pub cut_mix_fraction: f32,
 }
 
 impl Default for VisionConfig {
@@ -123,6 +142,8 @@ impl Default for VisionConfig {
             head_epochs: 1,
             colour_stats_weight: 0.0,
             replay_space: ReplaySpace::Features,
+            replay_targets: ReplayTargets::Kept,
+            cut_mix_fraction: 1.0,
         }
     }
 }
@@ -204,6 +225,9 @@ impl VisionConfig {
         }
         if !(1..=1000).contains(&self.head_epochs) {
             return bad("vision.head_epochs", "must lie in 1..=1000");
+        }
+        if !(0.0..=1.0).contains(&self.cut_mix_fraction) {
+            return bad("vision.cut_mix_fraction", "must lie in [0, 1]");
         }
         if !(self.colour_stats_weight.is_finite() && self.colour_stats_weight >= 0.0) {
             return bad("vision.colour_stats_weight", "must be finite and >= 0");

@@ -11,7 +11,8 @@
 //! A full `B^T` drops further features and counts them.
 //!
 //! `F^{B_R}` ([`FeatureReplay::store_targets`]) is the head's patch-grid output for each
-//! `B^R` feature seen as a uniform map (the feature at every patch, running statistics), read
+//! `B^R` feature (`vision.replay_targets`: stored once when the feature enters `B^R` and kept
+//! while FPS keeps it, or re-stored for all of `B^R` at every `t_b`) seen as a uniform map (the feature at every patch, running statistics), read
 //! at the centre patch: a lone feature has no neighbours for the head's 3x3 layer, and a
 //! uniform map gives it its own. Feature cut-mix ([`FeatureReplay::cut_mix`]) pastes `B^R`
 //! features into the unlabelled patches of a training map with those stored outputs as
@@ -19,7 +20,7 @@
 //! outputs, see [`replay_loss`]): the replay loss is
 //! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
 
-use crate::vision::{HeadParams, HeadShape, VisionConfig, VisualHead};
+use crate::vision::{HeadParams, HeadShape, ReplayTargets, VisionConfig, VisualHead};
 use crate::CoreError;
 
 /// `B^T`, `B^R` and the stored outputs `F^{B_R}`.
@@ -32,7 +33,12 @@ pub struct FeatureReplay {
     replay: Vec<f32>,
     replay_len: usize,
     targets: Vec<f32>,
+    /// `B^R` slots whose `F^{B_R}` the next [`FeatureReplay::store_targets`] writes.
+    fresh: Vec<bool>,
+    mode: ReplayTargets,
+    cut_mix_fraction: f64,
     pool: Vec<f32>,
+    pool_targets: Vec<f32>,
     min_dist: Vec<f32>,
     uniform: Vec<f32>,
     dropped: u64,
@@ -53,7 +59,11 @@ impl FeatureReplay {
             replay: vec![0.0; r * dim],
             replay_len: 0,
             targets: vec![0.0; r * channels],
+            fresh: vec![false; r],
+            mode: cfg.replay_targets,
+            cut_mix_fraction: f64::from(cfg.cut_mix_fraction),
             pool: vec![0.0; (t + r) * dim],
+            pool_targets: vec![0.0; r * channels],
             min_dist: vec![0.0; t + r],
             uniform: vec![0.0; shape.patches() * dim],
             dropped: 0,
@@ -66,8 +76,10 @@ impl FeatureReplay {
             + self.replay.len()
             + self.targets.len()
             + self.pool.len()
+            + self.pool_targets.len()
             + self.min_dist.len()
             + self.uniform.len())
+            + self.fresh.len()
     }
 
     /// Features dropped because `B^T` was full (or non-finite).
@@ -87,10 +99,6 @@ impl FeatureReplay {
     /// `F^{B_R}`: `[len][C]`, stored by the caller right after [`FeatureReplay::update`].
     pub fn targets(&self) -> &[f32] {
         &self.targets[..self.replay_len * self.channels]
-    }
-
-    pub fn targets_mut(&mut self) -> &mut [f32] {
-        &mut self.targets[..self.replay_len * self.channels]
     }
 
     /// Adds one labelled backbone feature to `B^T`; `false` (counted) if full or non-finite.
@@ -113,11 +121,14 @@ impl FeatureReplay {
     }
 
     /// `B^R = FPS(B^R u B^T)`, then empties `B^T`; returns `|B^R|`. The stored outputs of
-    /// the new `B^R` are stale until the caller writes them ([`FeatureReplay::targets_mut`]).
+    /// the features that entered (all of them under [`ReplayTargets::Refreshed`]) are stale
+    /// until [`FeatureReplay::store_targets`] writes them.
     pub fn update(&mut self) -> usize {
-        let d = self.dim;
+        let (d, ch) = (self.dim, self.channels);
         let (r, t) = (self.replay_len * d, self.temp_len * d);
+        let old = self.replay_len;
         self.pool[..r].copy_from_slice(&self.replay[..r]);
+        self.pool_targets[..old * ch].copy_from_slice(&self.targets[..old * ch]);
         self.pool[r..r + t].copy_from_slice(&self.temp[..t]);
         let n = self.replay_len + self.temp_len;
         let keep = n.min(self.replay.len() / d);
@@ -126,6 +137,12 @@ impl FeatureReplay {
         for slot in 0..keep {
             self.replay[slot * d..(slot + 1) * d]
                 .copy_from_slice(&self.pool[chosen * d..(chosen + 1) * d]);
+            let kept = chosen < old && self.mode == ReplayTargets::Kept;
+            if kept {
+                self.targets[slot * ch..(slot + 1) * ch]
+                    .copy_from_slice(&self.pool_targets[chosen * ch..(chosen + 1) * ch]);
+            }
+            self.fresh[slot] = !kept;
             let (pool, min_dist) = (&self.pool, &mut self.min_dist);
             let c = &pool[chosen * d..(chosen + 1) * d];
             let mut best = (f32::NEG_INFINITY, 0);
@@ -146,17 +163,24 @@ impl FeatureReplay {
 }
 
 impl FeatureReplay {
-    /// Stores `F^{B_R}`: for each `B^R` feature, the head's patch output at the centre of a
-    /// uniform map of it (inference mode). Call right after [`FeatureReplay::update`].
+    /// Stores `F^{B_R}` of the features [`FeatureReplay::update`] marked: the head's patch
+    /// output at the centre of a uniform map of the feature (inference mode). Call right
+    /// after the update; returns how many were written.
     pub fn store_targets(
         &mut self,
         head: &mut VisualHead,
         params: &mut HeadParams,
-    ) -> Result<(), CoreError> {
+    ) -> Result<usize, CoreError> {
         let (d, c) = (self.dim, self.channels);
         let [h, w] = head.shape().grid;
         let centre = (h / 2) * w + w / 2;
+        let mut written = 0;
         for j in 0..self.replay_len {
+            if !self.fresh[j] {
+                continue;
+            }
+            self.fresh[j] = false;
+            written += 1;
             let f = &self.replay[j * d..(j + 1) * d];
             for patch in self.uniform.chunks_exact_mut(d) {
                 patch.copy_from_slice(f);
@@ -165,13 +189,14 @@ impl FeatureReplay {
             let out = &head.patch_output()[centre * c..(centre + 1) * c];
             self.targets[j * c..(j + 1) * c].copy_from_slice(out);
         }
-        Ok(())
+        Ok(written)
     }
 
-    /// Feature cut-mix: every patch of `map` (`[h*w][D]`) whose `patch_labels` entry is NaN
-    /// takes the next `B^R` feature (cycling from `start`) and its stored output as target in
-    /// `targets` (`[h*w][C]`); all other rows of `targets` become NaN. Returns the pasted
-    /// count (0 while `B^R` is empty).
+    /// Feature cut-mix: the patches of `map` (`[h*w][D]`) whose `patch_labels` entry is NaN
+    /// (all of them, or an evenly spaced `vision.cut_mix_fraction` of them) take the next
+    /// `B^R` feature (cycling from `start`) and its stored output as target in `targets`
+    /// (`[h*w][C]`); all other rows of `targets` become NaN. Returns the pasted count (0
+    /// while `B^R` is empty).
     pub fn cut_mix(
         &self,
         map: &mut [f32],
@@ -181,9 +206,18 @@ impl FeatureReplay {
     ) -> usize {
         let (d, c) = (self.dim, self.channels);
         let mut pasted = 0;
+        let mut unlabelled = 0u64;
+        let f = self.cut_mix_fraction;
         for (p, label) in patch_labels.iter().enumerate() {
             let target = &mut targets[p * c..(p + 1) * c];
             if !label.is_nan() || self.replay_len == 0 {
+                target.fill(f32::NAN);
+                continue;
+            }
+            // The u-th unlabelled patch is pasted when floor((u + 1) f) > floor(u f).
+            let u = unlabelled as f64;
+            unlabelled += 1;
+            if ((u + 1.0) * f).floor() <= (u * f).floor() {
                 target.fill(f32::NAN);
                 continue;
             }
@@ -282,7 +316,7 @@ mod tests {
         let mut replay = FeatureReplay::new(&cfg, &shape([1, 1], 2, 4)).unwrap();
         assert_eq!(
             replay.bytes(),
-            4 * (7 * 2 + 3 * 2 + 3 * 4 + 10 * 2 + 10 + 2)
+            4 * (7 * 2 + 3 * 2 + 3 * 4 + 10 * 2 + 3 * 4 + 10 + 2) + 3
         );
         // Three tight clusters at (0, 0), (10, 0), (0, 10).
         let points = [
@@ -346,6 +380,58 @@ mod tests {
         assert!(targets[..3].iter().chain(&targets[9..]).all(|t| t.is_nan()));
         assert_eq!(&targets[3..6], &replay.targets()[3..6]);
         assert_eq!(&targets[6..9], &replay.targets()[..3]);
+        // Half of the unlabelled patches: the second of each pair.
+        let half = VisionConfig {
+            cut_mix_fraction: 0.5,
+            ..cfg
+        };
+        let mut replay_half = FeatureReplay::new(&half, &shape).unwrap();
+        replay_half.push_temp(&[1.0, 0.0]).unwrap();
+        replay_half.update();
+        let mut map = [0.0f32; 8];
+        let n = replay_half.cut_mix(&mut map, &[f32::NAN; 4], &mut targets, 0);
+        assert_eq!(n, 2);
+        assert_eq!(map, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+        assert!(targets[..3].iter().all(|t| t.is_nan()) && targets[3].is_finite());
+    }
+
+    /// `kept` stores an output once, when the feature enters `B^R`; `refreshed` re-stores
+    /// all of `B^R` at every update.
+    #[test]
+    fn vision_replay_targets_are_kept_or_refreshed() {
+        const C: usize = 16;
+        let shape = shape([1, 1], 2, C);
+        let mut head = VisualHead::new(shape, 1);
+        let mut before = HeadParams::init(shape, 2);
+        let mut after = HeadParams::init(shape, 3);
+        for (mode, expect_second) in [(ReplayTargets::Kept, 1), (ReplayTargets::Refreshed, 2)] {
+            let cfg = VisionConfig {
+                replay_features: 2,
+                replay_targets: mode,
+                ..VisionConfig::default()
+            };
+            let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+            replay.push_temp(&[2.0, -1.0]).unwrap();
+            replay.update();
+            assert_eq!(replay.store_targets(&mut head, &mut before).unwrap(), 1);
+            let first = replay.targets()[..C].to_vec();
+            // The head changes; [1, 0] stays in B^R and [0, 1] enters.
+            replay.push_temp(&[-1.0, 2.0]).unwrap();
+            assert_eq!(replay.update(), 2);
+            let n = replay.store_targets(&mut head, &mut after).unwrap();
+            assert_eq!(n, expect_second, "{mode:?}");
+            head.forward(&mut after, &[2.0, -1.0], None).unwrap();
+            let now = head.patch_output()[..C].to_vec();
+            assert!(first.iter().any(|v| *v != 0.0) && first != now);
+            let stored = &replay.targets()[..C];
+            match mode {
+                ReplayTargets::Kept => assert_eq!(stored, &first[..]),
+                ReplayTargets::Refreshed => assert_eq!(stored, &now[..]),
+            }
+            head.forward(&mut after, &[-1.0, 2.0], None).unwrap();
+            assert_eq!(&replay.targets()[C..], &head.patch_output()[..C]);
+            assert_eq!(replay.store_targets(&mut head, &mut after).unwrap(), 0);
+        }
     }
 
     #[test]
