@@ -3,6 +3,12 @@
 //! statistics in training (and an update of the running statistics, PyTorch convention:
 //! `running = (1 - momentum) running + momentum * batch`, unbiased variance), running
 //! statistics at inference.
+//!
+//! `rows` (optional, per row): only the rows marked `true` make the batch statistics (and
+//! the running ones), every row is normalised with them. Feature cut-mix marks its pasted
+//! `B^R` rows `false` (`vision.bn_real_rows`), so that the statistics the head learns and
+//! infers with are those of real maps. With `mean`/`var` over the set `R`, `dz_j =
+//! gamma inv_std (d_j - [j in R] (sum_all d + xhat_j sum_all d xhat) / |R|)`.
 
 /// `eps` added to the variance (PyTorch's default).
 pub const BN_EPS: f32 = 1e-5;
@@ -14,6 +20,8 @@ pub struct BatchNorm {
     inv_std: Vec<f32>,
     sum_dy: Vec<f64>,
     sum_dy_xhat: Vec<f64>,
+    /// Rows in the statistics of the last training forward.
+    counted: usize,
 }
 
 /// The learned and the running parameters of one layer, borrowed.
@@ -29,11 +37,13 @@ impl BatchNorm {
             inv_std: vec![0.0; c],
             sum_dy: vec![0.0; c],
             sum_dy_xhat: vec![0.0; c],
+            counted: 0,
         }
     }
 
-    /// Training: `xhat = (z - mean) / sqrt(var + eps)` over the `m` rows of `z`, `out =
-    /// gamma xhat + beta`; updates `running_mean` / `running_var`.
+    /// Training: `xhat = (z - mean) / sqrt(var + eps)` over the `m` rows of `z` (the
+    /// statistics over the rows `rows` marks, all if `None` or none marked), `out = gamma
+    /// xhat + beta`; updates `running_mean` / `running_var`.
     #[allow(clippy::too_many_arguments)]
     pub fn forward_train(
         &mut self,
@@ -45,20 +55,29 @@ impl BatchNorm {
         running_mean: &mut [f32],
         running_var: &mut [f32],
         momentum: f32,
+        rows: Option<&[bool]>,
     ) {
         let c = self.c;
+        let marked = rows.map_or(m, |r| r[..m].iter().filter(|k| **k).count());
+        let rows = rows.filter(|_| marked > 0);
+        let n = if rows.is_some() { marked } else { m };
+        self.counted = n;
+        let counts = |r: usize| rows.is_none_or(|k| k[r]);
         for j in 0..c {
             let (mut s, mut s2) = (0.0f64, 0.0f64);
-            for row in z[..m * c].chunks_exact(c) {
+            for (r, row) in z[..m * c].chunks_exact(c).enumerate() {
+                if !counts(r) {
+                    continue;
+                }
                 let v = f64::from(row[j]);
                 s += v;
                 s2 += v * v;
             }
-            let mean = s / m as f64;
-            let var = (s2 / m as f64 - mean * mean).max(0.0);
+            let mean = s / n as f64;
+            let var = (s2 / n as f64 - mean * mean).max(0.0);
             self.inv_std[j] = (1.0 / (var + f64::from(BN_EPS)).sqrt()) as f32;
-            let unbiased = if m > 1 {
-                var * m as f64 / (m - 1) as f64
+            let unbiased = if n > 1 {
+                var * n as f64 / (n - 1) as f64
             } else {
                 var
             };
@@ -92,8 +111,9 @@ impl BatchNorm {
         }
     }
 
-    /// Backward of the last [`BatchNorm::forward_train`]: `d` holds `dout` and becomes `dz`;
-    /// `dgamma += sum d xhat`, `dbeta += sum d`.
+    /// Backward of the last [`BatchNorm::forward_train`] (the same `rows`): `d` holds
+    /// `dout` and becomes `dz`; `dgamma += sum d xhat`, `dbeta += sum d`.
+    #[allow(clippy::too_many_arguments)]
     pub fn backward(
         &mut self,
         m: usize,
@@ -102,6 +122,7 @@ impl BatchNorm {
         d: &mut [f32],
         dgamma: &mut [f32],
         dbeta: &mut [f32],
+        rows: Option<&[bool]>,
     ) {
         let c = self.c;
         self.sum_dy.fill(0.0);
@@ -116,11 +137,18 @@ impl BatchNorm {
             dgamma[j] += self.sum_dy_xhat[j] as f32;
             dbeta[j] += self.sum_dy[j] as f32;
         }
-        let inv_m = 1.0 / m as f32;
-        for (dr, xr) in d[..m * c].chunks_exact_mut(c).zip(xhat.chunks_exact(c)) {
+        let inv_n = 1.0 / self.counted.max(1) as f32;
+        let rows = rows.filter(|_| self.counted < m);
+        let rows_d = d[..m * c].chunks_exact_mut(c).zip(xhat.chunks_exact(c));
+        for (r, (dr, xr)) in rows_d.enumerate() {
+            let w = if rows.is_none_or(|k| k[r]) {
+                inv_n
+            } else {
+                0.0
+            };
             for j in 0..c {
                 let (s1, s2) = (self.sum_dy[j] as f32, self.sum_dy_xhat[j] as f32);
-                dr[j] = gamma[j] * self.inv_std[j] * (dr[j] - inv_m * (s1 + xr[j] * s2));
+                dr[j] = gamma[j] * self.inv_std[j] * (dr[j] - w * (s1 + xr[j] * s2));
             }
         }
     }

@@ -110,6 +110,9 @@ pub struct VisionConfig {
     /// `B^R` features (evenly spaced over them; the rest keep their own features and take no
     /// loss). Default 1 (all).
     pub cut_mix_fraction: f32,
+    /// Batch-norm statistics in training over the real patches only (the cut-mixed `B^R`
+    /// patches are normalised with them but do not make them). Default false.
+    pub bn_real_rows: bool,
 }
 
 impl Default for VisionConfig {
@@ -144,6 +147,7 @@ impl Default for VisionConfig {
             replay_space: ReplaySpace::Features,
             replay_targets: ReplayTargets::Kept,
             cut_mix_fraction: 1.0,
+            bn_real_rows: false,
         }
     }
 }

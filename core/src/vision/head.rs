@@ -190,6 +190,9 @@ pub struct VisualHead {
     out: Vec<f32>,
     dz: Vec<f32>,
     w2_t: Vec<f32>,
+    /// Rows (patches of the batch) in the batch-norm statistics, when `use_rows`.
+    stat_rows: Vec<bool>,
+    use_rows: bool,
 }
 
 impl VisualHead {
@@ -212,6 +215,19 @@ impl VisualHead {
             out: vec![0.0; max_batch * shape.label_positions() * c],
             dz: vec![0.0; m * c],
             w2_t: vec![0.0; conv[1].weight_len()],
+            stat_rows: vec![true; m],
+            use_rows: false,
+        }
+    }
+
+    /// The rows (`[batch][h*w]` patches) the next training forward's batch-norm statistics
+    /// are taken over (and its backward uses); `None`: all of them.
+    pub fn set_statistics_rows(&mut self, rows: Option<&[bool]>) {
+        self.use_rows = rows.is_some();
+        if let Some(r) = rows {
+            let n = r.len().min(self.stat_rows.len());
+            self.stat_rows[..n].copy_from_slice(&r[..n]);
+            self.stat_rows[n..].fill(true);
         }
     }
 
@@ -274,6 +290,7 @@ impl VisualHead {
                 &mut params.running_mean,
                 &mut params.running_var,
                 momentum,
+                self.use_rows.then_some(&self.stat_rows[..m]),
             ),
             None => self.bn.forward_eval(
                 m,
@@ -317,8 +334,9 @@ impl VisualHead {
         self.conv[1].backward_input(batch, &self.dz, &self.w2_t, &mut self.col2, &mut self.z2);
         let da = &mut self.z2[..m * c];
         relu_backward(&self.a1[..m * c], da);
+        let rows = self.use_rows.then_some(&self.stat_rows[..m]);
         self.bn
-            .backward(m, &self.xhat, &params.data[rg], da, g.gamma, g.beta);
+            .backward(m, &self.xhat, &params.data[rg], da, g.gamma, g.beta, rows);
         self.conv[0].backward_params(m, &self.col1, da, g.w1, None);
     }
 }

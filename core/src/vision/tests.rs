@@ -100,18 +100,25 @@ pub fn expand_labels(
 
 #[test]
 fn vision_head_gradients_of_every_parameter_match_finite_differences_through_both_losses() {
-    head_gradients_match_finite_differences(ReplaySpace::Features);
+    head_gradients_match_finite_differences(ReplaySpace::Features, false);
+}
+
+/// Batch-norm statistics over the real (not cut-mixed) patches only (`bn_real_rows`).
+#[test]
+fn vision_head_gradients_match_finite_differences_with_statistics_of_real_patches() {
+    head_gradients_match_finite_differences(ReplaySpace::Traversability, true);
 }
 
 #[test]
 fn vision_head_gradients_match_finite_differences_with_replay_on_the_prediction() {
-    head_gradients_match_finite_differences(ReplaySpace::Traversability);
+    head_gradients_match_finite_differences(ReplaySpace::Traversability, false);
 }
 
-fn head_gradients_match_finite_differences(space: ReplaySpace) {
+fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: bool) {
     let shape = tiny_head_shape();
     let cfg = VisionConfig {
         replay_space: space,
+        bn_real_rows,
         ..VisionConfig::default()
     };
     let mut params = HeadParams::init(shape, 5);
@@ -165,6 +172,8 @@ fn head_gradients_match_finite_differences(space: ReplaySpace) {
     assert_eq!(report.replayed, shape.patches());
     let grad = trainer.grad().to_vec();
     let mut head = VisualHead::new(shape, 2);
+    let real: Vec<bool> = targets.chunks_exact(c).map(|t| t[0].is_nan()).collect();
+    head.set_statistics_rows(bn_real_rows.then_some(&real[..]));
     let mut d = vec![0.0; 2 * shape.label_positions() * shape.channels];
     let mut d_patch = vec![0.0; targets.len()];
     for (name, range) in ["W1", "gamma", "beta", "W2", "b2"]

@@ -53,6 +53,9 @@ pub struct HeadTrainer {
     replay_labels: Vec<f32>,
     lr: f32,
     bn_momentum: f32,
+    bn_real_rows: bool,
+    /// Per patch of the batch: not cut-mixed (for `bn_real_rows`).
+    real_rows: Vec<bool>,
 }
 
 impl HeadTrainer {
@@ -70,6 +73,8 @@ impl HeadTrainer {
             sgd: Sgd::new(n, cfg.momentum, cfg.weight_decay),
             lr: cfg.lr,
             bn_momentum: cfg.bn_momentum,
+            bn_real_rows: cfg.bn_real_rows,
+            real_rows: vec![true; cfg.batch * shape.patches()],
         })
     }
 
@@ -99,6 +104,18 @@ impl HeadTrainer {
                 got: f_a.len(),
             });
         }
+        let rows = match replay_targets {
+            Some(t) if self.bn_real_rows => {
+                let rows = t.chunks_exact(shape.channels).map(|r| r[0].is_nan());
+                let n = self.real_rows.len().min(t.len() / shape.channels);
+                for (k, real) in self.real_rows[..n].iter_mut().zip(rows) {
+                    *k = real;
+                }
+                Some(&self.real_rows[..n])
+            }
+            _ => None,
+        };
+        self.head.set_statistics_rows(rows);
         let out = self
             .head
             .forward(params, features, Some(self.bn_momentum))?;
