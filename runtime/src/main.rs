@@ -909,21 +909,15 @@ fn bench_plan_cmd(a: &BenchPlanArgs) -> Result<()> {
     write_json(&a.json, &r)
 }
 
-/// `cotrate eval`: every method's Table I keys into DIR/eval.json, DIR/table.md and the
-/// pictures ([`cotrate::eval::all`]); the table is printed.
+/// `cotrate eval --no-drives`: the learned methods' 2-D metrics only
+/// ([`cotrate::eval_vision::evaluate`]).
 fn eval_vision_only(a: &EvalArgs, robot: cotrate_sim::Robot) -> Result<()> {
-    use cotrate::eval_vision::{evaluate, EvalOptions, Method};
-    let methods = a
-        .methods
-        .iter()
-        .filter(|m| !cotrate::eval::METHODS.contains(&m.as_str()))
-        .map(|m| Method::parse(m))
-        .collect::<Result<Vec<_>, _>>()?;
+    use cotrate::eval_vision::{evaluate, EvalOptions};
     let opts = EvalOptions {
         robot,
         seed: a.seed,
         out_dir: a.out_dir.clone(),
-        methods,
+        methods: cotrate::eval::all::learned_methods(&a.methods)?,
         model: a.model.clone().unwrap_or_else(default_model),
         seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
         vision: a.vision.clone(),
@@ -940,14 +934,16 @@ fn eval_vision_only(a: &EvalArgs, robot: cotrate_sim::Robot) -> Result<()> {
     Ok(())
 }
 
+/// `cotrate eval`: every method's Table I keys into DIR/eval.json, DIR/table.md and the
+/// pictures ([`cotrate::eval::all`]); the table is printed.
 fn eval_cmd(a: &EvalArgs) -> Result<()> {
     use cotrate::eval::all::AllOptions;
     use cotrate::eval::robot_profile;
     let robot = a.robot.parse::<cotrate_sim::Robot>()?;
-    let profile = load_profile(a.profile.as_deref().unwrap_or(robot_profile(robot)))?;
     if a.no_drives {
         return eval_vision_only(a, robot);
     }
+    let profile = load_profile(a.profile.as_deref().unwrap_or(robot_profile(robot)))?;
     let opts = AllOptions {
         robot,
         seed: a.seed,

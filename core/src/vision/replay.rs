@@ -11,10 +11,10 @@
 //! A full `B^T` drops further features and counts them.
 //!
 //! `F^{B_R}` ([`FeatureReplay::store_targets`]) is the head's patch-grid output for each
-//! `B^R` feature (`vision.replay_targets`: stored once when the feature enters `B^R` and kept
-//! while FPS keeps it, or re-stored for all of `B^R` at every `t_b`) seen as a uniform map (the feature at every patch, running statistics), read
+//! `B^R` feature seen as a uniform map (the feature at every patch, running statistics), read
 //! at the centre patch: a lone feature has no neighbours for the head's 3x3 layer, and a
-//! uniform map gives it its own. Feature cut-mix ([`FeatureReplay::cut_mix`]) pastes `B^R`
+//! uniform map gives it its own. `vision.replay_targets` says when: once, when the feature
+//! enters `B^R`, kept while FPS keeps it; or for all of `B^R` at every `t_b`. Feature cut-mix ([`FeatureReplay::cut_mix`]) pastes `B^R`
 //! features into the unlabelled patches of a training map with those stored outputs as
 //! their targets, and `L_replay` ([`replay_loss`]) is the MSE there (on unit-normalised
 //! outputs, see [`replay_loss`]): the replay loss is

@@ -50,6 +50,15 @@ pub struct AllOptions {
     pub real_images: Option<PathBuf>,
 }
 
+/// The learned methods among `names` (every name but the navigation-only ones).
+pub fn learned_methods(names: &[String]) -> Result<Vec<Method>, RuntimeError> {
+    names
+        .iter()
+        .filter(|m| !METHODS.contains(&m.as_str()))
+        .map(|m| Method::parse(m))
+        .collect()
+}
+
 /// Runs the evaluation (see the module docs); `progress(stage, fraction)`.
 pub fn run_all(
     opts: &AllOptions,
@@ -57,12 +66,7 @@ pub fn run_all(
     progress: &mut dyn FnMut(&str, f64),
 ) -> Result<EvalReport, RuntimeError> {
     let start = Instant::now();
-    let learned: Vec<Method> = opts
-        .methods
-        .iter()
-        .filter(|m| !METHODS.contains(&m.as_str()))
-        .map(|m| Method::parse(m))
-        .collect::<Result<_, _>>()?;
+    let learned = learned_methods(&opts.methods)?;
     let io = |path: PathBuf| move |source| RuntimeError::Io { path, source };
     std::fs::create_dir_all(&opts.out_dir).map_err(io(opts.out_dir.clone()))?;
     let vdir = opts.out_dir.join("vision");
