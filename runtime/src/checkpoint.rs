@@ -1,6 +1,9 @@
 //! Checkpoints of all learned state (DESIGN "The realtime shape": weights, optimiser,
 //! normalisation, reference, sensor replay, and the executive's own state so that a resumed
-//! run ends with the same digest as an uninterrupted one).
+//! run ends with the same digest as an uninterrupted one). With vision (paper, "Continual
+//! Terrain Learning") they carry the head, `F_A`, `B^R` and the keyframe store
+//! ([`crate::vision_group::VisionSnapshot`]); with a `[lidar]`, the voxel and 2.5-D maps
+//! ([`crate::map_group::MapSnapshot`]).
 //!
 //! Format: 8-byte magic `COTRATE\0`, a little-endian `u32` format version, then the bincode
 //! encoding of [`Snapshot`]. Written atomically: a temporary file in the same directory,
@@ -14,7 +17,7 @@ use crate::executive::Snapshot;
 use crate::RuntimeError;
 
 const MAGIC: &[u8; 8] = b"COTRATE\0";
-const VERSION: u32 = 4;
+const VERSION: u32 = 5;
 
 fn ck_err(path: &Path, reason: impl Into<String>) -> RuntimeError {
     RuntimeError::Checkpoint {

@@ -27,6 +27,14 @@ pub enum RuntimeError {
         expected: String,
         found: String,
     },
+    /// A checkpoint's vision state does not fit the run resuming from it (made with or
+    /// without a backbone, or with a backbone of another shape).
+    #[error("checkpoint has {found}, but this run has {expected}")]
+    CheckpointVision { expected: String, found: String },
+    /// A checkpoint's map state does not fit the run resuming from it (another `[map]`, or a
+    /// profile with / without a `[lidar]`).
+    #[error("checkpoint map state does not fit this profile's [map] / [lidar]")]
+    CheckpointMap,
     /// The evaluation protocol cannot run on the given data or arguments.
     #[error("score-eval: {reason}")]
     Eval { reason: String },

@@ -35,10 +35,10 @@ use cotrate_core::window_set::{WindowMeta, WindowSet};
 use cotrate_core::CoreError;
 
 use crate::digest::Digest;
-use crate::map_group::MapGroup;
+use crate::map_group::{MapGroup, MapSnapshot};
 use crate::timing::{Timing, CYCLE};
 use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
-use crate::vision_group::{VisionCounters, VisionGroup};
+use crate::vision_group::{VisionCounters, VisionGroup, VisionSnapshot};
 use crate::RuntimeError;
 
 pub mod labels;
@@ -225,6 +225,10 @@ pub struct Snapshot {
     /// exactly these, whatever their stamps).
     pub input_position: u64,
     pub learner: LearnerState,
+    /// The vision group's state (a run with a backbone and a profile camera).
+    pub vision: Option<VisionSnapshot>,
+    /// The LiDAR and planning groups' state (profiles with a `[lidar]`).
+    pub map: Option<MapSnapshot>,
 }
 
 /// The cyclic executive.
@@ -256,8 +260,7 @@ pub struct Executive {
     mu: Vec<f32>,
     /// The vision rate group (a backbone model and a profile camera given).
     vision: Option<VisionGroup>,
-    /// The LiDAR and planning rate groups (profiles with a `[lidar]`). Not part of
-    /// checkpoints: a resumed run rebuilds the map from the clouds after the resume point.
+    /// The LiDAR and planning rate groups (profiles with a `[lidar]`).
     map: Option<MapGroup>,
     /// Traction scores in place of the VAE's ([`LabelSource::Traction`]).
     traction: Option<TractionLabels>,
@@ -847,11 +850,35 @@ impl Executive {
             input: self.input.iter().copied().collect(),
             input_position: 0,
             learner: *self.trainer.snapshot()?,
+            vision: self
+                .vision
+                .as_mut()
+                .map(VisionGroup::snapshot)
+                .transpose()?,
+            map: self.map.as_ref().map(MapGroup::snapshot),
         })
     }
 
     /// Resume from a snapshot taken by [`Executive::snapshot`] with the same profile.
     pub fn restore(&mut self, snap: Snapshot) -> Result<(), RuntimeError> {
+        let what = |v: bool| if v { "vision state" } else { "no vision state" }.to_string();
+        let map_ok = match (self.map.as_mut(), snap.map) {
+            (Some(m), Some(s)) => m.restore(s),
+            (m, s) => m.is_none() && s.is_none(),
+        };
+        if !map_ok {
+            return Err(RuntimeError::CheckpointMap);
+        }
+        match (self.vision.as_mut(), snap.vision) {
+            (Some(v), Some(s)) => v.restore(s)?,
+            (None, None) => {}
+            (v, s) => {
+                return Err(RuntimeError::CheckpointVision {
+                    expected: what(v.is_some()),
+                    found: what(s.is_some()),
+                })
+            }
+        }
         self.st = snap.exec;
         self.ready = None;
         self.restored_ready = snap.ready;

@@ -10,6 +10,9 @@
 //! flight and adopts it at its due cycle (deterministic mode, waiting if late) or when it
 //! arrives (live mode): [`crate::executive`].
 //!
+//! For checkpoints the thread hands out a copy of its learner and takes a restored one
+//! (commands on the same channel, so they run between jobs, in order).
+//!
 //! A frame whose step fails on its data (a non-finite loss) is skipped and counted in the
 //! result; a learner fault (shapes) ends the thread and the next wait reports it.
 
@@ -24,7 +27,7 @@ use crate::trainer::{lower_priority, TrainerOptions};
 use crate::RuntimeError;
 
 /// Finished keyframes of one job, preallocated (`capacity` frames).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FrameBatch {
     frames: Vec<LabelledFrame>,
     reference: Vec<bool>,
@@ -97,14 +100,21 @@ pub struct HeadResult {
     pub failed_frames: u64,
 }
 
+enum Command {
+    Train(HeadJob),
+    Snapshot,
+    Restore(Box<HeadLearner>),
+}
+
 enum Reply {
     Trained(HeadResult),
+    Snapshot(Box<HeadLearner>),
     Fatal(CoreError),
 }
 
 /// Handle to the head's trainer thread.
 pub struct HeadTrainerThread {
-    tx: Sender<HeadJob>,
+    tx: Sender<Command>,
     rx: Receiver<Reply>,
     handle: Option<JoinHandle<()>>,
     /// Nanoseconds blocked in [`HeadTrainerThread::wait_result`] since the last
@@ -114,21 +124,29 @@ pub struct HeadTrainerThread {
 
 impl HeadTrainerThread {
     pub fn spawn(mut learner: HeadLearner, opts: TrainerOptions) -> Result<Self, RuntimeError> {
-        let (tx, crx) = bounded::<HeadJob>(2);
+        let (tx, crx) = bounded::<Command>(2);
         let (ctx, rx) = bounded::<Reply>(2);
         let handle = std::thread::Builder::new()
             .name("cotrate-head-trainer".into())
             .spawn(move || {
                 lower_priority(&opts.policy);
-                while let Ok(job) = crx.recv() {
-                    let reply = match train(&mut learner, job, opts.idle_after_base) {
-                        Ok(r) => {
-                            if !opts.artificial_delay.is_zero() {
-                                std::thread::sleep(opts.artificial_delay);
+                while let Ok(cmd) = crx.recv() {
+                    let reply = match cmd {
+                        Command::Train(job) => match train(&mut learner, job, opts.idle_after_base)
+                        {
+                            Ok(r) => {
+                                if !opts.artificial_delay.is_zero() {
+                                    std::thread::sleep(opts.artificial_delay);
+                                }
+                                Reply::Trained(r)
                             }
-                            Reply::Trained(r)
+                            Err(e) => Reply::Fatal(e),
+                        },
+                        Command::Snapshot => Reply::Snapshot(Box::new(learner.clone())),
+                        Command::Restore(state) => {
+                            learner = *state;
+                            continue;
                         }
-                        Err(e) => Reply::Fatal(e),
                     };
                     let fatal = matches!(reply, Reply::Fatal(_));
                     if ctx.send(reply).is_err() || fatal {
@@ -149,16 +167,41 @@ impl HeadTrainerThread {
     }
 
     pub fn submit(&self, job: HeadJob) -> Result<(), RuntimeError> {
-        self.tx.send(job).map_err(|_| RuntimeError::TrainerGone {
-            what: "head submit",
-        })
+        self.tx
+            .send(Command::Train(job))
+            .map_err(|_| RuntimeError::TrainerGone {
+                what: "head submit",
+            })
+    }
+
+    /// The learner's full state (checkpoint). Call with no job in flight: the vision group
+    /// collects its result first ([`crate::vision_group::VisionGroup::snapshot`]).
+    pub fn snapshot(&self) -> Result<Box<HeadLearner>, RuntimeError> {
+        let gone = || RuntimeError::TrainerGone {
+            what: "head snapshot",
+        };
+        self.tx.send(Command::Snapshot).map_err(|_| gone())?;
+        match self.rx.recv() {
+            Ok(Reply::Snapshot(s)) => Ok(s),
+            Ok(Reply::Fatal(cause)) => Err(RuntimeError::TrainerFailed { cause }),
+            Ok(Reply::Trained(_)) | Err(_) => Err(gone()),
+        }
+    }
+
+    /// Replace the learner's state (checkpoint resume); taken before the next job.
+    pub fn restore(&self, state: Box<HeadLearner>) -> Result<(), RuntimeError> {
+        self.tx
+            .send(Command::Restore(state))
+            .map_err(|_| RuntimeError::TrainerGone {
+                what: "head restore",
+            })
     }
 
     fn reply(r: Result<Reply, ()>) -> Result<HeadResult, RuntimeError> {
         match r {
             Ok(Reply::Trained(r)) => Ok(r),
             Ok(Reply::Fatal(cause)) => Err(RuntimeError::TrainerFailed { cause }),
-            Err(()) => Err(RuntimeError::TrainerGone {
+            Ok(Reply::Snapshot(_)) | Err(()) => Err(RuntimeError::TrainerGone {
                 what: "head result",
             }),
         }

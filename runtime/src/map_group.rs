@@ -24,7 +24,7 @@
 //! (the executive's pose buffer), so the group holds no time of its own.
 
 use nalgebra::Isometry3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use cotrate_adapters::point_cloud::PointCloudView;
 use cotrate_adapters::ros2_msgs::PointCloud2;
@@ -45,7 +45,7 @@ pub const PREDICTIONS: usize = 4;
 pub type PoseLookup<'a> = &'a dyn Fn(f64) -> Option<Isometry3<f64>>;
 
 /// Everything the map and planning groups count. Drops are never silent.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MapCounters {
     pub clouds_in: u64,
     /// Clouds whose field layout could not be read (unknown fields, types, offsets, sizes).
@@ -77,7 +77,7 @@ pub struct MapCounters {
 }
 
 /// What the last planning cycle with a goal found.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum PlanStatus {
     /// A path is in [`MapGroup::path`].
     Planned {
@@ -90,7 +90,7 @@ pub enum PlanStatus {
 }
 
 /// One traversability prediction slot.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Prediction {
     stamp: f64,
     width: usize,
@@ -99,7 +99,7 @@ struct Prediction {
 }
 
 /// One pending cloud slot.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct PendingCloud {
     stamp: f64,
     len: usize,
@@ -107,16 +107,15 @@ struct PendingCloud {
     points: Vec<[f32; 3]>,
 }
 
-/// The LiDAR and planning rate groups.
-#[derive(Debug, Clone)]
-pub struct MapGroup {
+/// The map groups' state, which is also their part of a checkpoint: the voxels, the last
+/// 2.5-D map and path, the queued clouds and predictions, the goal and the counters (the
+/// planner's search state is scratch, rebuilt by every plan).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MapSnapshot {
     cfg: MapConfig,
-    base_from_lidar: Isometry3<f64>,
-    camera: Option<(CameraSpec, Isometry3<f64>)>,
     anchor: Option<[f64; 2]>,
     voxels: VoxelMap,
     elevation: ElevationMap,
-    astar: AStar,
     path: Vec<Cell>,
     pending: Vec<PendingCloud>,
     /// Pending slots in use, oldest first (indices into `pending`).
@@ -128,6 +127,15 @@ pub struct MapGroup {
     status: Option<PlanStatus>,
     last_plan_t: f64,
     counters: MapCounters,
+}
+
+/// The LiDAR and planning rate groups.
+#[derive(Debug, Clone)]
+pub struct MapGroup {
+    base_from_lidar: Isometry3<f64>,
+    camera: Option<(CameraSpec, Isometry3<f64>)>,
+    astar: AStar,
+    st: MapSnapshot,
 }
 
 impl MapGroup {
@@ -170,75 +178,94 @@ impl MapGroup {
             data: Vec::with_capacity(pixels),
         };
         Ok(MapGroup {
-            cfg: map.clone(),
             base_from_lidar,
             camera: camera.map(|c| (c.clone(), c.base_from_camera())),
-            anchor: None,
-            voxels,
-            elevation,
             astar,
-            path,
-            pending: (0..PENDING_CLOUDS).map(slot).collect(),
-            queued: 0,
-            predictions: (0..PREDICTIONS).map(prediction).collect(),
-            next_prediction: 0,
-            goal: None,
-            status: None,
-            last_plan_t: f64::NAN,
-            counters: MapCounters::default(),
+            st: MapSnapshot {
+                cfg: map.clone(),
+                anchor: None,
+                voxels,
+                elevation,
+                path,
+                pending: (0..PENDING_CLOUDS).map(slot).collect(),
+                queued: 0,
+                predictions: (0..PREDICTIONS).map(prediction).collect(),
+                next_prediction: 0,
+                goal: None,
+                status: None,
+                last_plan_t: f64::NAN,
+                counters: MapCounters::default(),
+            },
         })
     }
 
     /// Keep the voxel window centred on `anchor` (m, `odom`) instead of the robot: a fixed
     /// map of one area (the evaluation maps each test environment whole).
     pub fn set_anchor(&mut self, anchor: Option<[f64; 2]>) {
-        self.anchor = anchor.filter(|a| a.iter().all(|v| v.is_finite()));
+        self.st.anchor = anchor.filter(|a| a.iter().all(|v| v.is_finite()));
     }
 
     pub fn counters(&self) -> MapCounters {
-        self.counters
+        self.st.counters
     }
 
     pub fn voxels(&self) -> &VoxelMap {
-        &self.voxels
+        &self.st.voxels
     }
 
     /// The 2.5-D map of the last planning cycle.
     pub fn elevation(&self) -> &ElevationMap {
-        &self.elevation
+        &self.st.elevation
     }
 
     /// The last planned path (cells of [`MapGroup::elevation`]'s grid), start to goal.
     pub fn path(&self) -> &[Cell] {
-        &self.path
+        &self.st.path
+    }
+
+    /// Everything a resumed run needs to go on with the same maps and paths (checkpoint).
+    pub fn snapshot(&self) -> MapSnapshot {
+        self.st.clone()
+    }
+
+    /// Resume from [`MapGroup::snapshot`]; `false` (nothing changed) when it was made with
+    /// another `[map]` configuration.
+    pub fn restore(&mut self, s: MapSnapshot) -> bool {
+        let slots = s.pending.len() == self.st.pending.len()
+            && s.predictions.len() == self.st.predictions.len();
+        if s.cfg != self.st.cfg || !slots {
+            return false;
+        }
+        self.st = s;
+        true
     }
 
     /// What the last planning cycle with a goal found (`None`: never planned).
     pub fn plan_status(&self) -> Option<PlanStatus> {
-        self.status
+        self.st.status
     }
 
     /// Time of the last plan.
     pub fn last_plan_t(&self) -> f64 {
-        self.last_plan_t
+        self.st.last_plan_t
     }
 
     pub fn goal(&self) -> Option<[f64; 2]> {
-        self.goal
+        self.st.goal
     }
 
     /// Sets (or with `None` clears) the goal (m, `odom`); a non-finite goal is counted and
     /// leaves the goal as it was.
     pub fn set_goal(&mut self, goal: Option<[f64; 2]>) -> bool {
         if goal.is_some_and(|g| !g.iter().all(|v| v.is_finite())) {
-            self.counters.goals_bad += 1;
+            self.st.counters.goals_bad += 1;
             return false;
         }
-        self.counters.goals_set += 1;
-        self.goal = goal;
+        self.st.counters.goals_set += 1;
+        self.st.goal = goal;
         if goal.is_none() {
-            self.path.clear();
-            self.status = None;
+            self.st.path.clear();
+            self.st.status = None;
         }
         true
     }
@@ -247,37 +274,37 @@ impl MapGroup {
     /// finite points copied (at most `[map] max_points_per_cloud`). Returns whether it was
     /// queued; every reason it was not is counted.
     pub fn push_cloud(&mut self, t: f64, cloud: &PointCloud2) -> bool {
-        self.counters.clouds_in += 1;
+        self.st.counters.clouds_in += 1;
         let Ok(view) = PointCloudView::new(cloud) else {
-            self.counters.clouds_bad_layout += 1;
+            self.st.counters.clouds_bad_layout += 1;
             return false;
         };
         if !t.is_finite() {
-            self.counters.clouds_no_pose += 1;
+            self.st.counters.clouds_no_pose += 1;
             return false;
         }
-        if self.queued == PENDING_CLOUDS {
-            self.counters.clouds_queue_full += 1;
+        if self.st.queued == PENDING_CLOUDS {
+            self.st.counters.clouds_queue_full += 1;
             return false;
         }
-        let slot = &mut self.pending[self.queued];
+        let slot = &mut self.st.pending[self.st.queued];
         let read = view.read_xyz(&mut slot.points);
         slot.stamp = t;
         slot.len = read.points;
         slot.over_budget = read.over_capacity;
-        self.counters.points_non_finite += read.non_finite as u64;
-        self.queued += 1;
+        self.st.counters.points_non_finite += read.non_finite as u64;
+        self.st.queued += 1;
         true
     }
 
     /// Keeps a traversability prediction of the camera frame stamped `t` (s), values in
     /// [0, 1], NaN = not predicted; at most the camera's size.
     pub fn push_prediction(&mut self, t: f64, image: &TravImage) -> bool {
-        self.counters.predictions_in += 1;
-        let slot = &mut self.predictions[self.next_prediction];
+        self.st.counters.predictions_in += 1;
+        let slot = &mut self.st.predictions[self.st.next_prediction];
         let pixels = image.width() * image.height();
         if !t.is_finite() || pixels > slot.data.capacity() {
-            self.counters.predictions_bad += 1;
+            self.st.counters.predictions_bad += 1;
             return false;
         }
         slot.data.clear();
@@ -290,37 +317,38 @@ impl MapGroup {
         slot.stamp = t;
         slot.width = image.width();
         slot.height = image.height();
-        self.next_prediction = (self.next_prediction + 1) % PREDICTIONS;
+        self.st.next_prediction = (self.st.next_prediction + 1) % PREDICTIONS;
         true
     }
 
     /// The LiDAR rate group: fuses every pending cloud into the voxel map.
     pub fn lidar_cycle(&mut self, pose_at: PoseLookup) {
-        for k in 0..self.queued {
+        for k in 0..self.st.queued {
             let (t, len, over) = {
-                let s = &self.pending[k];
+                let s = &self.st.pending[k];
                 (s.stamp, s.len, s.over_budget)
             };
-            self.counters.points_over_budget += over as u64;
+            self.st.counters.points_over_budget += over as u64;
             let Some(odom_from_base) = pose_at(t) else {
-                self.counters.clouds_no_pose += 1;
+                self.st.counters.clouds_no_pose += 1;
                 continue;
             };
             let p = odom_from_base.translation.vector;
-            let [cx, cy] = self.anchor.unwrap_or([p.x, p.y]);
-            self.voxels.scroll_to([cx, cy, p.z]);
+            let [cx, cy] = self.st.anchor.unwrap_or([p.x, p.y]);
+            self.st.voxels.scroll_to([cx, cy, p.z]);
             let odom_from_lidar = odom_from_base * self.base_from_lidar;
             let trav = closest_prediction(
                 &self.camera,
-                &self.predictions,
-                self.cfg.max_prediction_age_s,
+                &self.st.predictions,
+                self.st.cfg.max_prediction_age_s,
                 t,
                 pose_at,
             );
-            let stats = self
-                .voxels
-                .insert(&odom_from_lidar, &self.pending[k].points[..len], &trav);
-            let c = &mut self.counters;
+            let stats =
+                self.st
+                    .voxels
+                    .insert(&odom_from_lidar, &self.st.pending[k].points[..len], &trav);
+            let c = &mut self.st.counters;
             c.clouds_fused += 1;
             c.points_fused += stats.inserted as u64;
             c.points_with_traversability += stats.with_trav as u64;
@@ -328,26 +356,26 @@ impl MapGroup {
             c.points_outside_map += stats.outside as u64;
             c.points_over_budget += stats.over_budget as u64;
         }
-        self.queued = 0;
+        self.st.queued = 0;
     }
 
     /// The planning rate group at time `now`: re-cuts the 2.5-D map, then plans from the
     /// robot's pose at `now` (or the latest before it) to the goal, if one is set.
     pub fn planning_cycle(&mut self, now: f64, robot: Option<Isometry3<f64>>) {
-        match self.elevation.update(&self.voxels) {
-            Ok(_) => self.counters.map_updates += 1,
-            Err(_) => self.counters.map_no_ground += 1,
+        match self.st.elevation.update(&self.st.voxels) {
+            Ok(_) => self.st.counters.map_updates += 1,
+            Err(_) => self.st.counters.map_no_ground += 1,
         }
-        let Some(goal) = self.goal else { return };
-        self.counters.plans += 1;
-        self.last_plan_t = now;
+        let Some(goal) = self.st.goal else { return };
+        self.st.counters.plans += 1;
+        self.st.last_plan_t = now;
         let Some(robot) = robot else {
-            self.counters.plans_no_pose += 1;
-            self.status = Some(PlanStatus::NoPose);
+            self.st.counters.plans_no_pose += 1;
+            self.st.status = Some(PlanStatus::NoPose);
             return;
         };
         let p = robot.translation.vector;
-        self.status = Some(match self.plan([p.x, p.y], goal) {
+        self.st.status = Some(match self.plan([p.x, p.y], goal) {
             Ok(s) => s,
             Err(s) => s,
         });
@@ -356,20 +384,20 @@ impl MapGroup {
     /// A* on the current 2.5-D map from `start` to `goal` (m, `odom`); the path goes into
     /// [`MapGroup::path`] (cleared on failure). Counted like the planning group's plans.
     pub fn plan(&mut self, start: [f64; 2], goal: [f64; 2]) -> Result<PlanStatus, PlanStatus> {
-        let grid = self.elevation.grid();
-        match self.astar.plan(&grid, start, goal, &mut self.path) {
+        let grid = self.st.elevation.grid();
+        match self.astar.plan(&grid, start, goal, &mut self.st.path) {
             Ok(s) => Ok(PlanStatus::Planned {
                 cost: s.cost,
                 expanded: s.expanded,
             }),
             Err(CoreError::OutsideMap { .. }) => {
-                self.counters.plans_goal_outside_map += 1;
-                self.path.clear();
+                self.st.counters.plans_goal_outside_map += 1;
+                self.st.path.clear();
                 Err(PlanStatus::GoalOutsideMap)
             }
             Err(_) => {
-                self.counters.plans_unreachable += 1;
-                self.path.clear();
+                self.st.counters.plans_unreachable += 1;
+                self.st.path.clear();
                 Err(PlanStatus::Unreachable)
             }
         }
@@ -378,7 +406,7 @@ impl MapGroup {
     /// Folds the 2.5-D layers, the path and the counters into `d` (the executive's output
     /// digest covers the map and the path).
     pub fn fold_digest(&self, d: &mut Digest) {
-        let e = &self.elevation;
+        let e = &self.st.elevation;
         for &o in &e.origin_m() {
             d.f64(o);
         }
@@ -391,11 +419,11 @@ impl MapGroup {
             d.f32(t);
             d.u64(u64::from(n));
         }
-        d.u64(self.path.len() as u64);
-        for c in &self.path {
+        d.u64(self.st.path.len() as u64);
+        for c in &self.st.path {
             d.u64(u64::from(c[0]) << 32 | u64::from(c[1]));
         }
-        let c = self.counters;
+        let c = self.st.counters;
         for x in [c.clouds_fused, c.points_fused, c.clouds_no_pose, c.plans] {
             d.u64(x);
         }

@@ -25,7 +25,7 @@ use std::collections::BTreeMap;
 
 use heapless::Deque;
 use nalgebra::Isometry3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use cotrate_adapters::bulk_reader::{BulkKind, BulkMessage};
 use cotrate_adapters::cdr;
@@ -50,7 +50,7 @@ pub const WINDOW_QUEUE: usize = 256;
 pub const JOB_FRAMES: usize = 8;
 
 /// What the vision group counts (the `run` JSON's vision counters).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct VisionCounters {
     pub frames_read: u64,
     pub frames_dropped: u64,
@@ -67,7 +67,7 @@ pub struct VisionCounters {
 }
 
 /// The last traversability map, for the driver (`--out-mcap`).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TraversabilityMap {
     pub stamp_ns: u64,
     pub frame_id: String,
@@ -154,6 +154,37 @@ pub fn load_backbone(profile: &Profile, model: &std::path::Path) -> Result<Backb
         Ok(b) => Ok(b),
         Err(first) => Backbone::load(model, &unsized_).map_err(|_| first.into()),
     }
+}
+
+/// The vision group's part of a checkpoint: the keyframe store with its pending labels,
+/// the adopted head with `F_A`, the learner (head weights, optimiser, `F_A`, `B^R` with its
+/// stored targets, `B^T`, the image bank, its random state), the queues, and the job in
+/// flight with its finished result, so that a resumed run continues bit-identically.
+#[derive(Serialize, Deserialize)]
+pub struct VisionSnapshot {
+    labeller: FrameLabeller,
+    predictor: HeadPredictor,
+    learner: HeadLearner,
+    windows: Vec<(f64, f32)>,
+    collecting: FrameBatch,
+    /// The camera frame queued for the next run: `(stamp_ns, frame_id, [w, h], rgb8)`.
+    queued: Option<(u64, String, [usize; 2], Vec<u8>)>,
+    /// `(job id, due cycle)` and the finished head of that job.
+    in_flight: Option<(u64, u64)>,
+    ready: Option<ReadyHead>,
+    next_job: u64,
+    map: TraversabilityMap,
+    counters: VisionCounters,
+    digest: Digest,
+}
+
+/// A finished head job carried across a checkpoint, adopted at its due cycle.
+#[derive(Serialize, Deserialize)]
+struct ReadyHead {
+    id: u64,
+    out: HeadPredictor,
+    steps: u64,
+    failed_frames: u64,
 }
 
 /// The vision rate group's state.
@@ -434,6 +465,91 @@ impl VisionGroup {
         })?;
         self.in_flight = Some((id, cycle + self.adopt_delay));
         self.counters.head_jobs += 1;
+        Ok(())
+    }
+
+    /// Waits for the job in flight (its result is adopted at its due cycle as usual) and
+    /// captures all state. The run may go on afterwards as if no snapshot had been taken.
+    pub fn snapshot(&mut self) -> Result<VisionSnapshot, RuntimeError> {
+        if self.in_flight.is_some() && self.ready.is_none() {
+            self.ready = Some(self.trainer.wait_result()?);
+        }
+        let queued = self.has_frame.then(|| {
+            let f = (self.frame_stamp_ns, self.frame_id.clone());
+            (f.0, f.1, self.rgb_size, self.rgb.clone())
+        });
+        Ok(VisionSnapshot {
+            labeller: self.labeller.clone(),
+            predictor: self.predictor.clone(),
+            learner: *self.trainer.snapshot()?,
+            windows: self.windows.iter().copied().collect(),
+            collecting: (*self.collecting).clone(),
+            queued,
+            in_flight: self.in_flight,
+            ready: self.ready.as_ref().map(|r| ReadyHead {
+                id: r.id,
+                out: (*r.out).clone(),
+                steps: r.steps,
+                failed_frames: r.failed_frames,
+            }),
+            next_job: self.next_job,
+            map: self.map.clone(),
+            counters: self.counters,
+            digest: self.digest,
+        })
+    }
+
+    /// Resume from [`VisionGroup::snapshot`] of a run with the same profile and a backbone of
+    /// the same shape (refused otherwise).
+    pub fn restore(&mut self, s: VisionSnapshot) -> Result<(), RuntimeError> {
+        let shape = |p: &HeadPredictor| format!("a head on {:?}", p.shape());
+        if s.predictor.shape() != self.predictor.shape()
+            || s.learner.shape() != self.predictor.shape()
+        {
+            return Err(RuntimeError::CheckpointVision {
+                expected: shape(&self.predictor),
+                found: shape(&s.predictor),
+            });
+        }
+        self.labeller = s.labeller;
+        self.predictor = s.predictor;
+        self.trainer.restore(Box::new(s.learner))?;
+        self.windows.clear();
+        for w in s.windows {
+            if self.windows.push_back(w).is_err() {
+                self.counters.windows_dropped += 1;
+            }
+        }
+        *self.collecting = s.collecting;
+        self.has_frame = false;
+        if let Some((stamp_ns, frame_id, size, rgb)) = s.queued {
+            self.push_frame(stamp_ns, &frame_id, size[0], size[1], &rgb);
+        }
+        self.in_flight = s.in_flight;
+        self.ready = match s.ready {
+            Some(r) => {
+                let (Some(frames), Some(mut out)) =
+                    (self.spare_batch.take(), self.spare_out.take())
+                else {
+                    return Err(RuntimeError::TrainerGone {
+                        what: "head restore",
+                    });
+                };
+                out.copy_from(&r.out);
+                Some(HeadResult {
+                    id: r.id,
+                    frames,
+                    out,
+                    steps: r.steps,
+                    failed_frames: r.failed_frames,
+                })
+            }
+            None => None,
+        };
+        self.next_job = s.next_job;
+        self.map = s.map;
+        self.counters = s.counters;
+        self.digest = s.digest;
         Ok(())
     }
 

@@ -20,7 +20,7 @@ use crate::plan::GridView;
 use crate::CoreError;
 
 /// The 2.5-D map and the ground plane it was cut at.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ElevationMap {
     n: usize,
     resolution: f64,

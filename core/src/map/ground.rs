@@ -15,7 +15,7 @@ use super::MapConfig;
 use crate::CoreError;
 
 /// The plane `z = a x + b y + c` in `odom` (ground is never vertical).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Plane {
     pub a: f64,
     pub b: f64,
@@ -52,7 +52,7 @@ impl Plane {
 }
 
 /// Seeded, bounded RANSAC for the ground plane.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct GroundPlane {
     iterations: u32,
     threshold: f64,

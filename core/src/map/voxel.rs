@@ -28,7 +28,7 @@ use crate::CoreError;
 
 /// One voxel: hits of any point, and the recursive moving average of the traversability of
 /// the points that had one, with its own update count.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Voxel {
     pub hits: u32,
     /// Meaningful when `trav_updates > 0`.
@@ -37,7 +37,7 @@ pub struct Voxel {
 }
 
 /// What one [`VoxelMap::insert`] did with its cloud.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct InsertStats {
     pub inserted: usize,
     /// Of `inserted`, the points that also updated a traversability average.
@@ -49,7 +49,7 @@ pub struct InsertStats {
 }
 
 /// The robot-centred scrolling voxel grid.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct VoxelMap {
     n: usize,
     nz: usize,

@@ -17,7 +17,7 @@ use crate::CoreError;
 const MIN_NORM: f32 = 1e-6;
 
 /// Running mean of head features sampled from reference images.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ReferenceFeature {
     sum: Vec<f64>,
     count: usize,

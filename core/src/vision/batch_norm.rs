@@ -14,7 +14,7 @@
 pub const BN_EPS: f32 = 1e-5;
 
 /// Per-channel scratch of one batch-norm layer over `c` channels.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct BatchNorm {
     c: usize,
     inv_std: Vec<f32>,

@@ -13,7 +13,7 @@
 use crate::vae::gemm::{gemm_nn, gemm_tn};
 
 /// Sizes of one convolution.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Conv2d {
     pub h: usize,
     pub w: usize,

@@ -38,7 +38,7 @@ pub struct ProjectionStats {
 }
 
 /// Projects footprints into keyframes; holds the footprint geometry only.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FootprintProjector {
     length: f64,
     width: f64,

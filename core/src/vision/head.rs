@@ -26,7 +26,7 @@ use crate::vision::VisionConfig;
 use crate::CoreError;
 
 /// Fixed sizes of one head.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct HeadShape {
     /// Patch grid `[h, w]`.
     pub grid: [usize; 2],
@@ -109,7 +109,7 @@ impl HeadShape {
 
 /// Learned parameters `[W1, gamma, beta, W2, b2]` (flat) and the batch-norm running
 /// statistics.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HeadParams {
     pub shape: HeadShape,
     pub data: Vec<f32>,
@@ -173,7 +173,7 @@ impl HeadParams {
 }
 
 /// Forward/backward buffers of the head for up to `max_batch` maps.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct VisualHead {
     shape: HeadShape,
     max_batch: usize,

@@ -50,7 +50,7 @@ pub struct Keyframe<'a> {
 pub(crate) type LabelsMut<'a> = (f64, Isometry3<f64>, &'a CameraSpec, [&'a mut [f32]; 3]);
 
 /// The bounded ring of keyframes.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct KeyframeStore {
     grid: [usize; 2],
     dim: usize,

@@ -27,7 +27,7 @@ use crate::CoreError;
 /// A finished keyframe: features `[h*w][D]`, `T_V` per patch (NaN = unlabelled), the
 /// footprint weight per patch (the area of scored footprints that hit it; for mask quality)
 /// and the terrain region per patch (in a segment grown from any footprint, scored or not).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LabelledFrame {
     pub stamp: f64,
     pub features: Vec<f32>,
@@ -66,7 +66,7 @@ impl LabelledFrame {
 }
 
 /// Keyframes, footprints and masks of one camera.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FrameLabeller {
     store: KeyframeStore,
     projector: FootprintProjector,

@@ -35,7 +35,7 @@ use crate::CoreError;
 pub const IMAGE_BANK: usize = 5;
 
 /// How the learner fights forgetting.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum ReplayMode {
     /// `B^R`, cut-mix and `L_replay` (the paper's method).
     Features,
@@ -53,7 +53,7 @@ pub fn patch_of(shape: &HeadShape, q: usize) -> usize {
 }
 
 /// Head inference with the adopted weights and `F_A`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HeadPredictor {
     pub params: HeadParams,
     pub f_a: Vec<f32>,
@@ -103,7 +103,7 @@ impl HeadPredictor {
 }
 
 /// The head's online learner (see the module docs).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HeadLearner {
     mode: ReplayMode,
     shape: HeadShape,
@@ -178,6 +178,11 @@ impl HeadLearner {
     /// Training steps so far.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// The head's fixed shapes.
+    pub fn shape(&self) -> &HeadShape {
+        &self.shape
     }
 
     /// `|B^R|` and the bytes the replay buffers hold.

@@ -19,7 +19,7 @@ use crate::CoreError;
 pub const UNLABELLED: u32 = u32::MAX;
 
 /// Counts of one [`TerrainMasks::build`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct MaskStats {
     pub footprint_patches: u32,
     /// Unlabelled patches that joined a segment.
@@ -39,7 +39,7 @@ pub struct MaskQuality {
 }
 
 /// The mask builder for one patch-grid size.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TerrainMasks {
     patches: usize,
     dim: usize,

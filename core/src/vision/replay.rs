@@ -24,7 +24,7 @@ use crate::vision::{HeadParams, HeadShape, ReplayTargets, VisionConfig, VisualHe
 use crate::CoreError;
 
 /// `B^T`, `B^R` and the stored outputs `F^{B_R}`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FeatureReplay {
     dim: usize,
     channels: usize,

@@ -3,7 +3,7 @@
 //! `v = momentum v + (g + wd w)`, `w -= lr v`.
 
 /// The momentum buffer of one flat parameter vector.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sgd {
     velocity: Vec<f32>,
     momentum: f32,

@@ -40,7 +40,7 @@ pub struct HeadStepReport {
 }
 
 /// The head's trainer: buffers for one batch, the gradient and the momentum.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HeadTrainer {
     head: VisualHead,
     grad: Vec<f32>,

@@ -5,7 +5,7 @@
 //! the interpolation taps precomputed in `new`.
 
 /// The two input indices and the weight of the second, per output index of one axis.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Axis {
     lo: Vec<usize>,
     hi: Vec<usize>,
@@ -31,7 +31,7 @@ impl Axis {
 }
 
 /// Up-sampling of `[h*w][c]` maps by an integer factor.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Bilinear {
     h: usize,
     w: usize,
