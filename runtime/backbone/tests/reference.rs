@@ -1,6 +1,8 @@
 //! tract against the committed onnxruntime reference on the tiny model (issue 4, must show
 //! 1): `models/tiny_dinov3_ref_{input,output}.npy` were written by `models/export_dinov3.py`
-//! with onnxruntime; tract must match to relL2 < 1e-5.
+//! with onnxruntime; tract must match to relL2 < 1e-5. The same for the self-supervised
+//! `models/tiny_ssl.onnx` (`models/pretrain_backbone.py`; its reference output written with
+//! onnxruntime on the same input).
 
 mod common;
 
@@ -9,8 +11,17 @@ use cotrate_backbone::{Backbone, BackboneOptions};
 
 #[test]
 fn tract_matches_onnxruntime_reference_on_tiny_model() {
+    for (model, output) in [
+        ("tiny_dinov3.onnx", "tiny_dinov3_ref_output.npy"),
+        ("tiny_ssl.onnx", "tiny_ssl_ref_output.npy"),
+    ] {
+        matches_reference(&common::models_dir().join(model), output);
+    }
+}
+
+fn matches_reference(model: &std::path::Path, output: &str) {
     let input = read_npy(&common::models_dir().join("tiny_dinov3_ref_input.npy")).unwrap();
-    let reference = read_npy(&common::models_dir().join("tiny_dinov3_ref_output.npy")).unwrap();
+    let reference = read_npy(&common::models_dir().join(output)).unwrap();
     let (h, w) = (input.shape[2], input.shape[3]);
     assert_eq!(
         (h, w),
@@ -24,7 +35,7 @@ fn tract_matches_onnxruntime_reference_on_tiny_model() {
             transformers,
             ..Default::default()
         };
-        let mut backbone = Backbone::load(&common::tiny_model(), &options).unwrap();
+        let mut backbone = Backbone::load(model, &options).unwrap();
         assert_eq!(
             vec![1, backbone.token_count(), backbone.model_dim()],
             reference.shape
@@ -32,7 +43,8 @@ fn tract_matches_onnxruntime_reference_on_tiny_model() {
         let mut tokens = vec![0.0; backbone.tokens_len()];
         backbone.run_tokens(&input.data, &mut tokens).unwrap();
         let (max_abs, rel_l2) = common::diff(&tokens, &reference.data);
-        println!("tiny model {h}x{w}, transformers={transformers}: max abs {max_abs:.3e}, relL2 {rel_l2:.3e}");
+        let name = model.display();
+        println!("{name} {h}x{w}, transformers={transformers}: max abs {max_abs:.3e}, relL2 {rel_l2:.3e}");
         assert!(
             rel_l2 < 1e-5,
             "relL2 {rel_l2:.3e} >= 1e-5 (max abs {max_abs:.3e})"
