@@ -25,7 +25,7 @@ use crate::RuntimeError;
 #[derive(Debug, Clone)]
 pub struct DemoOptions {
     pub out_dir: PathBuf,
-    /// Backbone ONNX (the committed tiny model by default).
+    /// Backbone ONNX (the committed self-supervised tiny model by default).
     pub model: PathBuf,
     /// Length of the simulated world (s).
     pub seconds: f64,

@@ -68,7 +68,8 @@ struct EvalArgs {
         default_value = "euclidean,oracle,cotrate,no-replay,image-replay,joint,wvn-traction,zero-shot"
     )]
     methods: Vec<String>,
-    /// Backbone ONNX of the learned methods (default: the committed tiny model).
+    /// Backbone ONNX of the learned methods (default: the committed self-supervised tiny
+    /// model, `models/tiny_ssl.onnx`).
     #[arg(long)]
     model: Option<PathBuf>,
     /// Length of each simulated log (s; default: 200 for the E drives, the vision default
@@ -244,7 +245,7 @@ struct DemoArgs {
     no_table: bool,
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Backbone ONNX (default: the committed tiny model).
+    /// Backbone ONNX (default: the committed self-supervised tiny model).
     #[arg(long)]
     model: Option<PathBuf>,
 }
@@ -722,14 +723,15 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
     Ok(())
 }
 
-/// The committed tiny backbone: `models/tiny_dinov3.onnx` from the working directory, or
+/// The committed self-supervised tiny backbone (`models/pretrain_backbone.py`; BENCHMARKS
+/// "Self-supervised tiny backbone"): `models/tiny_ssl.onnx` from the working directory, or
 /// next to this crate.
 fn default_model() -> PathBuf {
-    let here = PathBuf::from("models/tiny_dinov3.onnx");
+    let here = PathBuf::from("models/tiny_ssl.onnx");
     if here.exists() {
         return here;
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/tiny_dinov3.onnx")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/tiny_ssl.onnx")
 }
 
 /// `../shared/data` next to the repository (the bundled development data).
