@@ -475,8 +475,8 @@ impl VisionGroup {
             self.ready = Some(self.trainer.wait_result()?);
         }
         let queued = self.has_frame.then(|| {
-            let f = (self.frame_stamp_ns, self.frame_id.clone());
-            (f.0, f.1, self.rgb_size, self.rgb.clone())
+            let id = self.frame_id.clone();
+            (self.frame_stamp_ns, id, self.rgb_size, self.rgb.clone())
         });
         Ok(VisionSnapshot {
             labeller: self.labeller.clone(),
@@ -514,16 +514,19 @@ impl VisionGroup {
         self.labeller = s.labeller;
         self.predictor = s.predictor;
         self.trainer.restore(Box::new(s.learner))?;
+        *self.collecting = s.collecting;
+        self.has_frame = false;
+        if let Some((stamp_ns, frame_id, size, rgb)) = s.queued {
+            self.push_frame(stamp_ns, &frame_id, size[0], size[1], &rgb);
+        }
+        // The counters after `push_frame` (which counts the frame again), before the
+        // windows (a drop there would be a new one).
+        self.counters = s.counters;
         self.windows.clear();
         for w in s.windows {
             if self.windows.push_back(w).is_err() {
                 self.counters.windows_dropped += 1;
             }
-        }
-        *self.collecting = s.collecting;
-        self.has_frame = false;
-        if let Some((stamp_ns, frame_id, size, rgb)) = s.queued {
-            self.push_frame(stamp_ns, &frame_id, size[0], size[1], &rgb);
         }
         self.in_flight = s.in_flight;
         self.ready = match s.ready {
@@ -548,7 +551,6 @@ impl VisionGroup {
         };
         self.next_job = s.next_job;
         self.map = s.map;
-        self.counters = s.counters;
         self.digest = s.digest;
         Ok(())
     }
