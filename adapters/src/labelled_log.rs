@@ -235,6 +235,16 @@ fn labelled(
     })
 }
 
+/// The terrain under the robot over a log: `(log time ns, terrain id)` of every
+/// `/gt/terrain_id` message, in time order (a log with ground truth, e.g. from `cotrate sim`).
+pub fn read_terrain_ids(path: &Path) -> Result<Vec<(u64, u8)>, AdapterError> {
+    let file = File::open(path).map_err(|source| AdapterError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(read_ground_truth(file, path)?.labels)
+}
+
 /// Stream the file once for `/gt/terrain_id` and the first `/gt/effort_table`.
 fn read_ground_truth(src: impl Read + Send, path: &Path) -> Result<GroundTruth, AdapterError> {
     let bad = |topic: &str, reason: String| AdapterError::BadGroundTruth {

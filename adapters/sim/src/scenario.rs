@@ -4,7 +4,9 @@
 //!   (Fig. 3): asphalt first for the reference drive (`min(300 s, seconds / 2)`, i.e. the
 //!   5-minute reference of a >= 10-minute log), then one equal block per further terrain. The
 //!   robot loops inside a field for its block, then crosses the shared edge into the next one,
-//!   so the terrains are first driven on in exactly the paper's order.
+//!   so the terrains are first driven on in exactly the paper's order. Fields are 26 m for
+//!   blocks of 30 s and more, smaller for shorter blocks ([`continual_field_scale`]) so that
+//!   the robot keeps to the schedule.
 //! * `E1`/`E2`/`E3`: the navigation test environments (Sec. "Experimental Settings"):
 //!   E1 grass/asphalt/cobblestone/coarse gravel, E2 grass/cobblestone with grass/asphalt/
 //!   cobblestone, E3 grass/cobblestone/sand/bare dirt, with raised walkways (curbs), rocks,
@@ -75,7 +77,12 @@ pub fn continual_blocks(seconds: f64) -> [f64; 11] {
     b
 }
 
-fn rounded_loop(x0: f64, y0: f64, x1: f64, y1: f64, r: f64, rng: &mut ChaCha8Rng) -> Vec<[f64; 2]> {
+fn rounded_loop(
+    [x0, y0, x1, y1]: [f64; 4],
+    r: f64,
+    jitter: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<[f64; 2]> {
     let mut pts = Vec::new();
     let corners = [
         (x1 - r, y0 + r, -90.0f64),
@@ -87,16 +94,30 @@ fn rounded_loop(x0: f64, y0: f64, x1: f64, y1: f64, r: f64, rng: &mut ChaCha8Rng
         for k in 0..=3 {
             let a = (a0 + 30.0 * k as f64).to_radians();
             pts.push([
-                cx + r * a.cos() + jit(rng, 0.3),
-                cy + r * a.sin() + jit(rng, 0.3),
+                cx + r * a.cos() + jit(rng, jitter),
+                cy + r * a.sin() + jit(rng, jitter),
             ]);
         }
     }
     pts
 }
 
+/// Scale of a continual world's fields for terrain blocks of `block_s` seconds: 1 (26 m
+/// fields) for blocks of 30 s and more, smaller below, so that the robot crosses a field
+/// within its block at its ~1 m/s (a 26 m field takes ~26 s: with the 8 s blocks of a 160 s
+/// log the robot would reach only the fourth terrain by the end).
+pub fn continual_field_scale(block_s: f64) -> f64 {
+    if block_s >= 30.0 {
+        1.0
+    } else {
+        (0.8 * block_s / 30.0).max(0.15)
+    }
+}
+
 fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
-    let f = 26.0 + jit(rng, 1.5);
+    let blocks = continual_blocks(seconds);
+    let scale = continual_field_scale(blocks[1]);
+    let f = (26.0 + jit(rng, 1.5)) * scale;
     let border = 16.0;
     let cell = |k: usize| -> (f64, f64) {
         let row = k / 4;
@@ -107,7 +128,6 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
         };
         (col as f64 * f, row as f64 * f)
     };
-    let blocks = continual_blocks(seconds);
     let mut patches = Vec::new();
     let mut legs = Vec::new();
     let mut routes: Vec<Vec<[f64; 2]>> = Vec::new();
@@ -130,20 +150,18 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
         let (cxn, cyn) = (rng.gen_range(0..2) as f64, rng.gen_range(0..2) as f64);
         patches.push(Patch {
             shape: Shape::Disc {
-                cx: x0 + 2.0 + cxn * (f - 4.0),
-                cy: y0 + 2.0 + cyn * (f - 4.0),
-                r: 2.2,
+                cx: x0 + 2.0 * scale + cxn * (f - 4.0 * scale),
+                cy: y0 + 2.0 * scale + cyn * (f - 4.0 * scale),
+                r: 2.2 * scale,
             },
             terrain: other,
             curb_m: 0.0,
         });
-        let inset = 5.5 + jit(rng, 0.5);
+        let inset = (5.5 + jit(rng, 0.5)) * scale;
         let lp = rounded_loop(
-            x0 + inset,
-            y0 + inset,
-            x0 + f - inset,
-            y0 + f - inset,
-            3.5,
+            [x0 + inset, y0 + inset, x0 + f - inset, y0 + f - inset],
+            3.5 * scale,
+            0.3 * scale,
             rng,
         );
         if k == 0 {
@@ -161,8 +179,9 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
             let (c0, c1) = ([x0 + f / 2.0, y0 + f / 2.0], [nx0 + f / 2.0, ny0 + f / 2.0]);
             let mid = [(c0[0] + c1[0]) / 2.0, (c0[1] + c1[1]) / 2.0];
             let dir = [(c1[0] - c0[0]) / f, (c1[1] - c0[1]) / f];
-            let a = [mid[0] - 3.0 * dir[0], mid[1] - 3.0 * dir[1]];
-            let b = [mid[0] + 3.0 * dir[0], mid[1] + 3.0 * dir[1]];
+            let half = 3.0 * scale;
+            let a = [mid[0] - half * dir[0], mid[1] - half * dir[1]];
+            let b = [mid[0] + half * dir[0], mid[1] + half * dir[1]];
             routes.push(vec![c0, a, b, c1]);
             legs.push(Leg {
                 waypoints: vec![a, b],
@@ -180,7 +199,7 @@ fn continual(seconds: f64, rng: &mut ChaCha8Rng) -> ScenarioWorld {
         40,
         [0.0, 0.0, 4.0 * f, 3.0 * f],
         &routes,
-        4.5,
+        4.5 * scale.max(0.5),
     );
     // A boundary wall along the south edge and a few free-standing walls outside the fields.
     obstacles.push(Obstacle::Wall {

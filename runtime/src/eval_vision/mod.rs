@@ -33,6 +33,7 @@ use serde::Serialize;
 use cotrate_adapters::bulk_reader::{BulkKind, BulkReader};
 use cotrate_adapters::cdr;
 use cotrate_adapters::image_decode::{decode_image, Rgb8Frame};
+use cotrate_adapters::labelled_log::read_terrain_ids;
 use cotrate_adapters::profile::load_profile;
 use cotrate_adapters::ros2_msgs::sensor_msgs::Image;
 use cotrate_backbone::Backbone;
@@ -198,16 +199,22 @@ fn labels_per_increment(robot: Robot, frames: &[TrainFrame]) -> BTreeMap<String,
     out
 }
 
-/// Terrain block of a time `rel` s after the log start.
-fn increment_at(blocks: &[f64; 11], rel: f64) -> usize {
-    let mut end = 0.0;
-    for (k, b) in blocks.iter().enumerate() {
-        end += b;
-        if rel < end {
-            return k;
+/// The increment of a frame at `stamp` (s): the furthest field of the continual course the
+/// robot has reached by then (`ids`: `/gt/terrain_id` as `(log time ns, id)`, time order).
+/// The fields are visited in terrain-id order, so the robot reaches field `k + 1` when it
+/// first stands on terrain `k + 1` after field `k`; a decoration disc it brushes (another
+/// terrain, never `k + 1`) does not move it on. A robot running late on the schedule
+/// ([`continual_blocks`]) still gets each frame into the increment of the field it is in, not
+/// of the block the clock is in.
+fn increment_at(ids: &[(u64, u8)], stamp: f64) -> usize {
+    let ns = (stamp * 1e9).max(0.0) as u64;
+    let mut field = 0usize;
+    for &(_, id) in ids.iter().take_while(|&&(t, _)| t <= ns) {
+        if id as usize == field + 1 {
+            field += 1;
         }
     }
-    blocks.len() - 1
+    field.min(TERRAINS.len() - 1)
 }
 
 /// Runs the whole evaluation; `progress(stage, fraction)`.
@@ -403,12 +410,12 @@ fn training_frames(
         ..RunOptions::default()
     };
     let report = run_log(profile, log, &run, progress)?;
-    let blocks = continual_blocks(opts.seconds);
+    let ids = read_terrain_ids(log)?;
     Ok(report
         .frames
         .into_iter()
-        .map(|(frame, reference, rel)| TrainFrame {
-            increment: increment_at(&blocks, rel),
+        .map(|(frame, reference, _rel)| TrainFrame {
+            increment: increment_at(&ids, frame.stamp),
             frame,
             reference,
         })
@@ -567,4 +574,23 @@ fn read_test_set(
         }
     }
     Ok(test)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::increment_at;
+
+    #[test]
+    fn increments_follow_the_fields_reached_not_the_clock() {
+        let s = 1_000_000_000u64;
+        // Asphalt, then field 1 at 10 s, a decoration disc of terrain 7 at 12 s (ignored),
+        // back on field 1, field 2 at 20 s.
+        let ids = [(0, 0u8), (10 * s, 1), (12 * s, 7), (13 * s, 1), (20 * s, 2)];
+        assert_eq!(increment_at(&ids, 5.0), 0);
+        assert_eq!(increment_at(&ids, 10.0), 1);
+        assert_eq!(increment_at(&ids, 12.5), 1);
+        assert_eq!(increment_at(&ids, 19.9), 1);
+        assert_eq!(increment_at(&ids, 25.0), 2);
+        assert_eq!(increment_at(&[], 25.0), 0);
+    }
 }
