@@ -31,11 +31,13 @@ use cotrate_adapters::bulk_reader::{BulkKind, BulkMessage};
 use cotrate_adapters::cdr;
 use cotrate_adapters::image_decode::{decode_compressed, decode_image, drop_reason, Rgb8Frame};
 use cotrate_adapters::ros2_msgs::sensor_msgs::{CompressedImage, Image};
+use cotrate_backbone::colour::ColourStats;
 use cotrate_backbone::{Backbone, BackboneOptions, PATCH_SIZE};
 use cotrate_core::camera::CameraSpec;
 use cotrate_core::profile::Profile;
 use cotrate_core::vision::{
-    FrameLabeller, HeadLearner, HeadPredictor, HeadShape, LabelledFrame, PushOutcome, ReplayMode,
+    ColourStatistics, FrameLabeller, HeadLearner, HeadPredictor, HeadShape, LabelledFrame,
+    PushOutcome, ReplayMode,
 };
 
 use crate::digest::Digest;
@@ -144,6 +146,10 @@ pub fn load_backbone(profile: &Profile, model: &std::path::Path) -> Result<Backb
     let input_size = profile.camera.as_ref().map(backbone_input);
     let unsized_ = BackboneOptions {
         colour_weight: profile.vision.colour_stats_weight,
+        colour_stats: match profile.vision.colour_stats {
+            ColourStatistics::Rgb => ColourStats::Rgb,
+            ColourStatistics::Chromaticity => ColourStats::Chromaticity,
+        },
         ..BackboneOptions::default()
     };
     let sized = BackboneOptions {

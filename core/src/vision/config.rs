@@ -35,6 +35,18 @@ pub enum ReplayTargets {
     Refreshed,
 }
 
+/// Which per-patch colour statistics are appended to the backbone features (with
+/// `colour_stats_weight` > 0).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColourStatistics {
+    /// Mean and standard deviation of the normalised R, G, B.
+    Rgb,
+    /// Mean chromaticity and coefficient of variation of R, G, B: unchanged by the light's
+    /// intensity and tint (another run's sun, an overcast sky).
+    Chromaticity,
+}
+
 /// Vision parameters; [`VisionConfig::validate`] once, then plain values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -102,6 +114,8 @@ pub struct VisionConfig {
     /// normalised R, G, B over each 16 x 16 patch) appended to the backbone features;
     /// 0 = none (`D` stays the model's). Default 0.
     pub colour_stats_weight: f32,
+    /// Which colour statistics (see [`ColourStatistics`]). Default `rgb`.
+    pub colour_stats: ColourStatistics,
     /// What `L_replay` compares (see [`ReplaySpace`]). Default `features`.
     pub replay_space: ReplaySpace,
     /// When `F^{B_R}` is stored (see [`ReplayTargets`]). Default `kept`.
@@ -144,6 +158,7 @@ impl Default for VisionConfig {
             temp_features: 2000,
             head_epochs: 1,
             colour_stats_weight: 0.0,
+            colour_stats: ColourStatistics::Rgb,
             replay_space: ReplaySpace::Features,
             replay_targets: ReplayTargets::Kept,
             cut_mix_fraction: 1.0,

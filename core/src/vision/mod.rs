@@ -64,7 +64,7 @@ pub use sgd::Sgd;
 pub use train::{HeadStepReport, HeadTrainer};
 
 pub use centroid::NearestCentroid;
-pub use config::{ReplaySpace, ReplayTargets, VisionConfig};
+pub use config::{ColourStatistics, ReplaySpace, ReplayTargets, VisionConfig};
 pub use footprint::{FootprintProjector, ProjectionStats};
 pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
 pub use labeller::{FrameLabeller, LabelledFrame};

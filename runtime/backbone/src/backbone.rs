@@ -42,7 +42,7 @@ use tract_onnx::prelude::*;
 use tract_onnx::tract_core::transform::get_transform;
 use tract_onnx::tract_hir::infer::Factoid;
 
-use crate::colour::{patch_colour_stats, COLOUR_FEATURES};
+use crate::colour::{patch_stats, ColourStats, COLOUR_FEATURES};
 use crate::preprocess::rgb8_to_nchw;
 use crate::BackboneError;
 
@@ -69,6 +69,8 @@ pub struct BackboneOptions {
     /// Weight of the per-patch colour statistics ([`crate::colour`]) appended to each patch
     /// feature; 0 = none. With a weight, [`Backbone::dim`] is the model's D + 6.
     pub colour_weight: f32,
+    /// Which colour statistics ([`ColourStats`]): RGB or illumination-invariant.
+    pub colour_stats: ColourStats,
 }
 
 impl Default for BackboneOptions {
@@ -80,6 +82,7 @@ impl Default for BackboneOptions {
             f16: false,
             register_tokens: DEFAULT_REGISTER_TOKENS,
             colour_weight: 0.0,
+            colour_stats: ColourStats::Rgb,
         }
     }
 }
@@ -97,6 +100,7 @@ pub struct Backbone {
     /// NCHW preprocessing buffer, `3 * height * width`, allocated once.
     pixels: Vec<f32>,
     colour_weight: f32,
+    colour_stats: ColourStats,
     /// The model's patch features before the colour statistics are interleaved (empty
     /// without them).
     model_features: Vec<f32>,
@@ -169,6 +173,7 @@ impl Backbone {
             register_tokens: options.register_tokens,
             pixels: vec![0.0; 3 * height * width],
             colour_weight: options.colour_weight,
+            colour_stats: options.colour_stats,
             model_features: if options.colour_weight > 0.0 {
                 vec![0.0; (height / PATCH_SIZE) * (width / PATCH_SIZE) * dim]
             } else {
@@ -294,14 +299,13 @@ impl Backbone {
         {
             dst[..d].copy_from_slice(src);
         }
-        patch_colour_stats(
+        patch_stats(
+            self.colour_stats,
             &self.pixels,
-            self.height,
-            self.width,
+            [self.height, self.width],
             self.colour_weight,
             features,
-            stride,
-            d,
+            [stride, d],
         );
         Ok(())
     }
