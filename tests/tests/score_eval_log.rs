@@ -1,9 +1,11 @@
 //! `score-eval --log`: the score-eval protocol on a simulated continual log, labels, visit
 //! order and effort taken from the log's ground truth (`/gt/terrain_id`, `/gt/effort_table`).
 //!
-//! The logs are short (240 s: the 120 s asphalt reference, then the first 5-6 further
-//! terrains: a 26 m field takes ~20 s to cross, longer than the 12 s blocks of so short a
-//! log) with a tiny camera and LiDAR so that the simulation stays quick in debug builds; the VAE protocol runs shortened (2 base epochs, short sparse windows). The
+//! The logs are short (320 s: the 160 s asphalt reference, then 16 s blocks on fields scaled
+//! down to fit them, `continual_field_scale`; a terrain counts as visited after
+//! `min_visit_s`, 10.24 s with the vibration baseline's window) with a tiny camera and LiDAR
+//! so that the simulation stays quick in debug builds; the VAE protocol runs shortened (2
+//! base epochs, short sparse windows). The
 //! score quality on full 10-minute logs is measured with the release binary (see the issue
 //! note), not here.
 
@@ -16,7 +18,7 @@ use cotrate_adapters::AdapterError;
 use cotrate_core::profile::Profile;
 use cotrate_sim::{simulate, Robot, Scenario, SimConfig, SimSummary};
 
-const SECONDS: f64 = 240.0;
+const SECONDS: f64 = 320.0;
 
 fn short_log(robot: Robot, out: &Path) -> SimSummary {
     let cfg = SimConfig::proprio_only(robot, Scenario::Continual, SECONDS, 3, 0.2);
