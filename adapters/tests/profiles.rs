@@ -246,11 +246,11 @@ fn map_and_plan_tables_default_and_are_checked() {
     use cotrate_core::plan::PlanConfig;
     let p = load_profile("spot-sim").unwrap();
     assert_eq!(p.map, MapConfig::default());
-    // spot-sim weighs traversability 8x (BENCHMARKS "Map and plan"); the rest is default.
+    // spot-sim weighs traversability 2x (BENCHMARKS "w_trav for Spot"); the rest is default.
     assert_eq!(
         p.plan,
         PlanConfig {
-            w_trav: 8.0,
+            w_trav: 2.0,
             ..PlanConfig::default()
         }
     );
