@@ -83,9 +83,9 @@ pub struct RunReport {
     pub trainer_wait: crate::timing::WaitReport,
     /// The profile's `[timing]` thread placement: what was applied or refused.
     pub thread_policy: Vec<String>,
-    /// Finished keyframes `(frame, reference, s after the first row)` with `record_frames`.
+    /// Finished keyframes `(frame, taken in the reference interval)` with `record_frames`.
     #[serde(skip)]
-    pub frames: Vec<(cotrate_core::vision::LabelledFrame, bool, f64)>,
+    pub frames: Vec<(cotrate_core::vision::LabelledFrame, bool)>,
 }
 
 /// Replay `log` through a fresh executive. `progress(fraction)` is called now and then.
@@ -255,7 +255,7 @@ pub(crate) fn run_report(
     scores: Vec<[f64; 2]>,
     messages: (u64, u64),
     [mut drops, bulk_drops]: [Vec<(String, u64)>; 2],
-    frames: Vec<(cotrate_core::vision::LabelledFrame, bool, f64)>,
+    frames: Vec<(cotrate_core::vision::LabelledFrame, bool)>,
 ) -> RunReport {
     let c = exec.counters();
     drops.push(("input_queue_full".into(), c.input_queue_dropped));

@@ -220,7 +220,7 @@ pub struct VisionGroup {
     counters: VisionCounters,
     digest: Digest,
     /// Every finished keyframe with its reference flag and time after `t0` (evaluation).
-    recorded: Option<Vec<(LabelledFrame, bool, f64)>>,
+    recorded: Option<Vec<(LabelledFrame, bool)>>,
 }
 
 impl VisionGroup {
@@ -285,8 +285,8 @@ impl VisionGroup {
         self.recorded.get_or_insert_with(Vec::new);
     }
 
-    /// The finished keyframes recorded so far: `(frame, reference, time after t0)`.
-    pub fn take_recorded(&mut self) -> Vec<(LabelledFrame, bool, f64)> {
+    /// The finished keyframes recorded so far: `(frame, reference)`.
+    pub fn take_recorded(&mut self) -> Vec<(LabelledFrame, bool)> {
         self.recorded
             .as_mut()
             .map(std::mem::take)
@@ -304,7 +304,7 @@ impl VisionGroup {
             let rel = self.finished.stamp - t0.unwrap_or(self.finished.stamp);
             let reference = rel >= self.reference_s.0 && rel <= self.reference_s.1;
             if let Some(rec) = self.recorded.as_mut() {
-                rec.push((self.finished.clone(), reference, rel));
+                rec.push((self.finished.clone(), reference));
             }
         }
         Ok(())
@@ -412,7 +412,7 @@ impl VisionGroup {
             let rel = slot.stamp - t0.unwrap_or(slot.stamp);
             let reference = rel >= self.reference_s.0 && rel <= self.reference_s.1;
             if let Some(rec) = self.recorded.as_mut() {
-                rec.push((slot.clone(), reference, rel));
+                rec.push((slot.clone(), reference));
             }
             self.collecting.commit(reference);
             self.counters.finished_frames += 1;

@@ -43,7 +43,8 @@ pub enum ColourStatistics {
     /// Mean and standard deviation of the normalised R, G, B.
     Rgb,
     /// Mean chromaticity and coefficient of variation of R, G, B: unchanged by the light's
-    /// intensity and tint (another run's sun, an overcast sky).
+    /// intensity (another run's sun, an overcast sky); a tint leaves the coefficients as
+    /// they are and shifts the chromaticity by its ratio.
     Chromaticity,
 }
 

@@ -78,7 +78,8 @@ pub fn patch_colour_stats(
 }
 
 /// [`patch_colour_stats`] for either kind of statistics; `shape = [height, width]`,
-/// `layout = [stride, offset]`.
+/// `layout = [stride, offset]`. One pass per patch: the sums of the normalised values give
+/// both kinds' mean and std; the chromaticity sum is taken only when it is wanted.
 pub fn patch_stats(
     kind: ColourStats,
     pixels: &[f32],
@@ -87,79 +88,54 @@ pub fn patch_stats(
     out: &mut [f32],
     layout: [usize; 2],
 ) {
-    match kind {
-        ColourStats::Rgb => rgb_stats(pixels, shape, weight, out, layout),
-        ColourStats::Chromaticity => chroma_stats(pixels, shape, weight, out, layout),
-    }
-}
-
-fn rgb_stats(pixels: &[f32], shape: [usize; 2], weight: f32, out: &mut [f32], layout: [usize; 2]) {
     let ([height, width], [stride, offset]) = (shape, layout);
     let (gh, gw) = (height / PATCH_SIZE, width / PATCH_SIZE);
     let plane = height * width;
     let n = (PATCH_SIZE * PATCH_SIZE) as f64;
-    for r in 0..gh {
-        for c in 0..gw {
-            let o = (r * gw + c) * stride + offset;
-            for ch in 0..3 {
-                let (mut s, mut sq) = (0.0f64, 0.0f64);
-                for y in r * PATCH_SIZE..(r + 1) * PATCH_SIZE {
-                    let row = &pixels[ch * plane + y * width + c * PATCH_SIZE..][..PATCH_SIZE];
-                    for &v in row {
-                        s += f64::from(v);
-                        sq += f64::from(v) * f64::from(v);
-                    }
-                }
-                let mean = s / n;
-                let std = (sq / n - mean * mean).max(0.0).sqrt();
-                out[o + ch] = weight * mean as f32;
-                out[o + 3 + ch] = weight * std as f32;
-            }
-        }
-    }
-}
-
-/// The un-normalised [0, 1] value of channel `ch` of a normalised pixel.
-fn raw(ch: usize, v: f32) -> f64 {
-    f64::from(v * IMAGENET_STD[ch] + IMAGENET_MEAN[ch])
-}
-
-fn chroma_stats(
-    pixels: &[f32],
-    shape: [usize; 2],
-    weight: f32,
-    out: &mut [f32],
-    layout: [usize; 2],
-) {
-    let ([height, width], [stride, offset]) = (shape, layout);
-    let (gh, gw) = (height / PATCH_SIZE, width / PATCH_SIZE);
-    let plane = height * width;
-    let n = (PATCH_SIZE * PATCH_SIZE) as f64;
-    let w = f64::from(weight);
+    let chroma_wanted = kind == ColourStats::Chromaticity;
     for r in 0..gh {
         for c in 0..gw {
             let o = (r * gw + c) * stride + offset;
             let (mut chroma, mut s, mut sq) = ([0.0f64; 3], [0.0f64; 3], [0.0f64; 3]);
             for y in r * PATCH_SIZE..(r + 1) * PATCH_SIZE {
                 for x in c * PATCH_SIZE..(c + 1) * PATCH_SIZE {
-                    let i = y * width + x;
-                    let v = [0, 1, 2].map(|ch| raw(ch, pixels[ch * plane + i]).max(0.0));
-                    let sum = v[0] + v[1] + v[2] + 1e-3;
+                    let v = [0, 1, 2].map(|ch| f64::from(pixels[ch * plane + y * width + x]));
                     for ch in 0..3 {
-                        chroma[ch] += v[ch] / sum;
                         s[ch] += v[ch];
                         sq[ch] += v[ch] * v[ch];
+                    }
+                    if chroma_wanted {
+                        let raw = [0, 1, 2].map(|ch| raw(ch, v[ch]));
+                        let sum = raw[0] + raw[1] + raw[2] + 1e-3;
+                        for ch in 0..3 {
+                            chroma[ch] += raw[ch] / sum;
+                        }
                     }
                 }
             }
             for ch in 0..3 {
                 let mean = s[ch] / n;
                 let std = (sq[ch] / n - mean * mean).max(0.0).sqrt();
-                out[o + ch] = (w * CHROMA_SCALE * (chroma[ch] / n - 1.0 / 3.0)) as f32;
-                out[o + 3 + ch] = (w * CV_SCALE * std / (mean + 1e-3)) as f32;
+                match kind {
+                    ColourStats::Rgb => {
+                        out[o + ch] = weight * mean as f32;
+                        out[o + 3 + ch] = weight * std as f32;
+                    }
+                    ColourStats::Chromaticity => {
+                        let w = f64::from(weight);
+                        let raw_std = std * f64::from(IMAGENET_STD[ch]);
+                        out[o + ch] = (w * CHROMA_SCALE * (chroma[ch] / n - 1.0 / 3.0)) as f32;
+                        out[o + 3 + ch] = (w * CV_SCALE * raw_std / (raw(ch, mean) + 1e-3)) as f32;
+                    }
+                }
             }
         }
     }
+}
+
+/// The un-normalised [0, 1] value of channel `ch` of a normalised value (clamped at 0).
+fn raw(ch: usize, v: f64) -> f64 {
+    (v * f64::from(IMAGENET_STD[ch]) + f64::from(IMAGENET_MEAN[ch])).max(0.0)
 }
 
 #[cfg(test)]

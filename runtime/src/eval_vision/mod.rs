@@ -414,7 +414,7 @@ fn training_frames(
     Ok(report
         .frames
         .into_iter()
-        .map(|(frame, reference, _rel)| TrainFrame {
+        .map(|(frame, reference)| TrainFrame {
             increment: increment_at(&ids, frame.stamp),
             frame,
             reference,
