@@ -35,6 +35,7 @@ fn vision_stages_allocate_nothing_after_new() {
     let mut reference = ReferenceFeature::new(shape.channels);
     let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
     let mut targets = vec![0.0; 2 * shape.patches() * shape.channels];
+    let mut pasted_labels = vec![f32::NAN; 2 * shape.patches()];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     // Two terrains: the left half of the grid and the right half.
     let features: Vec<f32> = (0..grid[0] * grid[1] * dim)
@@ -75,6 +76,7 @@ fn vision_stages_allocate_nothing_after_new() {
             &mut batch[features.len()..],
             masks.t_v(),
             &mut targets[n..],
+            &mut pasted_labels[shape.patches()..],
             k,
         );
         // T_V at patch resolution, nearest up to the label grid.
@@ -85,11 +87,18 @@ fn vision_stages_allocate_nothing_after_new() {
             *l = masks.t_v()[p];
         }
         let step = trainer
-            .step(&mut params, &batch, &labels, Some(&targets), &f_a)
+            .step(
+                &mut params,
+                &batch,
+                &labels,
+                Some(&targets),
+                Some(&pasted_labels),
+                &f_a,
+            )
             .unwrap();
         for p in (0..grid[0] * grid[1]).filter(|&p| masks.t_v()[p].is_finite()) {
             replay
-                .push_temp(&kf.features[p * dim..(p + 1) * dim])
+                .push_temp(&kf.features[p * dim..(p + 1) * dim], masks.t_v()[p])
                 .unwrap();
         }
         let kept = replay.update();

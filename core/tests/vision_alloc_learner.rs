@@ -40,6 +40,7 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
     let runs = [
         (ReplayMode::Features, ReplaySpace::Features),
         (ReplayMode::Features, ReplaySpace::Traversability),
+        (ReplayMode::Features, ReplaySpace::Labels),
         (ReplayMode::Off, ReplaySpace::Features),
         (ReplayMode::Images, ReplaySpace::Features),
     ];

@@ -20,6 +20,10 @@ pub enum ReplaySpace {
     /// The prediction itself: `cos(F_A, .)` of the output against that of the stored
     /// output, i.e. `L_align` with the stored prediction as the label.
     Traversability,
+    /// `L_align` with the feature's own label as the label: the `T_V` its patch had when it
+    /// entered `B^T`, kept with it in `B^R` (a deviation: the paper holds the head to its
+    /// stored predictions, this holds it to what the feet measured).
+    Labels,
 }
 
 /// When the stored outputs `F^{B_R}` are written (paper: "we perform a forward pass through

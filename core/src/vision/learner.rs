@@ -124,6 +124,7 @@ pub struct HeadLearner {
     batch: Vec<f32>,
     labels: Vec<f32>,
     targets: Vec<f32>,
+    replay_labels: Vec<f32>,
     patch_labels: Vec<f32>,
     steps: u64,
     rng: ChaCha8Rng,
@@ -160,6 +161,7 @@ impl HeadLearner {
             batch: vec![0.0; 2 * p * d],
             labels: vec![f32::NAN; 2 * shape.label_positions()],
             targets: vec![f32::NAN; 2 * p * c],
+            replay_labels: vec![f32::NAN; 2 * p],
             patch_labels: vec![f32::NAN; 2 * p],
             steps: 0,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0F_A0),
@@ -270,7 +272,7 @@ impl HeadLearner {
             self.batch[k * p * d..(k + 1) * p * d].copy_from_slice(&f.features);
             self.patch_labels[k * p..(k + 1) * p].copy_from_slice(&f.t_v);
         }
-        let mut replay_targets = None;
+        let (mut replay_targets, mut replay_labels) = (None, None);
         if self.mode == ReplayMode::Features {
             let mut pasted = 0;
             for k in 0..2 {
@@ -278,11 +280,13 @@ impl HeadLearner {
                     &mut self.batch[k * p * d..(k + 1) * p * d],
                     &self.patch_labels[k * p..(k + 1) * p],
                     &mut self.targets[k * p * c..(k + 1) * p * c],
+                    &mut self.replay_labels[k * p..(k + 1) * p],
                     (self.steps as usize * 2 + k) * p,
                 );
             }
             if pasted > 0 {
                 replay_targets = Some(&self.targets[..]);
+                replay_labels = Some(&self.replay_labels[..]);
             }
         }
         for (q, l) in self.labels.iter_mut().enumerate() {
@@ -294,6 +298,7 @@ impl HeadLearner {
             &self.batch,
             &self.labels,
             replay_targets,
+            replay_labels,
             &self.predictor.f_a,
         )?;
         self.steps += 1;
@@ -301,7 +306,8 @@ impl HeadLearner {
             for f in [&self.pending, frame] {
                 for (pi, t) in f.t_v.iter().enumerate() {
                     if t.is_finite() {
-                        self.replay.push_temp(&f.features[pi * d..(pi + 1) * d])?;
+                        self.replay
+                            .push_temp(&f.features[pi * d..(pi + 1) * d], *t)?;
                     }
                 }
             }

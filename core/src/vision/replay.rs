@@ -29,8 +29,12 @@ pub struct FeatureReplay {
     dim: usize,
     channels: usize,
     temp: Vec<f32>,
+    /// `T_V` of each `B^T` feature's patch.
+    temp_labels: Vec<f32>,
     temp_len: usize,
     replay: Vec<f32>,
+    /// `T_V` of each `B^R` feature (carried over from `B^T`).
+    replay_labels: Vec<f32>,
     replay_len: usize,
     targets: Vec<f32>,
     /// `B^R` slots whose `F^{B_R}` the next [`FeatureReplay::store_targets`] writes.
@@ -38,6 +42,7 @@ pub struct FeatureReplay {
     mode: ReplayTargets,
     cut_mix_fraction: f64,
     pool: Vec<f32>,
+    pool_labels: Vec<f32>,
     pool_targets: Vec<f32>,
     min_dist: Vec<f32>,
     uniform: Vec<f32>,
@@ -55,14 +60,17 @@ impl FeatureReplay {
             dim,
             channels,
             temp: vec![0.0; t * dim],
+            temp_labels: vec![0.0; t],
             temp_len: 0,
             replay: vec![0.0; r * dim],
+            replay_labels: vec![0.0; r],
             replay_len: 0,
             targets: vec![0.0; r * channels],
             fresh: vec![false; r],
             mode: cfg.replay_targets,
             cut_mix_fraction: f64::from(cfg.cut_mix_fraction),
             pool: vec![0.0; (t + r) * dim],
+            pool_labels: vec![0.0; t + r],
             pool_targets: vec![0.0; r * channels],
             min_dist: vec![0.0; t + r],
             uniform: vec![0.0; shape.patches() * dim],
@@ -73,9 +81,12 @@ impl FeatureReplay {
     /// Bytes held by all buffers (fixed at `new`).
     pub fn bytes(&self) -> usize {
         4 * (self.temp.len()
+            + self.temp_labels.len()
             + self.replay.len()
+            + self.replay_labels.len()
             + self.targets.len()
             + self.pool.len()
+            + self.pool_labels.len()
             + self.pool_targets.len()
             + self.min_dist.len()
             + self.uniform.len())
@@ -96,13 +107,19 @@ impl FeatureReplay {
         &self.replay[..self.replay_len * self.dim]
     }
 
+    /// The `T_V` of each `B^R` feature: `[len]`.
+    pub fn replay_labels(&self) -> &[f32] {
+        &self.replay_labels[..self.replay_len]
+    }
+
     /// `F^{B_R}`: `[len][C]`, stored by the caller right after [`FeatureReplay::update`].
     pub fn targets(&self) -> &[f32] {
         &self.targets[..self.replay_len * self.channels]
     }
 
-    /// Adds one labelled backbone feature to `B^T`; `false` (counted) if full or non-finite.
-    pub fn push_temp(&mut self, feature: &[f32]) -> Result<bool, CoreError> {
+    /// Adds one backbone feature with its patch's `T_V` (`label`) to `B^T`; `false`
+    /// (counted) if full or non-finite.
+    pub fn push_temp(&mut self, feature: &[f32], label: f32) -> Result<bool, CoreError> {
         if feature.len() != self.dim {
             return Err(CoreError::Shape {
                 what: "replay feature",
@@ -110,12 +127,14 @@ impl FeatureReplay {
                 got: feature.len(),
             });
         }
-        if self.temp_len * self.dim == self.temp.len() || !feature.iter().all(|v| v.is_finite()) {
+        let finite = label.is_finite() && feature.iter().all(|v| v.is_finite());
+        if self.temp_len * self.dim == self.temp.len() || !finite {
             self.dropped += 1;
             return Ok(false);
         }
         let d = self.dim;
         self.temp[self.temp_len * d..(self.temp_len + 1) * d].copy_from_slice(feature);
+        self.temp_labels[self.temp_len] = label;
         self.temp_len += 1;
         Ok(true)
     }
@@ -130,6 +149,9 @@ impl FeatureReplay {
         self.pool[..r].copy_from_slice(&self.replay[..r]);
         self.pool_targets[..old * ch].copy_from_slice(&self.targets[..old * ch]);
         self.pool[r..r + t].copy_from_slice(&self.temp[..t]);
+        self.pool_labels[..old].copy_from_slice(&self.replay_labels[..old]);
+        self.pool_labels[old..old + self.temp_len]
+            .copy_from_slice(&self.temp_labels[..self.temp_len]);
         let n = self.replay_len + self.temp_len;
         let keep = n.min(self.replay.len() / d);
         self.min_dist[..n].fill(f32::INFINITY);
@@ -137,6 +159,7 @@ impl FeatureReplay {
         for slot in 0..keep {
             self.replay[slot * d..(slot + 1) * d]
                 .copy_from_slice(&self.pool[chosen * d..(chosen + 1) * d]);
+            self.replay_labels[slot] = self.pool_labels[chosen];
             let kept = chosen < old && self.mode == ReplayTargets::Kept;
             if kept {
                 self.targets[slot * ch..(slot + 1) * ch]
@@ -194,14 +217,15 @@ impl FeatureReplay {
 
     /// Feature cut-mix: the patches of `map` (`[h*w][D]`) whose `patch_labels` entry is NaN
     /// (all of them, or an evenly spaced `vision.cut_mix_fraction` of them) take the next
-    /// `B^R` feature (cycling from `start`) and its stored output as target in `targets`
-    /// (`[h*w][C]`); all other rows of `targets` become NaN. Returns the pasted count (0
-    /// while `B^R` is empty).
+    /// `B^R` feature (cycling from `start`), its stored output as target in `targets`
+    /// (`[h*w][C]`) and its `T_V` in `labels` (`[h*w]`); all other rows of `targets` and
+    /// entries of `labels` become NaN. Returns the pasted count (0 while `B^R` is empty).
     pub fn cut_mix(
         &self,
         map: &mut [f32],
         patch_labels: &[f32],
         targets: &mut [f32],
+        labels: &mut [f32],
         start: usize,
     ) -> usize {
         let (d, c) = (self.dim, self.channels);
@@ -210,6 +234,7 @@ impl FeatureReplay {
         let f = self.cut_mix_fraction;
         for (p, label) in patch_labels.iter().enumerate() {
             let target = &mut targets[p * c..(p + 1) * c];
+            labels[p] = f32::NAN;
             if !label.is_nan() || self.replay_len == 0 {
                 target.fill(f32::NAN);
                 continue;
@@ -224,6 +249,7 @@ impl FeatureReplay {
             let j = (start + pasted) % self.replay_len;
             map[p * d..(p + 1) * d].copy_from_slice(&self.replay[j * d..(j + 1) * d]);
             target.copy_from_slice(&self.targets[j * c..(j + 1) * c]);
+            labels[p] = self.replay_labels[j];
             pasted += 1;
         }
         pasted
@@ -316,7 +342,7 @@ mod tests {
         let mut replay = FeatureReplay::new(&cfg, &shape([1, 1], 2, 4)).unwrap();
         assert_eq!(
             replay.bytes(),
-            4 * (7 * 2 + 3 * 2 + 3 * 4 + 10 * 2 + 3 * 4 + 10 + 2) + 3
+            4 * (7 * 2 + 7 + 3 * 2 + 3 + 3 * 4 + 10 * 2 + 10 + 3 * 4 + 10 + 2) + 3
         );
         // Three tight clusters at (0, 0), (10, 0), (0, 10).
         let points = [
@@ -328,12 +354,18 @@ mod tests {
             [0.1, 10.0],
             [0.0, 9.9],
         ];
+        // Each feature's label is its cluster's: 0, 0.5 and 0.25.
+        let label = |p: &[f32]| (p[0] / 10.0).round() * 0.5 + (p[1] / 10.0).round() * 0.25;
         for p in &points {
-            assert!(replay.push_temp(p).unwrap());
+            assert!(replay.push_temp(p, label(p)).unwrap());
         }
-        assert!(!replay.push_temp(&[1.0, 1.0]).unwrap(), "B^T is full");
-        assert!(replay.push_temp(&[1.0]).is_err());
-        assert_eq!(replay.dropped(), 1);
+        assert!(
+            !replay.push_temp(&[5.0, 5.0], f32::NAN).unwrap(),
+            "no label"
+        );
+        assert!(!replay.push_temp(&[1.0, 1.0], 0.5).unwrap(), "B^T is full");
+        assert!(replay.push_temp(&[1.0], 0.5).is_err());
+        assert_eq!(replay.dropped(), 2);
         assert_eq!(replay.update(), 3);
         assert_eq!(replay.temp_len(), 0);
         let mut kept: Vec<[i32; 2]> = replay
@@ -343,8 +375,16 @@ mod tests {
             .collect();
         kept.sort();
         assert_eq!(kept, [[0, 0], [0, 2], [2, 0]]);
+        // The labels moved with their features.
+        for (p, l) in replay
+            .replay_features()
+            .chunks(2)
+            .zip(replay.replay_labels())
+        {
+            assert_eq!(*l, label(p), "{p:?}");
+        }
         // A distant new feature enters B^R (FPS keeps the spread; B^R stays at 3).
-        replay.push_temp(&[-10.0, -10.0]).unwrap();
+        replay.push_temp(&[-10.0, -10.0], 0.5).unwrap();
         assert_eq!(replay.update(), 3);
         assert!(replay
             .replay_features()
@@ -365,9 +405,20 @@ mod tests {
         let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
         let mut map = [0.0f32; 8];
         let mut targets = [0.0f32; 12];
-        assert_eq!(replay.cut_mix(&mut map, &[f32::NAN; 4], &mut targets, 0), 0);
-        replay.push_temp(&[1.0, 0.0]).unwrap();
-        replay.push_temp(&[0.0, 1.0]).unwrap();
+        let mut pasted_labels = [0.0f32; 4];
+        assert_eq!(
+            replay.cut_mix(
+                &mut map,
+                &[f32::NAN; 4],
+                &mut targets,
+                &mut pasted_labels,
+                0
+            ),
+            0
+        );
+        assert!(pasted_labels.iter().all(|l| l.is_nan()));
+        replay.push_temp(&[1.0, 0.0], 0.7).unwrap();
+        replay.push_temp(&[0.0, 1.0], 0.3).unwrap();
         replay.update();
         replay.store_targets(&mut head, &mut params).unwrap();
         // The stored output of [1, 0] is the head's output on a uniform map of it.
@@ -375,24 +426,38 @@ mod tests {
             .unwrap();
         assert_eq!(&replay.targets()[..3], &head.patch_output()[9..12]);
         let labels = [0.5, f32::NAN, f32::NAN, 0.2];
-        assert_eq!(replay.cut_mix(&mut map, &labels, &mut targets, 1), 2);
+        assert_eq!(
+            replay.cut_mix(&mut map, &labels, &mut targets, &mut pasted_labels, 1),
+            2
+        );
         assert_eq!(map, [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]);
         assert!(targets[..3].iter().chain(&targets[9..]).all(|t| t.is_nan()));
         assert_eq!(&targets[3..6], &replay.targets()[3..6]);
         assert_eq!(&targets[6..9], &replay.targets()[..3]);
+        // Each pasted patch carries its feature's T_V: [0, 1] (0.3), then [1, 0] (0.7).
+        assert!(pasted_labels[0].is_nan() && pasted_labels[3].is_nan());
+        assert_eq!(&pasted_labels[1..3], &[0.3, 0.7]);
         // Half of the unlabelled patches: the second of each pair.
         let half = VisionConfig {
             cut_mix_fraction: 0.5,
             ..cfg
         };
         let mut replay_half = FeatureReplay::new(&half, &shape).unwrap();
-        replay_half.push_temp(&[1.0, 0.0]).unwrap();
+        replay_half.push_temp(&[1.0, 0.0], 0.7).unwrap();
         replay_half.update();
         let mut map = [0.0f32; 8];
-        let n = replay_half.cut_mix(&mut map, &[f32::NAN; 4], &mut targets, 0);
+        let n = replay_half.cut_mix(
+            &mut map,
+            &[f32::NAN; 4],
+            &mut targets,
+            &mut pasted_labels,
+            0,
+        );
         assert_eq!(n, 2);
         assert_eq!(map, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
         assert!(targets[..3].iter().all(|t| t.is_nan()) && targets[3].is_finite());
+        assert_eq!(pasted_labels[1], 0.7);
+        assert!(pasted_labels[0].is_nan());
     }
 
     /// `kept` stores an output once, when the feature enters `B^R`; `refreshed` re-stores
@@ -411,12 +476,12 @@ mod tests {
                 ..VisionConfig::default()
             };
             let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
-            replay.push_temp(&[2.0, -1.0]).unwrap();
+            replay.push_temp(&[2.0, -1.0], 0.5).unwrap();
             replay.update();
             assert_eq!(replay.store_targets(&mut head, &mut before).unwrap(), 1);
             let first = replay.targets()[..C].to_vec();
             // The head changes; [1, 0] stays in B^R and [0, 1] enters.
-            replay.push_temp(&[-1.0, 2.0]).unwrap();
+            replay.push_temp(&[-1.0, 2.0], 0.5).unwrap();
             assert_eq!(replay.update(), 2);
             let n = replay.store_targets(&mut head, &mut after).unwrap();
             assert_eq!(n, expect_second, "{mode:?}");

@@ -114,6 +114,12 @@ fn vision_head_gradients_match_finite_differences_with_replay_on_the_prediction(
     head_gradients_match_finite_differences(ReplaySpace::Traversability, false);
 }
 
+/// `L_replay` against the pasted features' stored `T_V` (`replay_space = "labels"`).
+#[test]
+fn vision_head_gradients_match_finite_differences_with_replay_on_the_labels() {
+    head_gradients_match_finite_differences(ReplaySpace::Labels, false);
+}
+
 fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: bool) {
     let shape = tiny_head_shape();
     let cfg = VisionConfig {
@@ -158,6 +164,12 @@ fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: boo
             dot / (n(t) * n(&f_a))
         })
         .collect();
+    // The label-space replay labels: a stored T_V in [0, 1] per pasted patch.
+    let stored_labels: Vec<f32> = lcg(2 * shape.patches(), 11)
+        .iter()
+        .zip(targets.chunks_exact(c))
+        .map(|(v, t)| if t[0].is_nan() { f32::NAN } else { v.abs() })
+        .collect();
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
     // The step's gradient is taken at `params`; the update goes to a copy.
     let report = trainer
@@ -166,6 +178,7 @@ fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: boo
             &features,
             &labels,
             Some(&targets),
+            Some(&stored_labels),
             &f_a,
         )
         .unwrap();
@@ -194,6 +207,10 @@ fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: boo
                 }
                 ReplaySpace::Traversability => {
                     alignment_loss(&f_a, head.patch_output(), &cos_labels, 1.0, &mut d_patch).0
+                }
+                ReplaySpace::Labels => {
+                    let patch = head.patch_output();
+                    alignment_loss(&f_a, patch, &stored_labels, 1.0, &mut d_patch).0
                 }
             };
             align + f64::from(cfg.replay_weight) * replay
@@ -235,12 +252,12 @@ fn vision_head_learns_two_terrains_apart() {
     reference.mean(&mut f_a).unwrap();
     let mut trainer = HeadTrainer::new(&cfg, shape).unwrap();
     let first = trainer
-        .step(&mut params, &features, &labels, None, &f_a)
+        .step(&mut params, &features, &labels, None, None, &f_a)
         .unwrap();
     let mut last = first;
     for _ in 0..300 {
         last = trainer
-            .step(&mut params, &features, &labels, None, &f_a)
+            .step(&mut params, &features, &labels, None, None, &f_a)
             .unwrap();
     }
     assert!(

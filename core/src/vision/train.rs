@@ -3,8 +3,9 @@
 //! loss weighted 20, SGD with momentum 0.9, weight decay 1e-4, batch 2): forward with batch
 //! statistics, [`alignment_loss`] over the labelled positions plus `replay_weight` x
 //! `L_replay` over the cut-mixed patches ([`replay_loss`] on the outputs, or
-//! [`alignment_loss`] against the stored predictions: `vision.replay_space`), backward, [`Sgd`] update. All buffers are made in `new`; `step` allocates
-//! nothing. A non-finite loss skips the update (the weights stay as they were).
+//! [`alignment_loss`] against the stored predictions or the stored labels:
+//! `vision.replay_space`), backward, [`Sgd`] update. All buffers are made in `new`; `step`
+//! allocates nothing. A non-finite loss skips the update (the weights stay as they were).
 
 use crate::vision::align::alignment_loss;
 use crate::vision::head::{HeadParams, HeadShape, VisualHead};
@@ -85,8 +86,9 @@ impl HeadTrainer {
 
     /// Forward, alignment loss, backward and one SGD update on `features` (`batch` maps
     /// `[h*w][D]`) against `labels` (`T_V` on the label grid, `[batch][H*W]`, NaN =
-    /// unlabelled), and `replay_targets` (`[batch][h*w][C]`, NaN rows = none: from
-    /// [`crate::vision::FeatureReplay::cut_mix`]). The gradient (at the parameters before
+    /// unlabelled), and `replay_targets` (`[batch][h*w][C]`, NaN rows = none) with
+    /// `replay_labels` (`[batch][h*w]`, the pasted features' `T_V`, read under
+    /// [`ReplaySpace::Labels`]), both from [`crate::vision::FeatureReplay::cut_mix`]. The gradient (at the parameters before
     /// the update) stays readable in [`HeadTrainer::grad`].
     pub fn step(
         &mut self,
@@ -94,6 +96,7 @@ impl HeadTrainer {
         features: &[f32],
         labels: &[f32],
         replay_targets: Option<&[f32]>,
+        replay_labels: Option<&[f32]>,
         f_a: &[f32],
     ) -> Result<HeadStepReport, CoreError> {
         let shape = *self.head.shape();
@@ -145,6 +148,20 @@ impl HeadTrainer {
                             cosine(f_a, row)
                         };
                     }
+                    alignment_loss(f_a, patch, labels, self.replay_weight, d_patch)
+                }
+                ReplaySpace::Labels => {
+                    let n = patch.len() / shape.channels;
+                    let labels = match replay_labels {
+                        Some(l) if l.len() == n => l,
+                        other => {
+                            return Err(CoreError::Shape {
+                                what: "replay labels (maps x h x w)",
+                                expected: n,
+                                got: other.map_or(0, <[f32]>::len),
+                            })
+                        }
+                    };
                     alignment_loss(f_a, patch, labels, self.replay_weight, d_patch)
                 }
             },
