@@ -95,6 +95,10 @@ struct EvalArgs {
     /// vision evaluation writes it), no E1-E3 drives: for tuning.
     #[arg(long)]
     no_drives: bool,
+    /// Each learned method is trained from this many differently seeded heads (the first
+    /// with `--seed`); its 2-D keys are the means, `miou_2d_runs` lists each.
+    #[arg(long, default_value_t = 1)]
+    head_seeds: usize,
 }
 
 fn parse_key_value(s: &str) -> Result<(String, String), String> {
@@ -694,6 +698,7 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
             keep_logs: false,
             vision: Vec::new(),
             real_images: None,
+            head_seeds: 1,
         };
         let report = eval_with_bar(&opts, &profile)?;
         println!("({:.0} s)", report.timing.wall_s);
@@ -925,6 +930,7 @@ fn eval_vision_only(a: &EvalArgs, robot: cotrate_sim::Robot) -> Result<()> {
         vision: a.vision.clone(),
         keep_logs: a.keep_logs,
         real_images: a.real_images.clone(),
+        head_seeds: a.head_seeds,
     };
     let (pb, mut progress) = stage_bar("eval (no drives)");
     let v = evaluate(&opts, &mut progress)?;
@@ -957,6 +963,7 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
         keep_logs: a.keep_logs,
         vision: a.vision.clone(),
         real_images: a.real_images.clone(),
+        head_seeds: a.head_seeds,
     };
     let report = eval_with_bar(&opts, &profile)?;
     println!(

@@ -1,7 +1,8 @@
 //! `cotrate eval` end to end with every method on short worlds (issue 11): one `eval.json`
 //! where every method has `envs.E1..E3.{effort, epl, miou_25d, paths}`, the learned ones
 //! also `miou_2d`, `iou_2d`, `forgetting`; `table.md` with a row per method; the pictures;
-//! the backbone features of each drive computed once for all learned methods.
+//! the backbone features of each drive computed once for all learned methods; two head
+//! seeds per learned method, averaged.
 
 use std::path::PathBuf;
 
@@ -24,6 +25,7 @@ fn a_short_eval_with_every_method_writes_every_key() {
         keep_logs: false,
         vision: Vec::new(),
         real_images: None,
+        head_seeds: 2,
     };
     let profile = load_profile("spot-sim").unwrap();
     let report = run_all(&opts, &profile, &mut |_, _| {}).unwrap();
@@ -47,6 +49,15 @@ fn a_short_eval_with_every_method_writes_every_key() {
         if learned {
             let miou = m["miou_2d"].as_f64().unwrap();
             assert!((0.0..=1.0).contains(&miou), "{name}: {miou}");
+            // Two head seeds: their mean, each listed.
+            let runs: Vec<f64> = m["miou_2d_runs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert_eq!(runs.len(), 2, "{name}");
+            assert!((miou - (runs[0] + runs[1]) / 2.0).abs() < 1e-12, "{name}");
             assert!(!m["forgetting"].as_array().unwrap().is_empty(), "{name}");
         }
     }

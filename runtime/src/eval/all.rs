@@ -48,6 +48,8 @@ pub struct AllOptions {
     /// `[vision]` overrides of the learned methods (tuning).
     pub vision: Vec<(String, String)>,
     pub real_images: Option<PathBuf>,
+    /// Head seeds per learned method ([`EvalOptions::head_seeds`]).
+    pub head_seeds: usize,
 }
 
 /// The learned methods among `names` (every name but the navigation-only ones).
@@ -83,6 +85,7 @@ pub fn run_all(
             vision: opts.vision.clone(),
             keep_logs: opts.keep_logs,
             real_images: opts.real_images.clone(),
+            head_seeds: opts.head_seeds,
         };
         let v = eval_vision::evaluate(&vopts, &mut |s, f| progress(s, f))?;
         let mut backbone_profile = profile.clone();

@@ -181,6 +181,7 @@ mod tests {
             .collect();
         let vision = miou_2d.map(|m| Vision {
             miou_2d: m,
+            miou_2d_runs: vec![m],
             iou_2d: BTreeMap::new(),
             forgetting: Vec::new(),
             train_steps: 0,

@@ -116,7 +116,10 @@ pub struct ForgettingPoint {
 /// What one method scored.
 #[derive(Debug, Clone, Serialize)]
 pub struct MethodResult {
+    /// The mean over the head seeds of `miou_2d_runs`.
     pub miou_2d: f64,
+    /// The 2-D mIoU of each head seed (one entry with `--head-seeds 1`).
+    pub miou_2d_runs: Vec<f64>,
     pub iou_2d: BTreeMap<String, f64>,
     pub forgetting: Vec<ForgettingPoint>,
     pub train_steps: u64,
@@ -198,6 +201,7 @@ pub fn run_method(
     ];
     let result = MethodResult {
         miou_2d: m.miou,
+        miou_2d_runs: vec![m.miou],
         iou_2d,
         forgetting,
         train_steps: steps,
@@ -205,6 +209,57 @@ pub fn run_method(
         align_loss_first_last: first_last,
     };
     Ok((result, learner.predictor))
+}
+
+/// The head seed of repeat `r` (`seed` itself for the first).
+pub fn head_seed(seed: u64, r: usize) -> u64 {
+    seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(r as u64)
+}
+
+/// [`run_method`] from `repeats` differently seeded heads ([`head_seed`]: the init, `F_A`'s
+/// samples, the image bank, the joint shuffle); the 2-D keys, per terrain and per increment,
+/// and the losses are the means over the repeats, `miou_2d_runs` lists each, the steps and
+/// prediction statistics are the first repeat's, as is the returned predictor. One repeat
+/// is exactly [`run_method`].
+#[allow(clippy::too_many_arguments)]
+pub fn run_repeated(
+    method: Method,
+    cfg: &VisionConfig,
+    shape: HeadShape,
+    frames: &[TrainFrame],
+    test: &mut TestSet,
+    names: &[String],
+    seed: u64,
+    repeats: usize,
+) -> Result<(MethodResult, HeadPredictor), RuntimeError> {
+    let (mut first, predictor) = run_method(method, cfg, shape, frames, test, names, seed)?;
+    let mut runs = vec![first.clone()];
+    for r in 1..repeats {
+        runs.push(run_method(method, cfg, shape, frames, test, names, head_seed(seed, r))?.0);
+    }
+    let n = runs.len() as f64;
+    first.miou_2d_runs = runs.iter().map(|r| r.miou_2d).collect();
+    first.miou_2d = first.miou_2d_runs.iter().sum::<f64>() / n;
+    for (name, v) in first.iou_2d.iter_mut() {
+        let all: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| r.iou_2d.get(name).copied())
+            .collect();
+        *v = all.iter().sum::<f64>() / all.len() as f64;
+    }
+    for (i, p) in first.forgetting.iter_mut().enumerate() {
+        p.miou_2d = runs
+            .iter()
+            .filter_map(|r| r.forgetting.get(i))
+            .map(|q| q.miou_2d)
+            .sum::<f64>()
+            / n;
+    }
+    for k in 0..2 {
+        first.align_loss_first_last[k] =
+            runs.iter().map(|r| r.align_loss_first_last[k]).sum::<f64>() / n;
+    }
+    Ok((first, predictor))
 }
 
 /// The joint upper bound: the reference frames first (for `F_A`), then every frame

@@ -77,6 +77,9 @@ pub struct EvalOptions {
     /// A folder of real camera frames (PNG) to run through the trained `cotrate` head
     /// (qualitative): `DIR/real_frames.png`.
     pub real_images: Option<PathBuf>,
+    /// Each method is trained this many times from differently seeded heads (the first
+    /// with the run's seed); its 2-D keys are the means ([`methods::run_repeated`]).
+    pub head_seeds: usize,
 }
 
 /// `eval.json`.
@@ -325,8 +328,16 @@ pub fn evaluate(
                 reason: format!("{}: the head's [vision] shape differs", m.name()),
             });
         }
-        let (r, mut predictor) =
-            methods::run_method(m, vision, shape, frames, &mut test, &names, opts.seed)?;
+        let (r, mut predictor) = methods::run_repeated(
+            m,
+            vision,
+            shape,
+            frames,
+            &mut test,
+            &names,
+            opts.seed,
+            opts.head_seeds,
+        )?;
         timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
         methods.insert(m.name().to_string(), r);
         if m == Method::Cotrate {
