@@ -96,8 +96,9 @@ struct EvalArgs {
     #[arg(long)]
     no_drives: bool,
     /// Each learned method is trained from this many differently seeded heads (the first
-    /// with `--seed`); its 2-D keys are the means, `miou_2d_runs` lists each.
-    #[arg(long, default_value_t = 1)]
+    /// with `--seed`; its head drives E1-E3); its 2-D keys are the means, `miou_2d_runs`
+    /// lists each. One head's 2-D mIoU moves by 2-3 pp with its seed alone.
+    #[arg(long, default_value_t = 5)]
     head_seeds: usize,
 }
 
