@@ -254,14 +254,16 @@ fn map_and_plan_tables_default_and_are_checked() {
             ..PlanConfig::default()
         }
     );
-    // spot-sim's [vision] is what tuning seeds 2 and 3 chose (BENCHMARKS "Vision").
-    use cotrate_core::vision::{ReplaySpace, VisionConfig};
+    // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
+    // and 2-5 for the refreshed replay targets.
+    use cotrate_core::vision::{ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
         VisionConfig {
             colour_stats_weight: 1.0,
             head_kernels: [1, 1],
             replay_space: ReplaySpace::Traversability,
+            replay_targets: ReplayTargets::Refreshed,
             head_epochs: 3,
             ..VisionConfig::default()
         }
