@@ -88,8 +88,9 @@ impl HeadTrainer {
     /// `[h*w][D]`) against `labels` (`T_V` on the label grid, `[batch][H*W]`, NaN =
     /// unlabelled), and `replay_targets` (`[batch][h*w][C]`, NaN rows = none) with
     /// `replay_labels` (`[batch][h*w]`, the pasted features' `T_V`, read under
-    /// [`ReplaySpace::Labels`]), both from [`crate::vision::FeatureReplay::cut_mix`]. The gradient (at the parameters before
-    /// the update) stays readable in [`HeadTrainer::grad`].
+    /// [`ReplaySpace::Labels`]), both from [`crate::vision::FeatureReplay::cut_mix`]. The
+    /// gradient (at the parameters before the update) stays readable in
+    /// [`HeadTrainer::grad`].
     pub fn step(
         &mut self,
         params: &mut HeadParams,

@@ -130,136 +130,157 @@ pub struct MethodResult {
     pub align_loss_first_last: [f64; 2],
 }
 
-/// Trains `method` on `frames` and scores it on `test` after every increment (`names[k]`
-/// is increment `k`'s terrain); returns the result and the final predictor.
-pub fn run_method(
-    method: Method,
-    cfg: &VisionConfig,
-    shape: HeadShape,
-    frames: &[TrainFrame],
-    test: &mut TestSet,
-    names: &[String],
-    seed: u64,
-) -> Result<(MethodResult, HeadPredictor), RuntimeError> {
-    let mode = match method {
-        Method::Cotrate | Method::ZeroShot => ReplayMode::Features,
-        Method::ImageReplay => ReplayMode::Images,
-        Method::NoReplay | Method::Joint | Method::WvnTraction => ReplayMode::Off,
-    };
-    let mut learner = HeadLearner::new(cfg, shape, mode, seed)?;
-    let mut forgetting = Vec::new();
-    let mut steps = 0;
-    let mut losses = Vec::new();
-    let last = frames.iter().map(|f| f.increment).max().unwrap_or(0);
-    let mut done = 0;
-    for k in 0..=last {
-        let end = frames[done..]
-            .iter()
-            .position(|f| f.increment > k)
-            .map_or(frames.len(), |p| done + p);
-        if method == Method::Joint {
-            learner = HeadLearner::new(cfg, shape, mode, seed)?;
-            losses.clear();
-            train_joint(&mut learner, &frames[..end], seed, &mut losses)?;
-            steps += learner.steps();
-        } else {
-            for _ in 0..learner.epochs() {
-                for f in &frames[done..end] {
-                    // A step that fails on its data is skipped, as the trainer thread does.
-                    if let Ok(Some(r)) = learner.learn(&f.frame, f.reference) {
-                        losses.push(r.align_loss);
+/// What one method trains on: its settings, the head's shapes and the finished keyframes in
+/// time order (`names[k]` is increment `k`'s terrain).
+pub struct Training<'a> {
+    pub method: Method,
+    pub cfg: &'a VisionConfig,
+    pub shape: HeadShape,
+    pub frames: &'a [TrainFrame],
+    pub names: &'a [String],
+}
+
+impl Training<'_> {
+    /// [`Training::run_once`] from `repeats` differently seeded heads ([`head_seed`]: the
+    /// init, `F_A`'s samples, the image bank, the joint shuffle); the 2-D keys, per terrain
+    /// and per increment, and the losses are the means over the repeats, `miou_2d_runs`
+    /// lists each, the steps and prediction statistics are the first repeat's, as is the
+    /// returned predictor. One repeat is exactly [`Training::run_once`].
+    pub fn run(
+        &self,
+        test: &mut TestSet,
+        seed: u64,
+        repeats: usize,
+    ) -> Result<(MethodResult, HeadPredictor), RuntimeError> {
+        let (mut first, predictor) = self.run_once(test, seed)?;
+        let mut others = Vec::new();
+        for r in 1..repeats {
+            others.push(self.run_once(test, head_seed(seed, r))?.0);
+        }
+        let runs: Vec<&MethodResult> = std::iter::once(&first).chain(&others).collect();
+        let mean = |v: &mut dyn Iterator<Item = f64>| {
+            let (sum, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+            sum / n.max(1) as f64
+        };
+        let miou_2d_runs: Vec<f64> = runs.iter().map(|r| r.miou_2d).collect();
+        let miou_2d = mean(&mut miou_2d_runs.iter().copied());
+        let iou_2d: BTreeMap<String, f64> = first
+            .iou_2d
+            .keys()
+            .map(|k| {
+                let v = mean(&mut runs.iter().filter_map(|r| r.iou_2d.get(k).copied()));
+                (k.clone(), v)
+            })
+            .collect();
+        let forgetting: Vec<f64> = (0..first.forgetting.len())
+            .map(|i| {
+                mean(
+                    &mut runs
+                        .iter()
+                        .filter_map(|r| r.forgetting.get(i))
+                        .map(|q| q.miou_2d),
+                )
+            })
+            .collect();
+        let losses = [0, 1].map(|k| mean(&mut runs.iter().map(|r| r.align_loss_first_last[k])));
+        first.miou_2d = miou_2d;
+        first.miou_2d_runs = miou_2d_runs;
+        first.iou_2d = iou_2d;
+        for (p, v) in first.forgetting.iter_mut().zip(forgetting) {
+            p.miou_2d = v;
+        }
+        first.align_loss_first_last = losses;
+        Ok((first, predictor))
+    }
+
+    /// Trains a head seeded `seed` on the frames and scores it on `test` after every
+    /// increment; returns the result and the final predictor.
+    fn run_once(
+        &self,
+        test: &mut TestSet,
+        seed: u64,
+    ) -> Result<(MethodResult, HeadPredictor), RuntimeError> {
+        let &Training {
+            method,
+            cfg,
+            shape,
+            frames,
+            names,
+        } = self;
+        let mode = match method {
+            Method::Cotrate | Method::ZeroShot => ReplayMode::Features,
+            Method::ImageReplay => ReplayMode::Images,
+            Method::NoReplay | Method::Joint | Method::WvnTraction => ReplayMode::Off,
+        };
+        let mut learner = HeadLearner::new(cfg, shape, mode, seed)?;
+        let mut forgetting = Vec::new();
+        let mut steps = 0;
+        let mut losses = Vec::new();
+        let last = frames.iter().map(|f| f.increment).max().unwrap_or(0);
+        let mut done = 0;
+        for k in 0..=last {
+            let end = frames[done..]
+                .iter()
+                .position(|f| f.increment > k)
+                .map_or(frames.len(), |p| done + p);
+            if method == Method::Joint {
+                learner = HeadLearner::new(cfg, shape, mode, seed)?;
+                losses.clear();
+                train_joint(&mut learner, &frames[..end], seed, &mut losses)?;
+                steps += learner.steps();
+            } else {
+                for _ in 0..learner.epochs() {
+                    for f in &frames[done..end] {
+                        // A step that fails on its data is skipped, as the trainer thread does.
+                        if let Ok(Some(r)) = learner.learn(&f.frame, f.reference) {
+                            losses.push(r.align_loss);
+                        }
                     }
                 }
+                steps = learner.steps();
             }
-            steps = learner.steps();
+            done = end;
+            if learner.predictor.ready {
+                let m = test.score(&mut learner.predictor)?;
+                forgetting.push(ForgettingPoint {
+                    after: names.get(k).cloned().unwrap_or_else(|| format!("block{k}")),
+                    miou_2d: m.miou,
+                });
+            }
         }
-        done = end;
-        if learner.predictor.ready {
-            let m = test.score(&mut learner.predictor)?;
-            forgetting.push(ForgettingPoint {
-                after: names.get(k).cloned().unwrap_or_else(|| format!("block{k}")),
-                miou_2d: m.miou,
-            });
-        }
+        let m = test.score(&mut learner.predictor)?;
+        let iou_2d = test
+            .terrains()
+            .filter(|&(id, _)| m.iou[id as usize].is_finite())
+            .map(|(id, name)| (name.to_string(), m.iou[id as usize]))
+            .collect();
+        let prediction_mean_std = test
+            .terrains()
+            .filter(|&(id, _)| m.mean[id as usize].is_finite())
+            .map(|(id, name)| (name.to_string(), [m.mean[id as usize], m.std[id as usize]]))
+            .collect();
+        let tenth = (losses.len() / 10).max(1);
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        let first_last = [
+            mean(&losses[..tenth.min(losses.len())]),
+            mean(&losses[losses.len().saturating_sub(tenth)..]),
+        ];
+        let result = MethodResult {
+            miou_2d: m.miou,
+            miou_2d_runs: vec![m.miou],
+            iou_2d,
+            forgetting,
+            train_steps: steps,
+            prediction_mean_std,
+            align_loss_first_last: first_last,
+        };
+        Ok((result, learner.predictor))
     }
-    let m = test.score(&mut learner.predictor)?;
-    let iou_2d = test
-        .terrains()
-        .filter(|&(id, _)| m.iou[id as usize].is_finite())
-        .map(|(id, name)| (name.to_string(), m.iou[id as usize]))
-        .collect();
-    let prediction_mean_std = test
-        .terrains()
-        .filter(|&(id, _)| m.mean[id as usize].is_finite())
-        .map(|(id, name)| (name.to_string(), [m.mean[id as usize], m.std[id as usize]]))
-        .collect();
-    let tenth = (losses.len() / 10).max(1);
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let first_last = [
-        mean(&losses[..tenth.min(losses.len())]),
-        mean(&losses[losses.len().saturating_sub(tenth)..]),
-    ];
-    let result = MethodResult {
-        miou_2d: m.miou,
-        miou_2d_runs: vec![m.miou],
-        iou_2d,
-        forgetting,
-        train_steps: steps,
-        prediction_mean_std,
-        align_loss_first_last: first_last,
-    };
-    Ok((result, learner.predictor))
 }
 
 /// The head seed of repeat `r` (`seed` itself for the first).
 pub fn head_seed(seed: u64, r: usize) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(r as u64)
-}
-
-/// [`run_method`] from `repeats` differently seeded heads ([`head_seed`]: the init, `F_A`'s
-/// samples, the image bank, the joint shuffle); the 2-D keys, per terrain and per increment,
-/// and the losses are the means over the repeats, `miou_2d_runs` lists each, the steps and
-/// prediction statistics are the first repeat's, as is the returned predictor. One repeat
-/// is exactly [`run_method`].
-#[allow(clippy::too_many_arguments)]
-pub fn run_repeated(
-    method: Method,
-    cfg: &VisionConfig,
-    shape: HeadShape,
-    frames: &[TrainFrame],
-    test: &mut TestSet,
-    names: &[String],
-    seed: u64,
-    repeats: usize,
-) -> Result<(MethodResult, HeadPredictor), RuntimeError> {
-    let (mut first, predictor) = run_method(method, cfg, shape, frames, test, names, seed)?;
-    let mut runs = vec![first.clone()];
-    for r in 1..repeats {
-        runs.push(run_method(method, cfg, shape, frames, test, names, head_seed(seed, r))?.0);
-    }
-    let n = runs.len() as f64;
-    first.miou_2d_runs = runs.iter().map(|r| r.miou_2d).collect();
-    first.miou_2d = first.miou_2d_runs.iter().sum::<f64>() / n;
-    for (name, v) in first.iou_2d.iter_mut() {
-        let all: Vec<f64> = runs
-            .iter()
-            .filter_map(|r| r.iou_2d.get(name).copied())
-            .collect();
-        *v = all.iter().sum::<f64>() / all.len() as f64;
-    }
-    for (i, p) in first.forgetting.iter_mut().enumerate() {
-        p.miou_2d = runs
-            .iter()
-            .filter_map(|r| r.forgetting.get(i))
-            .map(|q| q.miou_2d)
-            .sum::<f64>()
-            / n;
-    }
-    for k in 0..2 {
-        first.align_loss_first_last[k] =
-            runs.iter().map(|r| r.align_loss_first_last[k]).sum::<f64>() / n;
-    }
-    Ok((first, predictor))
 }
 
 /// The joint upper bound: the reference frames first (for `F_A`), then every frame

@@ -78,7 +78,7 @@ pub struct EvalOptions {
     /// (qualitative): `DIR/real_frames.png`.
     pub real_images: Option<PathBuf>,
     /// Each method is trained this many times from differently seeded heads (the first
-    /// with the run's seed); its 2-D keys are the means ([`methods::run_repeated`]).
+    /// with the run's seed); its 2-D keys are the means ([`methods::Training::run`]).
     pub head_seeds: usize,
 }
 
@@ -328,16 +328,14 @@ pub fn evaluate(
                 reason: format!("{}: the head's [vision] shape differs", m.name()),
             });
         }
-        let (r, mut predictor) = methods::run_repeated(
-            m,
-            vision,
+        let training = methods::Training {
+            method: m,
+            cfg: vision,
             shape,
             frames,
-            &mut test,
-            &names,
-            opts.seed,
-            opts.head_seeds,
-        )?;
+            names: &names,
+        };
+        let (r, mut predictor) = training.run(&mut test, opts.seed, opts.head_seeds)?;
         timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
         methods.insert(m.name().to_string(), r);
         if m == Method::Cotrate {
