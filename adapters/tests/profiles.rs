@@ -255,8 +255,8 @@ fn map_and_plan_tables_default_and_are_checked() {
         }
     );
     // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
-    // and 2-5 for the refreshed replay targets.
-    use cotrate_core::vision::{ReplaySpace, ReplayTargets, VisionConfig};
+    // and 2-5 for the refreshed replay targets and the reservoir-sampled B^R.
+    use cotrate_core::vision::{ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
         VisionConfig {
@@ -264,9 +264,15 @@ fn map_and_plan_tables_default_and_are_checked() {
             head_kernels: [1, 1],
             replay_space: ReplaySpace::Traversability,
             replay_targets: ReplayTargets::Refreshed,
+            replay_selection: ReplaySelection::Reservoir,
             head_epochs: 3,
             ..VisionConfig::default()
         }
+    );
+    let husky = load_profile("husky-sim").unwrap().vision;
+    assert_eq!(
+        (husky.replay_targets, husky.replay_selection),
+        (ReplayTargets::Kept, ReplaySelection::Reservoir)
     );
     let base = bundled_profile_text("jackal").unwrap();
     let with =

@@ -1,15 +1,16 @@
 //! Zero-allocation proof for the vision stages the runtime drives (paper, "Visual
 //! Traversability Estimation Model", "Continual Terrain Learning"): after warm-up, the
 //! [`FrameLabeller`] (keyframes, footprints, finished frames with masks), the
-//! [`HeadLearner`] in every replay mode (steps, `B^T` pushes, FPS updates, stored outputs,
-//! cut-mix, the image bank) and [`HeadPredictor::predict`] allocate nothing, frame after frame.
+//! [`HeadLearner`] in every replay mode (steps, `B^T` pushes, FPS and reservoir updates,
+//! stored outputs, cut-mix, the image bank) and [`HeadPredictor::predict`] allocate nothing, frame after frame.
 
 mod common;
 
 use common::alloc::allocations_in;
 use common::scene::camera_overhead;
 use cotrate_core::vision::{
-    FrameLabeller, HeadLearner, HeadShape, LabelledFrame, ReplayMode, ReplaySpace, VisionConfig,
+    FrameLabeller, HeadLearner, HeadShape, LabelledFrame, ReplayMode, ReplaySelection, ReplaySpace,
+    ReplayTargets, VisionConfig,
 };
 use nalgebra::Isometry3;
 
@@ -37,16 +38,23 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
                 + 0.01 * ((i * 7919 % 101) as f32 / 101.0)
         })
         .collect();
+    let (fps, reservoir) = (ReplaySelection::Fps, ReplaySelection::Reservoir);
     let runs = [
-        (ReplayMode::Features, ReplaySpace::Features),
-        (ReplayMode::Features, ReplaySpace::Traversability),
-        (ReplayMode::Features, ReplaySpace::Labels),
-        (ReplayMode::Off, ReplaySpace::Features),
-        (ReplayMode::Images, ReplaySpace::Features),
+        (ReplayMode::Features, ReplaySpace::Features, fps),
+        (ReplayMode::Features, ReplaySpace::Traversability, fps),
+        (ReplayMode::Features, ReplaySpace::Labels, fps),
+        (ReplayMode::Features, ReplaySpace::Traversability, reservoir),
+        (ReplayMode::Off, ReplaySpace::Features, fps),
+        (ReplayMode::Images, ReplaySpace::Features, fps),
     ];
-    for (mode, space) in runs {
+    for (mode, space, selection) in runs {
         let cfg = VisionConfig {
             replay_space: space,
+            replay_selection: selection,
+            replay_targets: match selection {
+                ReplaySelection::Fps => ReplayTargets::Kept,
+                ReplaySelection::Reservoir => ReplayTargets::Refreshed,
+            },
             ..cfg.clone()
         };
         let mut labeller = FrameLabeller::new(&cfg, &camera, [100, 100], grid, dim).unwrap();
@@ -76,7 +84,10 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
                 step(k);
             }
         });
-        assert_eq!(counted, 0, "{mode:?} {space:?}: allocations after warm-up");
+        assert_eq!(
+            counted, 0,
+            "{mode:?} {space:?} {selection:?}: allocations after warm-up"
+        );
         assert!(
             finished > 30 && stepped > 10 && predicted > 30,
             "{mode:?}: {finished} {stepped} {predicted}"

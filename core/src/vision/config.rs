@@ -39,6 +39,18 @@ pub enum ReplayTargets {
     Refreshed,
 }
 
+/// How `B^R` is chosen from `B^R u B^T` at every `t_b`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplaySelection {
+    /// Furthest-point sampling (the paper's): the most spread-out features, which keeps
+    /// the outliers of the feature space once they have entered.
+    Fps,
+    /// Reservoir sampling: every labelled feature that entered `B^T` since the start has
+    /// the same chance to be in `B^R` (deterministic: the draw is a hash of the count).
+    Reservoir,
+}
+
 /// Which per-patch colour statistics are appended to the backbone features (with
 /// `colour_stats_weight` > 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -125,6 +137,8 @@ pub struct VisionConfig {
     pub replay_space: ReplaySpace,
     /// When `F^{B_R}` is stored (see [`ReplayTargets`]). Default `kept`.
     pub replay_targets: ReplayTargets,
+    /// How `B^R` is chosen (see [`ReplaySelection`]). Default `fps`.
+    pub replay_selection: ReplaySelection,
     /// Fraction of a training map's unlabelled patches that feature cut-mix replaces with
     /// `B^R` features (evenly spaced over them; the rest keep their own features and take no
     /// loss). Default 1 (all).
@@ -166,6 +180,7 @@ impl Default for VisionConfig {
             colour_stats: ColourStatistics::Rgb,
             replay_space: ReplaySpace::Features,
             replay_targets: ReplayTargets::Kept,
+            replay_selection: ReplaySelection::Fps,
             cut_mix_fraction: 1.0,
             bn_real_rows: false,
         }

@@ -14,7 +14,8 @@
 //!   * `Features` (COTRATE): two consecutive frames; feature cut-mix pastes `B^R` features
 //!     into their unlabelled patches with the stored outputs `F^{B_R}` as replay targets
 //!     (loss weight `replay_weight`, every step); labelled patch features go to `B^T`, and
-//!     every `replay_interval` steps `B^R = FPS(B^R u B^T)` and `F^{B_R}` is re-stored;
+//!     every `replay_interval` steps `B^R = FPS(B^R u B^T)` (or a reservoir sample:
+//!     `vision.replay_selection`) and `F^{B_R}` is re-stored;
 //!   * `Off` (no replay): two consecutive frames, nothing else;
 //!   * `Images` (image replay): the new frame and one of `IMAGE_BANK` past frames
 //!     (reservoir-sampled uniformly over everything seen, seeded).
@@ -27,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::vision::{
     traversability_map, FeatureReplay, HeadParams, HeadShape, HeadStepReport, HeadTrainer,
-    LabelledFrame, ReferenceFeature, VisionConfig, VisualHead,
+    LabelledFrame, ReferenceFeature, ReplayStats, VisionConfig, VisualHead,
 };
 use crate::CoreError;
 
@@ -187,12 +188,9 @@ impl HeadLearner {
         &self.shape
     }
 
-    /// `|B^R|` and the bytes the replay buffers hold.
-    pub fn replay_stats(&self) -> (usize, usize) {
-        (
-            self.replay.replay_features().len() / self.shape.dim,
-            self.replay.bytes(),
-        )
+    /// What `B^T` and `B^R` did so far.
+    pub fn replay_stats(&self) -> ReplayStats {
+        self.replay.stats()
     }
 
     fn add_reference(&mut self, frame: &LabelledFrame) -> Result<(), CoreError> {

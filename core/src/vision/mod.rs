@@ -59,12 +59,12 @@ pub mod upsample;
 
 pub use align::{alignment_loss, traversability_map, ReferenceFeature};
 pub use head::{HeadParams, HeadShape, VisualHead};
-pub use replay::{replay_loss, FeatureReplay};
+pub use replay::{replay_loss, FeatureReplay, ReplayStats};
 pub use sgd::Sgd;
 pub use train::{HeadStepReport, HeadTrainer};
 
 pub use centroid::NearestCentroid;
-pub use config::{ColourStatistics, ReplaySpace, ReplayTargets, VisionConfig};
+pub use config::{ColourStatistics, ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
 pub use footprint::{FootprintProjector, ProjectionStats};
 pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
 pub use labeller::{FrameLabeller, LabelledFrame};

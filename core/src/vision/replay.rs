@@ -8,7 +8,10 @@
 //! whole buffer is bounded in bytes ([`FeatureReplay::bytes`]). Furthest-point sampling is
 //! deterministic: it starts from the oldest `B^R` feature (or the first `B^T` one) and adds
 //! the point furthest (squared Euclidean) from those chosen, ties to the lower index.
-//! A full `B^T` drops further features and counts them.
+//! A full `B^T` drops further features and counts them. `vision.replay_selection =
+//! "reservoir"` (a deviation, chosen on the tuning worlds; BENCHMARKS.md "B^R by reservoir")
+//! replaces FPS with reservoir sampling over every feature ever pushed: FPS keeps the
+//! outliers of the feature space, whose stored outputs then dominate the cut-mixed patches.
 //!
 //! `F^{B_R}` ([`FeatureReplay::store_targets`]) is the head's patch-grid output for each
 //! `B^R` feature seen as a uniform map (the feature at every patch, running statistics), read
@@ -20,7 +23,9 @@
 //! outputs, see [`replay_loss`]): the replay loss is
 //! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
 
-use crate::vision::{HeadParams, HeadShape, ReplayTargets, VisionConfig, VisualHead};
+use crate::vision::{
+    HeadParams, HeadShape, ReplaySelection, ReplayTargets, VisionConfig, VisualHead,
+};
 use crate::CoreError;
 
 /// `B^T`, `B^R` and the stored outputs `F^{B_R}`.
@@ -40,6 +45,7 @@ pub struct FeatureReplay {
     /// `B^R` slots whose `F^{B_R}` the next [`FeatureReplay::store_targets`] writes.
     fresh: Vec<bool>,
     mode: ReplayTargets,
+    selection: ReplaySelection,
     cut_mix_fraction: f64,
     pool: Vec<f32>,
     pool_labels: Vec<f32>,
@@ -47,6 +53,21 @@ pub struct FeatureReplay {
     min_dist: Vec<f32>,
     uniform: Vec<f32>,
     dropped: u64,
+    pushed: u64,
+    updates: u64,
+}
+
+/// What the buffers did over a run (diagnostics for `cotrate eval`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct ReplayStats {
+    /// `|B^R|` now.
+    pub replay_len: usize,
+    /// Features that entered `B^T`.
+    pub pushed: u64,
+    /// Features dropped because `B^T` was full (or non-finite).
+    pub dropped: u64,
+    /// `B^R` updates (every `t_b` steps).
+    pub updates: u64,
 }
 
 impl FeatureReplay {
@@ -68,6 +89,7 @@ impl FeatureReplay {
             targets: vec![0.0; r * channels],
             fresh: vec![false; r],
             mode: cfg.replay_targets,
+            selection: cfg.replay_selection,
             cut_mix_fraction: f64::from(cfg.cut_mix_fraction),
             pool: vec![0.0; (t + r) * dim],
             pool_labels: vec![0.0; t + r],
@@ -75,6 +97,8 @@ impl FeatureReplay {
             min_dist: vec![0.0; t + r],
             uniform: vec![0.0; shape.patches() * dim],
             dropped: 0,
+            pushed: 0,
+            updates: 0,
         })
     }
 
@@ -96,6 +120,16 @@ impl FeatureReplay {
     /// Features dropped because `B^T` was full (or non-finite).
     pub fn dropped(&self) -> u64 {
         self.dropped
+    }
+
+    /// Counts since `new`.
+    pub fn stats(&self) -> ReplayStats {
+        ReplayStats {
+            replay_len: self.replay_len,
+            pushed: self.pushed,
+            dropped: self.dropped,
+            updates: self.updates,
+        }
     }
 
     pub fn temp_len(&self) -> usize {
@@ -136,6 +170,7 @@ impl FeatureReplay {
         self.temp[self.temp_len * d..(self.temp_len + 1) * d].copy_from_slice(feature);
         self.temp_labels[self.temp_len] = label;
         self.temp_len += 1;
+        self.pushed += 1;
         Ok(true)
     }
 
@@ -143,6 +178,9 @@ impl FeatureReplay {
     /// the features that entered (all of them under [`ReplayTargets::Refreshed`]) are stale
     /// until [`FeatureReplay::store_targets`] writes them.
     pub fn update(&mut self) -> usize {
+        if self.selection == ReplaySelection::Reservoir {
+            return self.update_reservoir();
+        }
         let (d, ch) = (self.dim, self.channels);
         let (r, t) = (self.replay_len * d, self.temp_len * d);
         let old = self.replay_len;
@@ -181,8 +219,49 @@ impl FeatureReplay {
         }
         self.replay_len = keep;
         self.temp_len = 0;
+        self.updates += 1;
         keep
     }
+
+    /// [`ReplaySelection::Reservoir`]: the `n`-th feature ever pushed (1-based) fills a free
+    /// slot, or replaces slot `u mod n` when that is below `|B^R|` (`u` a SplitMix64 hash
+    /// of `n`), so `B^R` is a uniform sample of everything seen. A replaced or new slot
+    /// takes a fresh `F^{B_R}`; under [`ReplayTargets::Refreshed`] every slot does.
+    fn update_reservoir(&mut self) -> usize {
+        let d = self.dim;
+        let cap = self.replay_labels.len();
+        // The pushes of this interval are the last `temp_len` of `pushed`.
+        let first = self.pushed - self.temp_len as u64;
+        for i in 0..self.temp_len {
+            let n = first + i as u64 + 1;
+            let slot = if self.replay_len < cap {
+                self.replay_len += 1;
+                self.replay_len - 1
+            } else {
+                match (splitmix64(n) % n) as usize {
+                    j if j < cap => j,
+                    _ => continue,
+                }
+            };
+            self.replay[slot * d..(slot + 1) * d].copy_from_slice(&self.temp[i * d..(i + 1) * d]);
+            self.replay_labels[slot] = self.temp_labels[i];
+            self.fresh[slot] = true;
+        }
+        if self.mode == ReplayTargets::Refreshed {
+            self.fresh[..self.replay_len].fill(true);
+        }
+        self.temp_len = 0;
+        self.updates += 1;
+        self.replay_len
+    }
+}
+
+/// SplitMix64's output function: a well-mixed 64-bit hash of `x`.
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
 }
 
 impl FeatureReplay {
@@ -368,6 +447,8 @@ mod tests {
         assert_eq!(replay.dropped(), 2);
         assert_eq!(replay.update(), 3);
         assert_eq!(replay.temp_len(), 0);
+        let stats = replay.stats();
+        assert_eq!((stats.replay_len, stats.dropped, stats.updates), (3, 2, 1));
         let mut kept: Vec<[i32; 2]> = replay
             .replay_features()
             .chunks(2)
@@ -497,6 +578,46 @@ mod tests {
             assert_eq!(&replay.targets()[C..], &head.patch_output()[..C]);
             assert_eq!(replay.store_targets(&mut head, &mut after).unwrap(), 0);
         }
+    }
+
+    #[test]
+    fn vision_replay_reservoir_keeps_a_uniform_sample_of_all_intervals() {
+        let cfg = VisionConfig {
+            replay_features: 50,
+            temp_features: 100,
+            replay_selection: ReplaySelection::Reservoir,
+            ..VisionConfig::default()
+        };
+        let shape = shape([1, 1], 2, 4);
+        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        for interval in 0..10 {
+            for i in 0..100 {
+                let f = [interval as f32, i as f32];
+                assert!(replay.push_temp(&f, interval as f32 / 10.0).unwrap());
+            }
+            assert_eq!(replay.update(), 50);
+            assert_eq!(replay.temp_len(), 0);
+        }
+        let mut per_interval = [0usize; 10];
+        let features = replay.replay_features();
+        for (f, label) in features.chunks_exact(2).zip(replay.replay_labels()) {
+            let k = f[0] as usize;
+            assert_eq!(*label, k as f32 / 10.0, "labels travel with their features");
+            per_interval[k] += 1;
+        }
+        // Uniform over the 1000 features: 5 expected per interval (binomial, sd ~2.1).
+        assert!(
+            per_interval.iter().all(|&n| (1..=12).contains(&n)),
+            "{per_interval:?}"
+        );
+        let mut distinct: Vec<[i32; 2]> = features
+            .chunks_exact(2)
+            .map(|f| [f[0] as i32, f[1] as i32])
+            .collect();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 50, "no feature twice");
+        assert_eq!(replay.stats().updates, 10);
     }
 
     #[test]

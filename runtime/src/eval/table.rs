@@ -187,6 +187,7 @@ mod tests {
             train_steps: 0,
             prediction_mean_std: BTreeMap::new(),
             align_loss_first_last: [0.0; 2],
+            replay: None,
         });
         MethodResult { envs, vision }
     }

@@ -22,7 +22,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use cotrate_core::vision::{
-    HeadLearner, HeadPredictor, HeadShape, LabelledFrame, ReplayMode, VisionConfig,
+    HeadLearner, HeadPredictor, HeadShape, LabelledFrame, ReplayMode, ReplayStats, VisionConfig,
 };
 
 use super::test_set::TestSet;
@@ -128,6 +128,9 @@ pub struct MethodResult {
     /// Mean alignment loss over the first and the last 10 % of the steps (online methods;
     /// the last joint run for `joint`).
     pub align_loss_first_last: [f64; 2],
+    /// `B^T` / `B^R` counts of the first repeat (methods with feature replay).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub replay: Option<ReplayStats>,
 }
 
 /// What one method trains on: its settings, the head's shapes and the finished keyframes in
@@ -273,6 +276,7 @@ impl Training<'_> {
             train_steps: steps,
             prediction_mean_std,
             align_loss_first_last: first_last,
+            replay: (mode == ReplayMode::Features).then(|| learner.replay_stats()),
         };
         Ok((result, learner.predictor))
     }
