@@ -17,7 +17,8 @@ use crate::executive::Snapshot;
 use crate::RuntimeError;
 
 const MAGIC: &[u8; 8] = b"COTRATE\0";
-const VERSION: u32 = 5;
+// 6: `FeatureReplay` gained its selection mode and push / update counts.
+const VERSION: u32 = 6;
 
 fn ck_err(path: &Path, reason: impl Into<String>) -> RuntimeError {
     RuntimeError::Checkpoint {

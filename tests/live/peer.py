@@ -215,6 +215,10 @@ class Peer:
             rq = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(100))
             self.score_reader = DataReader(self.dp, Topic(self.dp, dds_name(SCORE_TOPIC), Score), qos=rq)
             self.diag_reader = DataReader(self.dp, Topic(self.dp, dds_name(DIAGNOSTICS_TOPIC), DiagnosticArray), qos=rq)
+        # Set by SIGTERM; the publish loop stops between one message's write and the next, so
+        # every message written is counted in `sent` (a handler that reported at once could
+        # run between a write and its count, and the test compares counts exactly).
+        self.stop = False
         self.sent = {topic: 0 for topic in args.topics}
         if args.wrong_type:
             self.sent[args.wrong_type + " (std_msgs/msg/String)"] = 0
@@ -230,7 +234,7 @@ class Peer:
         """Wait (bounded) until every writer has a matched reader."""
         deadline = time.monotonic() + timeout_s
         ws = dict(self.writers)
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not self.stop:
             self.matched = {k: len(w.get_matched_subscriptions()) for k, w in ws.items()}
             if all(n > 0 for n in self.matched.values()):
                 return True
@@ -288,6 +292,8 @@ class Peer:
             delay = start_wall + (rel - a.skip) - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
+            if self.stop:
+                return
             topic = m.channel.topic
             _, conv = CONVERT[topic]
             self.writers[topic].write(conv(m.ros_msg))
@@ -299,7 +305,7 @@ class Peer:
                 self.poll_scores()
                 last_poll = time.monotonic()
         end = time.monotonic() + a.linger
-        while time.monotonic() < end:
+        while time.monotonic() < end and not self.stop:
             self.poll_scores()
             time.sleep(0.05)
         self.poll_scores()
@@ -322,13 +328,13 @@ def main():
     peer = Peer(args)
 
     def on_term(_sig, _frame):
-        # Killed: report what was sent, then leave without a DDS goodbye (abrupt, as a crash).
-        peer.poll_scores()
-        print(json.dumps(peer.report()), flush=True)
-        os._exit(0)
+        # Killed: stop publishing at the next message boundary, report what was sent, then
+        # leave without a DDS goodbye (abrupt, as a crash).
+        peer.stop = True
 
     signal.signal(signal.SIGTERM, on_term)
     peer.run()
+    peer.poll_scores()
     print(json.dumps(peer.report()), flush=True)
     sys.stdout.flush()
     os._exit(0)
