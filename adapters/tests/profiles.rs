@@ -255,7 +255,7 @@ fn map_and_plan_tables_default_and_are_checked() {
         }
     );
     // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
-    // and 2-5 for the refreshed replay targets and the reservoir-sampled B^R.
+    // and 2-5 for the reservoir-sampled B^R with kept replay targets.
     use cotrate_core::vision::{ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
@@ -263,7 +263,6 @@ fn map_and_plan_tables_default_and_are_checked() {
             colour_stats_weight: 1.0,
             head_kernels: [1, 1],
             replay_space: ReplaySpace::Traversability,
-            replay_targets: ReplayTargets::Refreshed,
             replay_selection: ReplaySelection::Reservoir,
             head_epochs: 3,
             ..VisionConfig::default()
