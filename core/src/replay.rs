@@ -14,6 +14,21 @@ use serde::{Deserialize, Serialize};
 
 use crate::window_set::nearest_positive;
 
+/// The reservoir rule (Vitter's algorithm R) for the next item offered to a store of
+/// `capacity` slots holding `filled`: the next free slot while there is one, else the
+/// slot `draw()` returns when it is below `capacity` (`draw` uniform over `0..seen`, the
+/// items offered so far, this one included; called only once the store is full), else
+/// none. Every item seen then has the same chance to be held. Shared by [`SensorReplay`],
+/// the image bank of [`crate::vision::HeadLearner`] and the reservoir `B^R` of
+/// [`crate::vision::FeatureReplay`].
+pub fn reservoir_slot(filled: usize, capacity: usize, draw: impl FnOnce() -> u64) -> Option<usize> {
+    if filled < capacity {
+        return Some(filled);
+    }
+    let j = draw();
+    (j < capacity as u64).then_some(j as usize)
+}
+
 /// Metadata of one stored window.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ReplayMeta {
@@ -108,22 +123,18 @@ impl SensorReplay {
             segment,
             learned: false,
         };
-        if self.meta.len() < self.capacity {
+        let seen = self.seen;
+        let i = reservoir_slot(self.meta.len(), self.capacity, || rng.gen_range(0..seen))?;
+        if i == self.meta.len() {
             self.data.extend_from_slice(window);
             self.latents
                 .extend(std::iter::repeat_n(0.0, self.latent_len));
             self.meta.push(meta);
-            return Some(self.meta.len() - 1);
-        }
-        let j = rng.gen_range(0..self.seen);
-        if (j as usize) < self.capacity {
-            let i = j as usize;
+        } else {
             self.data[i * self.window_len..(i + 1) * self.window_len].copy_from_slice(window);
             self.meta[i] = meta;
-            Some(i)
-        } else {
-            None
         }
+        Some(i)
     }
 
     /// A temporal positive for window `i` (see [`crate::window_set::nearest_positive`]):

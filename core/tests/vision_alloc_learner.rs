@@ -2,7 +2,8 @@
 //! Traversability Estimation Model", "Continual Terrain Learning"): after warm-up, the
 //! [`FrameLabeller`] (keyframes, footprints, finished frames with masks), the
 //! [`HeadLearner`] in every replay mode (steps, `B^T` pushes, FPS and reservoir updates,
-//! stored outputs, cut-mix, the image bank) and [`HeadPredictor::predict`] allocate nothing, frame after frame.
+//! stored outputs, cut-mix, the image bank) and [`HeadPredictor::predict`] allocate nothing,
+//! frame after frame.
 
 mod common;
 

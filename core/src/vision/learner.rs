@@ -26,6 +26,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::replay::reservoir_slot;
 use crate::vision::{
     traversability_map, FeatureReplay, HeadParams, HeadShape, HeadStepReport, HeadTrainer,
     LabelledFrame, ReferenceFeature, ReplayStats, VisionConfig, VisualHead,
@@ -240,13 +241,11 @@ impl HeadLearner {
             ReplayMode::Images => {
                 let pick = (self.bank_len > 0).then(|| self.rng.gen_range(0..self.bank_len));
                 // Reservoir sampling over every frame seen.
-                let slot = if self.bank_len < IMAGE_BANK {
+                let (rng, seen) = (&mut self.rng, self.seen);
+                let slot = reservoir_slot(self.bank_len, IMAGE_BANK, || rng.gen_range(0..seen));
+                if slot == Some(self.bank_len) {
                     self.bank_len += 1;
-                    Some(self.bank_len - 1)
-                } else {
-                    let j = self.rng.gen_range(0..self.seen) as usize;
-                    (j < IMAGE_BANK).then_some(j)
-                };
+                }
                 let Some(pick) = pick else {
                     if let Some(s) = slot {
                         self.bank[s].copy_from(frame);

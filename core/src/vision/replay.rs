@@ -23,6 +23,7 @@
 //! outputs, see [`replay_loss`]): the replay loss is
 //! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
 
+use crate::replay::reservoir_slot;
 use crate::vision::{
     HeadParams, HeadShape, ReplaySelection, ReplayTargets, VisionConfig, VisualHead,
 };
@@ -174,7 +175,8 @@ impl FeatureReplay {
         Ok(true)
     }
 
-    /// `B^R = FPS(B^R u B^T)`, then empties `B^T`; returns `|B^R|`. The stored outputs of
+    /// `B^R = FPS(B^R u B^T)` (or the reservoir rule, [`ReplaySelection::Reservoir`]), then
+    /// empties `B^T`; returns `|B^R|`. The stored outputs of
     /// the features that entered (all of them under [`ReplayTargets::Refreshed`]) are stale
     /// until [`FeatureReplay::store_targets`] writes them.
     pub fn update(&mut self) -> usize {
@@ -223,9 +225,10 @@ impl FeatureReplay {
         keep
     }
 
-    /// [`ReplaySelection::Reservoir`]: the `n`-th feature ever pushed (1-based) fills a free
-    /// slot, or replaces slot `u mod n` when that is below `|B^R|` (`u` a SplitMix64 hash
-    /// of `n`), so `B^R` is a uniform sample of everything seen. A replaced or new slot
+    /// [`ReplaySelection::Reservoir`]: the `n`-th feature ever pushed (1-based) goes through
+    /// [`reservoir_slot`] with the draw `u mod n` (`u` a SplitMix64 hash of `n`: stateless,
+    /// so `B^R` is the same for every head seed), so `B^R` is a uniform sample of everything
+    /// seen. A replaced or new slot
     /// takes a fresh `F^{B_R}`; under [`ReplayTargets::Refreshed`] every slot does.
     fn update_reservoir(&mut self) -> usize {
         let d = self.dim;
@@ -234,15 +237,12 @@ impl FeatureReplay {
         let first = self.pushed - self.temp_len as u64;
         for i in 0..self.temp_len {
             let n = first + i as u64 + 1;
-            let slot = if self.replay_len < cap {
-                self.replay_len += 1;
-                self.replay_len - 1
-            } else {
-                match (splitmix64(n) % n) as usize {
-                    j if j < cap => j,
-                    _ => continue,
-                }
+            let Some(slot) = reservoir_slot(self.replay_len, cap, || splitmix64(n) % n) else {
+                continue;
             };
+            if slot == self.replay_len {
+                self.replay_len += 1;
+            }
             self.replay[slot * d..(slot + 1) * d].copy_from_slice(&self.temp[i * d..(i + 1) * d]);
             self.replay_labels[slot] = self.temp_labels[i];
             self.fresh[slot] = true;
