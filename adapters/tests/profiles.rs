@@ -245,7 +245,15 @@ fn map_and_plan_tables_default_and_are_checked() {
     use cotrate_core::map::MapConfig;
     use cotrate_core::plan::PlanConfig;
     let p = load_profile("spot-sim").unwrap();
-    assert_eq!(p.map, MapConfig::default());
+    // Both sim profiles take camera traversability within 10 m only (BENCHMARKS
+    // "Traversability range"); the rest of [map] is default.
+    let ranged = MapConfig {
+        max_traversability_range_m: Some(10.0),
+        ..MapConfig::default()
+    };
+    assert_eq!(p.map, ranged);
+    assert_eq!(load_profile("husky-sim").unwrap().map, ranged);
+    assert_eq!(load_profile("jackal").unwrap().map, MapConfig::default());
     // spot-sim weighs traversability 2x (BENCHMARKS "w_trav for Spot"); the rest is default.
     assert_eq!(
         p.plan,
@@ -287,6 +295,14 @@ fn map_and_plan_tables_default_and_are_checked() {
     assert_eq!(
         invalid_field(&with, "resolution_m = 0.1", "resolution_m = 0.0"),
         "map.resolution_m"
+    );
+    assert_eq!(
+        invalid_field(
+            &with,
+            "h_max_m = 0.8",
+            "h_max_m = 0.8\nmax_traversability_range_m = 0.0"
+        ),
+        "map.max_traversability_range_m"
     );
     let typo = with.replace("h_max_m = 0.8", "hmax_m = 0.8");
     assert!(matches!(

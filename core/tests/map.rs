@@ -68,6 +68,10 @@ fn points_read_the_prediction_they_project_into() {
     assert!((f64::from(pt.at(&p).unwrap()) - linear_value(u, v)).abs() < 1e-5);
     assert_eq!(pt.at(&Point3::new(-3.0, 2.0, 0.5)), None, "behind");
     assert_eq!(pt.at(&Point3::new(1.5, 10.0, 0.5)), None, "outside");
+    // A range limit: the point is sqrt(0.4^2 + 0.2^2 + 4^2) = 4.025 m from the camera.
+    assert_eq!(pt.within(Some(4.0)).at(&p), None, "beyond the range limit");
+    assert_eq!(pt.within(Some(4.1)).at(&p), pt.at(&p), "within it");
+    assert_eq!(pt.within(None).at(&p), pt.at(&p), "no limit");
     // Too old (either side of the cloud) or of unknown age: geometry only.
     for age in [-0.6, 0.6, f64::NAN] {
         let old = PointTraversability::new(&cam, &pose, img, age, 0.5);

@@ -343,7 +343,8 @@ impl MapGroup {
                 self.st.cfg.max_prediction_age_s,
                 t,
                 pose_at,
-            );
+            )
+            .within(self.st.cfg.max_traversability_range_m);
             let stats =
                 self.st
                     .voxels

@@ -35,6 +35,13 @@ pub struct MapConfig {
     /// prediction is at most this far from the cloud in time (s); otherwise geometry only.
     /// Default 0.5 s (five frames at the paper's 10 Hz camera).
     pub max_prediction_age_s: f64,
+    /// A LiDAR point takes a camera traversability only if it lies within this distance of
+    /// the camera (m); farther points give geometry only, and their cells keep what nearer
+    /// views gave them. Default none (the paper projects every point). Why a limit: a patch
+    /// far away covers metres of ground at a grazing angle, a mix of terrains the head never
+    /// saw labelled (footprints are labelled a few metres ahead), and its prediction is
+    /// biased (BENCHMARKS.md, "Map and plan", "Traversability range").
+    pub max_traversability_range_m: Option<f64>,
     /// Points of one cloud beyond this many are dropped and counted (bounded cost per cloud).
     /// Default 131 072: one full OS0-128 scan (128 x 1024).
     pub max_points_per_cloud: usize,
@@ -57,6 +64,7 @@ impl Default for MapConfig {
             ransac_seed: 0,
             ground_max_tilt_deg: 30.0,
             max_prediction_age_s: 0.5,
+            max_traversability_range_m: None,
             max_points_per_cloud: 128 * 1024,
             average_window: 20,
         }
@@ -115,6 +123,11 @@ impl MapConfig {
         }
         if !(self.max_prediction_age_s.is_finite() && self.max_prediction_age_s >= 0.0) {
             return bad("map.max_prediction_age_s", "must be finite and >= 0");
+        }
+        if let Some(r) = self.max_traversability_range_m {
+            if !positive(r) {
+                return bad("map.max_traversability_range_m", "must be finite and > 0");
+            }
         }
         if self.max_points_per_cloud == 0 {
             return bad("map.max_points_per_cloud", "must be > 0");

@@ -7,7 +7,8 @@
 //! ([`CameraSpec`], the project's one pinhole model) and the prediction image. A point in
 //! `odom` is moved into the optical frame, projected, and reads the image bilinearly.
 //! Points behind the camera or outside the image, and every point when the prediction is
-//! older than `max_prediction_age_s`, get `None`: they still give geometry.
+//! older than `max_prediction_age_s`, get `None`: they still give geometry. So do points
+//! farther from the camera than the optional range limit ([`PointTraversability::within`]).
 //!
 //! The image may be smaller than the camera (a patch-level prediction): pixel coordinates
 //! are scaled per axis. Pixel `(i, j)` holds the value at its centre `(i + 0.5, j + 0.5)`;
@@ -94,6 +95,8 @@ struct Bound<'a> {
     image: TravImage<'a>,
     /// Camera pixels -> image pixels, per axis.
     scale: [f64; 2],
+    /// Squared range limit (m^2); infinite = none.
+    max_range_sq: f64,
 }
 
 impl<'a> PointTraversability<'a> {
@@ -117,8 +120,18 @@ impl<'a> PointTraversability<'a> {
                     image.width as f64 / f64::from(camera.width),
                     image.height as f64 / f64::from(camera.height),
                 ],
+                max_range_sq: f64::INFINITY,
             }),
         }
+    }
+
+    /// Only points within `max_range_m` of the camera (`None`: any distance) take a
+    /// traversability.
+    pub fn within(mut self, max_range_m: Option<f64>) -> Self {
+        if let (Some(b), Some(r)) = (self.bound.as_mut(), max_range_m) {
+            b.max_range_sq = r * r;
+        }
+        self
     }
 
     /// No prediction: every point gives geometry only.
@@ -135,6 +148,9 @@ impl<'a> PointTraversability<'a> {
     pub fn at(&self, p_odom: &Point3<f64>) -> Option<f32> {
         let b = self.bound.as_ref()?;
         let c = b.optical_from_odom.transform_point(p_odom);
+        if c.coords.norm_squared() > b.max_range_sq {
+            return None;
+        }
         let [u, v] = b.camera.project_optical(&c)?;
         b.image.bilinear(u * b.scale[0], v * b.scale[1])
     }
