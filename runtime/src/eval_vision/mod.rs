@@ -16,8 +16,9 @@
 //! The schedule is shortened for a short log ([`eval_profile`]): base training of the VAE at
 //! 80 % of the reference block, the reference interval its first 75 %, online jobs every
 //! 10 % of the log, keyframes every 0.25 s (64 kept), `t_b` scaled to the keyframes of a
-//! terrain block. Everything else is the bundled profile's (its `[vision]` section: the
-//! settings measured on the tuning seeds, BENCHMARKS.md "Vision (issue 9)").
+//! terrain block, the score window no longer than half a block ([`fit_score_window`]).
+//! Everything else is the bundled profile's (its `[vision]` section: the settings measured on
+//! the tuning seeds, BENCHMARKS.md "Vision (issue 9)").
 
 pub mod methods;
 pub mod overlay;
@@ -142,6 +143,7 @@ pub fn eval_profile(robot: Robot, seconds: f64) -> Result<Profile, RuntimeError>
     p.schedule.reference_start_s = 0.0;
     p.schedule.reference_end_s = 0.75 * reference;
     p.schedule.online_period_s = (0.1 * seconds).max(5.0);
+    fit_score_window(&mut p, continual_blocks(seconds)[1]);
     p.vision.keyframe_spacing_s = 0.25;
     // 0.25 s spacing: room for the 10 s label horizon and a job in flight.
     p.vision.keyframe_capacity = 64;
@@ -153,6 +155,24 @@ pub fn eval_profile(robot: Robot, seconds: f64) -> Result<Profile, RuntimeError>
     p.vision.replay_interval = ((keyframes_per_block / 5.0).round() as usize).max(1);
     p.validate()?;
     Ok(p)
+}
+
+/// Shrinks the score window (W rows plus the trailing minimum) to half a terrain block when
+/// it is longer: otherwise no score of a block comes from that block's terrain alone. Husky's
+/// paper window (W = 1000 rows = 10 s, trailing minimum 10 s) against the 8 s blocks of a
+/// 160 s log labelled every block with a mixture of its predecessors (mean `T_V` 0.84-0.98
+/// on husky 1 and 7); it becomes 2 s + 2 s there. Spot's (1 s + 2.5 s) fits and is kept.
+/// W stays at least the kernel support and the stride at most W.
+pub fn fit_score_window(p: &mut Profile, block_s: f64) {
+    let span = p.window.rows as f64 / p.window.base_rate_hz + p.trailing_min_s;
+    if !(span > 0.5 * block_s) {
+        return;
+    }
+    let f = 0.5 * block_s / span;
+    let support = p.vae.kernels[0] + p.vae.kernels[1] - 1;
+    p.window.rows = ((p.window.rows as f64 * f).round() as usize).max(support);
+    p.window.stride = p.window.stride.min(p.window.rows);
+    p.trailing_min_s *= f;
 }
 
 /// Applies `key = value` overrides (JSON values) to `profile.vision` and validates it.
@@ -587,7 +607,28 @@ fn read_test_set(
 
 #[cfg(test)]
 mod tests {
-    use super::increment_at;
+    use super::{eval_profile, increment_at, DEFAULT_SECONDS};
+    use cotrate_adapters::profile::load_profile;
+    use cotrate_sim::Robot;
+
+    #[test]
+    fn the_score_window_fits_in_half_a_terrain_block() {
+        // 160 s: 8 s blocks. Husky's 10 s + 10 s becomes 2 s + 2 s; Spot's 1 s + 2.5 s stays.
+        let husky = eval_profile(Robot::Husky, DEFAULT_SECONDS).unwrap();
+        assert_eq!(husky.window.rows, 200);
+        assert!((husky.trailing_min_s - 2.0).abs() < 1e-9);
+        assert_eq!(husky.window.stride, 50);
+        let spot = eval_profile(Robot::Spot, DEFAULT_SECONDS).unwrap();
+        let shipped = load_profile("spot-sim").unwrap();
+        assert_eq!(spot.window, shipped.window);
+        assert_eq!(spot.trailing_min_s, shipped.trailing_min_s);
+        // 600 s: 30 s blocks, 20 s > 15 s, shrunk by 0.75. 1000 s: 70 s blocks, kept.
+        let long = eval_profile(Robot::Husky, 600.0).unwrap();
+        assert_eq!(long.window.rows, 750);
+        let longer = eval_profile(Robot::Husky, 1000.0).unwrap();
+        assert_eq!(longer.window.rows, 1000);
+        assert_eq!(longer.trailing_min_s, 10.0);
+    }
 
     #[test]
     fn increments_follow_the_fields_reached_not_the_clock() {
