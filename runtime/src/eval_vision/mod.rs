@@ -165,7 +165,7 @@ pub fn eval_profile(robot: Robot, seconds: f64) -> Result<Profile, RuntimeError>
 /// W stays at least the kernel support and the stride at most W.
 pub fn fit_score_window(p: &mut Profile, block_s: f64) {
     let span = p.window.rows as f64 / p.window.base_rate_hz + p.trailing_min_s;
-    if !(span > 0.5 * block_s) {
+    if span <= 0.5 * block_s {
         return;
     }
     let f = 0.5 * block_s / span;
