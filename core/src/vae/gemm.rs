@@ -11,9 +11,12 @@
 //! buffers inside every call, and the trainer step must not allocate. Ours needs no packing:
 //! `B`/`D` rows are contiguous and `A` elements are broadcast, so a register tile of
 //! 6 rows x 64 columns (24 AVX-512 accumulators) streams straight from the views, with a
-//! k- (resp. t-) block small enough to keep the `B` (resp. `D`) block in L1. On CPUs without
-//! AVX-512 a portable loop nest computes the same sums (not bit-identical to the AVX-512
-//! path: FMA rounds once). The choice is made once per process (`is_x86_feature_detected`).
+//! k- (resp. t-) block small enough to keep the `B` (resp. `D`) block in L1. CPUs with AVX2
+//! and FMA but no AVX-512 get the same kernel on a 6 x 16 tile (12 `ymm` accumulators); the
+//! rest a portable loop nest. The two kernels are bit-identical (each element is the same
+//! chain of FMAs over the same k-blocks); the portable path computes the same sums with a
+//! separate multiply and add, so it differs by rounding. The choice is made per call from
+//! `is_x86_feature_detected` (cached by std).
 //! Measured against both crates in `benches/vae_step.rs` (see BENCHMARKS.md).
 
 /// Rows of the register tile.
@@ -62,6 +65,24 @@ pub fn gemm_nn(
         };
         return;
     }
+    #[cfg(target_arch = "x86_64")]
+    if n.is_multiple_of(8) && avx2::available() {
+        // SAFETY: bounds asserted above; AVX2 and FMA detected at run time.
+        unsafe {
+            avx2::nn(
+                m,
+                n,
+                k,
+                a.as_ptr(),
+                lda,
+                b.as_ptr(),
+                c.as_mut_ptr(),
+                ldc,
+                accumulate,
+            )
+        };
+        return;
+    }
     portable::nn(m, n, k, a, lda, b, c, ldc, accumulate);
 }
 
@@ -91,6 +112,24 @@ pub fn gemm_tn(
         // SAFETY: bounds asserted above; AVX-512F detected at run time.
         unsafe {
             avx512::tn(
+                t,
+                k,
+                n,
+                a.as_ptr(),
+                lda,
+                d.as_ptr(),
+                ldd,
+                c.as_mut_ptr(),
+                ldc,
+            )
+        };
+        return;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if n.is_multiple_of(8) && avx2::available() {
+        // SAFETY: bounds asserted above; AVX2 and FMA detected at run time.
+        unsafe {
+            avx2::tn(
                 t,
                 k,
                 n,
@@ -344,6 +383,187 @@ mod avx512 {
                 let tb = TB.min(t - t0);
                 for j0 in (0..n).step_by(64) {
                     let nb = (n - j0).min(64) / 16;
+                    let dp = d.add(t0 * ldd + j0);
+                    for r0 in (0..k).step_by(MR) {
+                        let rows = MR.min(k - r0);
+                        let ap = a.add(t0 * lda + r0);
+                        let cp = c.add(r0 * ldc + j0);
+                        dispatch!(tn_tile, rows, nb, (tb, ap, lda, dp, ldd, cp, ldc));
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The same register-tile kernels for CPUs with AVX2 and FMA but no AVX-512 (16 `ymm`
+/// registers: a 6 x 16 tile, 12 accumulators).
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{KC, MR, TB};
+    use core::arch::x86_64::*;
+
+    pub fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+
+    /// One `R x (8*NB)` tile of `C += A[R x kc] * B[kc x 8NB]`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn nn_tile<const R: usize, const NB: usize>(
+        kc: usize,
+        a: *const f32,
+        lda: usize,
+        b: *const f32,
+        ldb: usize,
+        c: *mut f32,
+        ldc: usize,
+        load_c: bool,
+    ) {
+        // SAFETY (whole fn): the caller guarantees R rows of A (kc each), kc rows of B and
+        // R rows of C (8*NB each) are in bounds.
+        unsafe {
+            let mut acc = [[_mm256_setzero_ps(); NB]; R];
+            if load_c {
+                for (r, row) in acc.iter_mut().enumerate() {
+                    for (q, v) in row.iter_mut().enumerate() {
+                        *v = _mm256_loadu_ps(c.add(r * ldc + 8 * q));
+                    }
+                }
+            }
+            for p in 0..kc {
+                let mut bv = [_mm256_setzero_ps(); NB];
+                for (q, v) in bv.iter_mut().enumerate() {
+                    *v = _mm256_loadu_ps(b.add(p * ldb + 8 * q));
+                }
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let av = _mm256_set1_ps(*a.add(r * lda + p));
+                    for (q, v) in row.iter_mut().enumerate() {
+                        *v = _mm256_fmadd_ps(av, bv[q], *v);
+                    }
+                }
+            }
+            for (r, row) in acc.iter().enumerate() {
+                for (q, v) in row.iter().enumerate() {
+                    _mm256_storeu_ps(c.add(r * ldc + 8 * q), *v);
+                }
+            }
+        }
+    }
+
+    /// One `R x (8*NB)` tile of `C[R x 8NB] += sum_t A[t, 0..R]^T D[t, 0..8NB]`.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn tn_tile<const R: usize, const NB: usize>(
+        tb: usize,
+        a: *const f32,
+        lda: usize,
+        d: *const f32,
+        ldd: usize,
+        c: *mut f32,
+        ldc: usize,
+    ) {
+        // SAFETY (whole fn): the caller guarantees tb rows of A (R each), of D (8NB each)
+        // and R rows of C are in bounds.
+        unsafe {
+            let mut acc = [[_mm256_setzero_ps(); NB]; R];
+            for (r, row) in acc.iter_mut().enumerate() {
+                for (q, v) in row.iter_mut().enumerate() {
+                    *v = _mm256_loadu_ps(c.add(r * ldc + 8 * q));
+                }
+            }
+            for tt in 0..tb {
+                let mut dv = [_mm256_setzero_ps(); NB];
+                for (q, v) in dv.iter_mut().enumerate() {
+                    *v = _mm256_loadu_ps(d.add(tt * ldd + 8 * q));
+                }
+                for (r, row) in acc.iter_mut().enumerate() {
+                    let av = _mm256_set1_ps(*a.add(tt * lda + r));
+                    for (q, v) in row.iter_mut().enumerate() {
+                        *v = _mm256_fmadd_ps(av, dv[q], *v);
+                    }
+                }
+            }
+            for (r, row) in acc.iter().enumerate() {
+                for (q, v) in row.iter().enumerate() {
+                    _mm256_storeu_ps(c.add(r * ldc + 8 * q), *v);
+                }
+            }
+        }
+    }
+
+    macro_rules! dispatch {
+        ($f:ident, $rows:expr, $nb:expr, ($($arg:expr),*)) => {
+            match ($rows, $nb) {
+                (6, 2) => $f::<6, 2>($($arg),*), (5, 2) => $f::<5, 2>($($arg),*),
+                (4, 2) => $f::<4, 2>($($arg),*), (3, 2) => $f::<3, 2>($($arg),*),
+                (2, 2) => $f::<2, 2>($($arg),*), (1, 2) => $f::<1, 2>($($arg),*),
+                (6, _) => $f::<6, 1>($($arg),*), (5, _) => $f::<5, 1>($($arg),*),
+                (4, _) => $f::<4, 1>($($arg),*), (3, _) => $f::<3, 1>($($arg),*),
+                (2, _) => $f::<2, 1>($($arg),*), _ => $f::<1, 1>($($arg),*),
+            }
+        };
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn nn(
+        m: usize,
+        n: usize,
+        k: usize,
+        a: *const f32,
+        lda: usize,
+        b: *const f32,
+        c: *mut f32,
+        ldc: usize,
+        accumulate: bool,
+    ) {
+        // SAFETY: the public wrapper asserted every extent used here.
+        unsafe {
+            if k == 0 && !accumulate {
+                for i in 0..m {
+                    core::ptr::write_bytes(c.add(i * ldc), 0, n);
+                }
+                return;
+            }
+            for k0 in (0..k).step_by(KC) {
+                let kc = KC.min(k - k0);
+                let load_c = accumulate || k0 > 0;
+                for j0 in (0..n).step_by(16) {
+                    let nb = (n - j0).min(16) / 8;
+                    let bp = b.add(k0 * n + j0);
+                    for i0 in (0..m).step_by(MR) {
+                        let rows = MR.min(m - i0);
+                        let ap = a.add(i0 * lda + k0);
+                        let cp = c.add(i0 * ldc + j0);
+                        dispatch!(nn_tile, rows, nb, (kc, ap, lda, bp, n, cp, ldc, load_c));
+                    }
+                }
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    #[allow(clippy::too_many_arguments)]
+    pub unsafe fn tn(
+        t: usize,
+        k: usize,
+        n: usize,
+        a: *const f32,
+        lda: usize,
+        d: *const f32,
+        ldd: usize,
+        c: *mut f32,
+        ldc: usize,
+    ) {
+        // SAFETY: the public wrapper asserted every extent used here.
+        unsafe {
+            for t0 in (0..t).step_by(TB) {
+                let tb = TB.min(t - t0);
+                for j0 in (0..n).step_by(16) {
+                    let nb = (n - j0).min(16) / 8;
                     let dp = d.add(t0 * ldd + j0);
                     for r0 in (0..k).step_by(MR) {
                         let rows = MR.min(k - r0);
