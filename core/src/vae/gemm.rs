@@ -211,371 +211,229 @@ pub mod portable {
     }
 }
 
+/// The register-tile kernels of one x86 SIMD level: `$lanes`-float vectors, tiles of up to
+/// `MR` rows x `$cols` columns (`$cols / $lanes` vectors per row).
 #[cfg(target_arch = "x86_64")]
-mod avx512 {
-    use super::{KC, MR, TB};
-    use core::arch::x86_64::*;
+macro_rules! simd_kernels {
+    ($name:ident, $feat:literal, $lanes:literal, $cols:literal, $available:expr,
+     $zero:ident, $load:ident, $store:ident, $set1:ident, $fma:ident) => {
+        mod $name {
+            use super::{KC, MR, TB};
+            use core::arch::x86_64::*;
 
-    pub fn available() -> bool {
-        std::arch::is_x86_feature_detected!("avx512f")
-    }
+            pub fn available() -> bool {
+                $available
+            }
 
-    /// One `R x (16*NB)` tile of `C += A[R x kc] * B[kc x 16NB]`.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn nn_tile<const R: usize, const NB: usize>(
-        kc: usize,
-        a: *const f32,
-        lda: usize,
-        b: *const f32,
-        ldb: usize,
-        c: *mut f32,
-        ldc: usize,
-        load_c: bool,
-    ) {
-        // SAFETY (whole fn): the caller guarantees R rows of A (kc each), kc rows of B and
-        // R rows of C (16*NB each) are in bounds.
-        unsafe {
-            let mut acc = [[_mm512_setzero_ps(); NB]; R];
-            if load_c {
-                for (r, row) in acc.iter_mut().enumerate() {
-                    for (q, v) in row.iter_mut().enumerate() {
-                        *v = _mm512_loadu_ps(c.add(r * ldc + 16 * q));
+            /// One `R x (LANES*NB)` tile of `C += A[R x kc] * B[kc x LANES*NB]`.
+            #[target_feature(enable = $feat)]
+            #[inline]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn nn_tile<const R: usize, const NB: usize>(
+                kc: usize,
+                a: *const f32,
+                lda: usize,
+                b: *const f32,
+                ldb: usize,
+                c: *mut f32,
+                ldc: usize,
+                load_c: bool,
+            ) {
+                // SAFETY (whole fn): the caller guarantees R rows of A (kc each), kc rows of
+                // B and R rows of C (LANES*NB each) are in bounds.
+                unsafe {
+                    let mut acc = [[$zero(); NB]; R];
+                    if load_c {
+                        for (r, row) in acc.iter_mut().enumerate() {
+                            for (q, v) in row.iter_mut().enumerate() {
+                                *v = $load(c.add(r * ldc + $lanes * q));
+                            }
+                        }
+                    }
+                    for p in 0..kc {
+                        let mut bv = [$zero(); NB];
+                        for (q, v) in bv.iter_mut().enumerate() {
+                            *v = $load(b.add(p * ldb + $lanes * q));
+                        }
+                        for (r, row) in acc.iter_mut().enumerate() {
+                            let av = $set1(*a.add(r * lda + p));
+                            for (q, v) in row.iter_mut().enumerate() {
+                                *v = $fma(av, bv[q], *v);
+                            }
+                        }
+                    }
+                    for (r, row) in acc.iter().enumerate() {
+                        for (q, v) in row.iter().enumerate() {
+                            $store(c.add(r * ldc + $lanes * q), *v);
+                        }
                     }
                 }
             }
-            for p in 0..kc {
-                let mut bv = [_mm512_setzero_ps(); NB];
-                for (q, v) in bv.iter_mut().enumerate() {
-                    *v = _mm512_loadu_ps(b.add(p * ldb + 16 * q));
-                }
-                for (r, row) in acc.iter_mut().enumerate() {
-                    let av = _mm512_set1_ps(*a.add(r * lda + p));
-                    for (q, v) in row.iter_mut().enumerate() {
-                        *v = _mm512_fmadd_ps(av, bv[q], *v);
+
+            /// One `R x (LANES*NB)` tile of `C[R x LANES*NB] += sum_t A[t, 0..R]^T D[t, ..]`.
+            #[target_feature(enable = $feat)]
+            #[inline]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn tn_tile<const R: usize, const NB: usize>(
+                tb: usize,
+                a: *const f32,
+                lda: usize,
+                d: *const f32,
+                ldd: usize,
+                c: *mut f32,
+                ldc: usize,
+            ) {
+                // SAFETY (whole fn): the caller guarantees tb rows of A (R each), of D
+                // (LANES*NB each) and R rows of C are in bounds.
+                unsafe {
+                    let mut acc = [[$zero(); NB]; R];
+                    for (r, row) in acc.iter_mut().enumerate() {
+                        for (q, v) in row.iter_mut().enumerate() {
+                            *v = $load(c.add(r * ldc + $lanes * q));
+                        }
+                    }
+                    for tt in 0..tb {
+                        let mut dv = [$zero(); NB];
+                        for (q, v) in dv.iter_mut().enumerate() {
+                            *v = $load(d.add(tt * ldd + $lanes * q));
+                        }
+                        for (r, row) in acc.iter_mut().enumerate() {
+                            let av = $set1(*a.add(tt * lda + r));
+                            for (q, v) in row.iter_mut().enumerate() {
+                                *v = $fma(av, dv[q], *v);
+                            }
+                        }
+                    }
+                    for (r, row) in acc.iter().enumerate() {
+                        for (q, v) in row.iter().enumerate() {
+                            $store(c.add(r * ldc + $lanes * q), *v);
+                        }
                     }
                 }
             }
-            for (r, row) in acc.iter().enumerate() {
-                for (q, v) in row.iter().enumerate() {
-                    _mm512_storeu_ps(c.add(r * ldc + 16 * q), *v);
-                }
-            }
-        }
-    }
 
-    /// One `R x (16*NB)` tile of `C[R x 16NB] += sum_t A[t, 0..R]^T D[t, 0..16NB]`.
-    #[target_feature(enable = "avx512f")]
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn tn_tile<const R: usize, const NB: usize>(
-        tb: usize,
-        a: *const f32,
-        lda: usize,
-        d: *const f32,
-        ldd: usize,
-        c: *mut f32,
-        ldc: usize,
-    ) {
-        // SAFETY (whole fn): the caller guarantees tb rows of A (R each), of D (16NB each)
-        // and R rows of C are in bounds.
-        unsafe {
-            let mut acc = [[_mm512_setzero_ps(); NB]; R];
-            for (r, row) in acc.iter_mut().enumerate() {
-                for (q, v) in row.iter_mut().enumerate() {
-                    *v = _mm512_loadu_ps(c.add(r * ldc + 16 * q));
-                }
-            }
-            for tt in 0..tb {
-                let mut dv = [_mm512_setzero_ps(); NB];
-                for (q, v) in dv.iter_mut().enumerate() {
-                    *v = _mm512_loadu_ps(d.add(tt * ldd + 16 * q));
-                }
-                for (r, row) in acc.iter_mut().enumerate() {
-                    let av = _mm512_set1_ps(*a.add(tt * lda + r));
-                    for (q, v) in row.iter_mut().enumerate() {
-                        *v = _mm512_fmadd_ps(av, dv[q], *v);
+            #[target_feature(enable = $feat)]
+            #[allow(clippy::too_many_arguments)]
+            pub unsafe fn nn(
+                m: usize,
+                n: usize,
+                k: usize,
+                a: *const f32,
+                lda: usize,
+                b: *const f32,
+                c: *mut f32,
+                ldc: usize,
+                accumulate: bool,
+            ) {
+                // SAFETY: the public wrapper asserted every extent used here.
+                unsafe {
+                    if k == 0 && !accumulate {
+                        for i in 0..m {
+                            core::ptr::write_bytes(c.add(i * ldc), 0, n);
+                        }
+                        return;
+                    }
+                    for k0 in (0..k).step_by(KC) {
+                        let kc = KC.min(k - k0);
+                        let load_c = accumulate || k0 > 0;
+                        for j0 in (0..n).step_by($cols) {
+                            let nb = (n - j0).min($cols) / $lanes;
+                            let bp = b.add(k0 * n + j0);
+                            for i0 in (0..m).step_by(MR) {
+                                let rows = MR.min(m - i0);
+                                let ap = a.add(i0 * lda + k0);
+                                let cp = c.add(i0 * ldc + j0);
+                                dispatch!(nn_tile, rows, nb, (kc, ap, lda, bp, n, cp, ldc, load_c));
+                            }
+                        }
                     }
                 }
             }
-            for (r, row) in acc.iter().enumerate() {
-                for (q, v) in row.iter().enumerate() {
-                    _mm512_storeu_ps(c.add(r * ldc + 16 * q), *v);
-                }
-            }
-        }
-    }
 
-    macro_rules! dispatch {
-        ($f:ident, $rows:expr, $nb:expr, ($($arg:expr),*)) => {
-            match ($rows, $nb) {
-                (6, 4) => $f::<6, 4>($($arg),*), (5, 4) => $f::<5, 4>($($arg),*),
-                (4, 4) => $f::<4, 4>($($arg),*), (3, 4) => $f::<3, 4>($($arg),*),
-                (2, 4) => $f::<2, 4>($($arg),*), (1, 4) => $f::<1, 4>($($arg),*),
-                (6, 3) => $f::<6, 3>($($arg),*), (5, 3) => $f::<5, 3>($($arg),*),
-                (4, 3) => $f::<4, 3>($($arg),*), (3, 3) => $f::<3, 3>($($arg),*),
-                (2, 3) => $f::<2, 3>($($arg),*), (1, 3) => $f::<1, 3>($($arg),*),
-                (6, 2) => $f::<6, 2>($($arg),*), (5, 2) => $f::<5, 2>($($arg),*),
-                (4, 2) => $f::<4, 2>($($arg),*), (3, 2) => $f::<3, 2>($($arg),*),
-                (2, 2) => $f::<2, 2>($($arg),*), (1, 2) => $f::<1, 2>($($arg),*),
-                (6, _) => $f::<6, 1>($($arg),*), (5, _) => $f::<5, 1>($($arg),*),
-                (4, _) => $f::<4, 1>($($arg),*), (3, _) => $f::<3, 1>($($arg),*),
-                (2, _) => $f::<2, 1>($($arg),*), _ => $f::<1, 1>($($arg),*),
-            }
-        };
-    }
-
-    #[target_feature(enable = "avx512f")]
-    #[allow(clippy::too_many_arguments)]
-    pub unsafe fn nn(
-        m: usize,
-        n: usize,
-        k: usize,
-        a: *const f32,
-        lda: usize,
-        b: *const f32,
-        c: *mut f32,
-        ldc: usize,
-        accumulate: bool,
-    ) {
-        // SAFETY: the public wrapper asserted every extent used here.
-        unsafe {
-            if k == 0 && !accumulate {
-                for i in 0..m {
-                    core::ptr::write_bytes(c.add(i * ldc), 0, n);
-                }
-                return;
-            }
-            for k0 in (0..k).step_by(KC) {
-                let kc = KC.min(k - k0);
-                let load_c = accumulate || k0 > 0;
-                for j0 in (0..n).step_by(64) {
-                    let nb = (n - j0).min(64) / 16;
-                    let bp = b.add(k0 * n + j0);
-                    for i0 in (0..m).step_by(MR) {
-                        let rows = MR.min(m - i0);
-                        let ap = a.add(i0 * lda + k0);
-                        let cp = c.add(i0 * ldc + j0);
-                        dispatch!(nn_tile, rows, nb, (kc, ap, lda, bp, n, cp, ldc, load_c));
-                    }
-                }
-            }
-        }
-    }
-
-    #[target_feature(enable = "avx512f")]
-    #[allow(clippy::too_many_arguments)]
-    pub unsafe fn tn(
-        t: usize,
-        k: usize,
-        n: usize,
-        a: *const f32,
-        lda: usize,
-        d: *const f32,
-        ldd: usize,
-        c: *mut f32,
-        ldc: usize,
-    ) {
-        // SAFETY: the public wrapper asserted every extent used here.
-        unsafe {
-            for t0 in (0..t).step_by(TB) {
-                let tb = TB.min(t - t0);
-                for j0 in (0..n).step_by(64) {
-                    let nb = (n - j0).min(64) / 16;
-                    let dp = d.add(t0 * ldd + j0);
-                    for r0 in (0..k).step_by(MR) {
-                        let rows = MR.min(k - r0);
-                        let ap = a.add(t0 * lda + r0);
-                        let cp = c.add(r0 * ldc + j0);
-                        dispatch!(tn_tile, rows, nb, (tb, ap, lda, dp, ldd, cp, ldc));
+            #[target_feature(enable = $feat)]
+            #[allow(clippy::too_many_arguments)]
+            pub unsafe fn tn(
+                t: usize,
+                k: usize,
+                n: usize,
+                a: *const f32,
+                lda: usize,
+                d: *const f32,
+                ldd: usize,
+                c: *mut f32,
+                ldc: usize,
+            ) {
+                // SAFETY: the public wrapper asserted every extent used here.
+                unsafe {
+                    for t0 in (0..t).step_by(TB) {
+                        let tb = TB.min(t - t0);
+                        for j0 in (0..n).step_by($cols) {
+                            let nb = (n - j0).min($cols) / $lanes;
+                            let dp = d.add(t0 * ldd + j0);
+                            for r0 in (0..k).step_by(MR) {
+                                let rows = MR.min(k - r0);
+                                let ap = a.add(t0 * lda + r0);
+                                let cp = c.add(r0 * ldc + j0);
+                                dispatch!(tn_tile, rows, nb, (tb, ap, lda, dp, ldd, cp, ldc));
+                            }
+                        }
                     }
                 }
             }
         }
-    }
+    };
 }
 
-/// The same register-tile kernels for CPUs with AVX2 and FMA but no AVX-512 (16 `ymm`
-/// registers: a 6 x 16 tile, 12 accumulators).
+/// Tile kernel by (rows, vectors per row): up to 6 x 4.
 #[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::{KC, MR, TB};
-    use core::arch::x86_64::*;
-
-    pub fn available() -> bool {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-
-    /// One `R x (8*NB)` tile of `C += A[R x kc] * B[kc x 8NB]`.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn nn_tile<const R: usize, const NB: usize>(
-        kc: usize,
-        a: *const f32,
-        lda: usize,
-        b: *const f32,
-        ldb: usize,
-        c: *mut f32,
-        ldc: usize,
-        load_c: bool,
-    ) {
-        // SAFETY (whole fn): the caller guarantees R rows of A (kc each), kc rows of B and
-        // R rows of C (8*NB each) are in bounds.
-        unsafe {
-            let mut acc = [[_mm256_setzero_ps(); NB]; R];
-            if load_c {
-                for (r, row) in acc.iter_mut().enumerate() {
-                    for (q, v) in row.iter_mut().enumerate() {
-                        *v = _mm256_loadu_ps(c.add(r * ldc + 8 * q));
-                    }
-                }
-            }
-            for p in 0..kc {
-                let mut bv = [_mm256_setzero_ps(); NB];
-                for (q, v) in bv.iter_mut().enumerate() {
-                    *v = _mm256_loadu_ps(b.add(p * ldb + 8 * q));
-                }
-                for (r, row) in acc.iter_mut().enumerate() {
-                    let av = _mm256_set1_ps(*a.add(r * lda + p));
-                    for (q, v) in row.iter_mut().enumerate() {
-                        *v = _mm256_fmadd_ps(av, bv[q], *v);
-                    }
-                }
-            }
-            for (r, row) in acc.iter().enumerate() {
-                for (q, v) in row.iter().enumerate() {
-                    _mm256_storeu_ps(c.add(r * ldc + 8 * q), *v);
-                }
-            }
+macro_rules! dispatch {
+    ($f:ident, $rows:expr, $nb:expr, ($($arg:expr),*)) => {
+        match ($rows, $nb) {
+            (6, 4) => $f::<6, 4>($($arg),*), (5, 4) => $f::<5, 4>($($arg),*),
+            (4, 4) => $f::<4, 4>($($arg),*), (3, 4) => $f::<3, 4>($($arg),*),
+            (2, 4) => $f::<2, 4>($($arg),*), (1, 4) => $f::<1, 4>($($arg),*),
+            (6, 3) => $f::<6, 3>($($arg),*), (5, 3) => $f::<5, 3>($($arg),*),
+            (4, 3) => $f::<4, 3>($($arg),*), (3, 3) => $f::<3, 3>($($arg),*),
+            (2, 3) => $f::<2, 3>($($arg),*), (1, 3) => $f::<1, 3>($($arg),*),
+            (6, 2) => $f::<6, 2>($($arg),*), (5, 2) => $f::<5, 2>($($arg),*),
+            (4, 2) => $f::<4, 2>($($arg),*), (3, 2) => $f::<3, 2>($($arg),*),
+            (2, 2) => $f::<2, 2>($($arg),*), (1, 2) => $f::<1, 2>($($arg),*),
+            (6, _) => $f::<6, 1>($($arg),*), (5, _) => $f::<5, 1>($($arg),*),
+            (4, _) => $f::<4, 1>($($arg),*), (3, _) => $f::<3, 1>($($arg),*),
+            (2, _) => $f::<2, 1>($($arg),*), _ => $f::<1, 1>($($arg),*),
         }
-    }
-
-    /// One `R x (8*NB)` tile of `C[R x 8NB] += sum_t A[t, 0..R]^T D[t, 0..8NB]`.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn tn_tile<const R: usize, const NB: usize>(
-        tb: usize,
-        a: *const f32,
-        lda: usize,
-        d: *const f32,
-        ldd: usize,
-        c: *mut f32,
-        ldc: usize,
-    ) {
-        // SAFETY (whole fn): the caller guarantees tb rows of A (R each), of D (8NB each)
-        // and R rows of C are in bounds.
-        unsafe {
-            let mut acc = [[_mm256_setzero_ps(); NB]; R];
-            for (r, row) in acc.iter_mut().enumerate() {
-                for (q, v) in row.iter_mut().enumerate() {
-                    *v = _mm256_loadu_ps(c.add(r * ldc + 8 * q));
-                }
-            }
-            for tt in 0..tb {
-                let mut dv = [_mm256_setzero_ps(); NB];
-                for (q, v) in dv.iter_mut().enumerate() {
-                    *v = _mm256_loadu_ps(d.add(tt * ldd + 8 * q));
-                }
-                for (r, row) in acc.iter_mut().enumerate() {
-                    let av = _mm256_set1_ps(*a.add(tt * lda + r));
-                    for (q, v) in row.iter_mut().enumerate() {
-                        *v = _mm256_fmadd_ps(av, dv[q], *v);
-                    }
-                }
-            }
-            for (r, row) in acc.iter().enumerate() {
-                for (q, v) in row.iter().enumerate() {
-                    _mm256_storeu_ps(c.add(r * ldc + 8 * q), *v);
-                }
-            }
-        }
-    }
-
-    macro_rules! dispatch {
-        ($f:ident, $rows:expr, $nb:expr, ($($arg:expr),*)) => {
-            match ($rows, $nb) {
-                (6, 2) => $f::<6, 2>($($arg),*), (5, 2) => $f::<5, 2>($($arg),*),
-                (4, 2) => $f::<4, 2>($($arg),*), (3, 2) => $f::<3, 2>($($arg),*),
-                (2, 2) => $f::<2, 2>($($arg),*), (1, 2) => $f::<1, 2>($($arg),*),
-                (6, _) => $f::<6, 1>($($arg),*), (5, _) => $f::<5, 1>($($arg),*),
-                (4, _) => $f::<4, 1>($($arg),*), (3, _) => $f::<3, 1>($($arg),*),
-                (2, _) => $f::<2, 1>($($arg),*), _ => $f::<1, 1>($($arg),*),
-            }
-        };
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
-    pub unsafe fn nn(
-        m: usize,
-        n: usize,
-        k: usize,
-        a: *const f32,
-        lda: usize,
-        b: *const f32,
-        c: *mut f32,
-        ldc: usize,
-        accumulate: bool,
-    ) {
-        // SAFETY: the public wrapper asserted every extent used here.
-        unsafe {
-            if k == 0 && !accumulate {
-                for i in 0..m {
-                    core::ptr::write_bytes(c.add(i * ldc), 0, n);
-                }
-                return;
-            }
-            for k0 in (0..k).step_by(KC) {
-                let kc = KC.min(k - k0);
-                let load_c = accumulate || k0 > 0;
-                for j0 in (0..n).step_by(16) {
-                    let nb = (n - j0).min(16) / 8;
-                    let bp = b.add(k0 * n + j0);
-                    for i0 in (0..m).step_by(MR) {
-                        let rows = MR.min(m - i0);
-                        let ap = a.add(i0 * lda + k0);
-                        let cp = c.add(i0 * ldc + j0);
-                        dispatch!(nn_tile, rows, nb, (kc, ap, lda, bp, n, cp, ldc, load_c));
-                    }
-                }
-            }
-        }
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
-    pub unsafe fn tn(
-        t: usize,
-        k: usize,
-        n: usize,
-        a: *const f32,
-        lda: usize,
-        d: *const f32,
-        ldd: usize,
-        c: *mut f32,
-        ldc: usize,
-    ) {
-        // SAFETY: the public wrapper asserted every extent used here.
-        unsafe {
-            for t0 in (0..t).step_by(TB) {
-                let tb = TB.min(t - t0);
-                for j0 in (0..n).step_by(16) {
-                    let nb = (n - j0).min(16) / 8;
-                    let dp = d.add(t0 * ldd + j0);
-                    for r0 in (0..k).step_by(MR) {
-                        let rows = MR.min(k - r0);
-                        let ap = a.add(t0 * lda + r0);
-                        let cp = c.add(r0 * ldc + j0);
-                        dispatch!(tn_tile, rows, nb, (tb, ap, lda, dp, ldd, cp, ldc));
-                    }
-                }
-            }
-        }
-    }
+    };
 }
+
+// AVX-512: 6 x 64 tiles, 24 `zmm` accumulators.
+#[cfg(target_arch = "x86_64")]
+simd_kernels!(
+    avx512,
+    "avx512f",
+    16,
+    64,
+    std::arch::is_x86_feature_detected!("avx512f"),
+    _mm512_setzero_ps,
+    _mm512_loadu_ps,
+    _mm512_storeu_ps,
+    _mm512_set1_ps,
+    _mm512_fmadd_ps
+);
+
+// AVX2 + FMA without AVX-512 (16 `ymm` registers): 6 x 16 tiles, 12 accumulators.
+#[cfg(target_arch = "x86_64")]
+simd_kernels!(
+    avx2,
+    "avx2,fma",
+    8,
+    16,
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma"),
+    _mm256_setzero_ps,
+    _mm256_loadu_ps,
+    _mm256_storeu_ps,
+    _mm256_set1_ps,
+    _mm256_fmadd_ps
+);
 
 #[cfg(test)]
 mod tests {
