@@ -263,7 +263,8 @@ fn map_and_plan_tables_default_and_are_checked() {
         }
     );
     // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
-    // and 2-5 for the reservoir-sampled B^R with kept replay targets.
+    // and 2-5 for the reservoir-sampled B^R with kept replay targets and for cut-mix into
+    // half the unlabelled patches.
     use cotrate_core::vision::{ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
@@ -273,13 +274,14 @@ fn map_and_plan_tables_default_and_are_checked() {
             replay_space: ReplaySpace::Traversability,
             replay_selection: ReplaySelection::Reservoir,
             head_epochs: 3,
+            cut_mix_fraction: 0.5,
             ..VisionConfig::default()
         }
     );
     let husky = load_profile("husky-sim").unwrap().vision;
     assert_eq!(
-        (husky.replay_targets, husky.replay_selection),
-        (ReplayTargets::Kept, ReplaySelection::Reservoir)
+        (husky.replay_targets, husky.replay_selection, husky.cut_mix_fraction),
+        (ReplayTargets::Kept, ReplaySelection::Reservoir, 0.5)
     );
     let base = bundled_profile_text("jackal").unwrap();
     let with =
