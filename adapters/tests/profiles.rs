@@ -280,7 +280,11 @@ fn map_and_plan_tables_default_and_are_checked() {
     );
     let husky = load_profile("husky-sim").unwrap().vision;
     assert_eq!(
-        (husky.replay_targets, husky.replay_selection, husky.cut_mix_fraction),
+        (
+            husky.replay_targets,
+            husky.replay_selection,
+            husky.cut_mix_fraction
+        ),
         (ReplayTargets::Kept, ReplaySelection::Reservoir, 0.5)
     );
     let base = bundled_profile_text("jackal").unwrap();
