@@ -250,8 +250,11 @@ impl VisionConfig {
                 "reference images and samples must be > 0",
             );
         }
-        if self.replay_interval == 0 || self.replay_every == 0 {
-            return bad("vision.replay_interval", "t_b and t_r must be > 0");
+        if self.replay_interval == 0 {
+            return bad("vision.replay_interval", "t_b must be > 0");
+        }
+        if self.replay_every == 0 {
+            return bad("vision.replay_every", "t_r must be > 0");
         }
         if self.replay_features == 0 || self.temp_features == 0 {
             return bad(

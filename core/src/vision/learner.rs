@@ -13,7 +13,7 @@
 //! * Batches of `batch` = 2 maps ([`HeadTrainer::step`]): by [`ReplayMode`],
 //!   * `Features` (COTRATE): two consecutive frames; feature cut-mix pastes `B^R` features
 //!     into their unlabelled patches with the stored outputs `F^{B_R}` as replay targets
-//!     (loss weight `replay_weight`, every step); labelled patch features go to `B^T`, and
+//!     (loss weight `replay_weight`, every `replay_every` = `t_r` steps); labelled patch features go to `B^T`, and
 //!     every `replay_interval` steps `B^R = FPS(B^R u B^T)` (or a reservoir sample:
 //!     `vision.replay_selection`) and `F^{B_R}` is re-stored;
 //!   * `Off` (no replay): two consecutive frames, nothing else;
@@ -112,6 +112,7 @@ pub struct HeadLearner {
     reference_images: usize,
     reference_samples: usize,
     replay_interval: u64,
+    replay_every: u64,
     epochs: usize,
     pub predictor: HeadPredictor,
     trainer: HeadTrainer,
@@ -149,6 +150,7 @@ impl HeadLearner {
             reference_images: cfg.reference_images,
             reference_samples: cfg.reference_samples,
             replay_interval: cfg.replay_interval as u64,
+            replay_every: cfg.replay_every as u64,
             epochs: cfg.head_epochs,
             predictor: HeadPredictor::new(shape, seed),
             trainer: HeadTrainer::new(cfg, shape)?,
@@ -270,7 +272,7 @@ impl HeadLearner {
             self.patch_labels[k * p..(k + 1) * p].copy_from_slice(&f.t_v);
         }
         let (mut replay_targets, mut replay_labels) = (None, None);
-        if self.mode == ReplayMode::Features {
+        if self.mode == ReplayMode::Features && self.steps.is_multiple_of(self.replay_every) {
             let mut pasted = 0;
             for k in 0..2 {
                 pasted += self.replay.cut_mix(

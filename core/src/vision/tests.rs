@@ -1,7 +1,8 @@
 //! Shared test geometry and data for the vision stages (paper, "Visual Traversability
 //! Estimation Model"): a forward camera over flat ground, a down-looking one, and synthetic
 //! patch features of two terrains; the head's whole-network gradient check (alignment and
-//! replay loss) and its learning test.
+//! replay loss), its learning test and the
+//! learner's replay schedule.
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 use rand::SeedableRng;
@@ -9,8 +10,9 @@ use rand::SeedableRng;
 use crate::camera::CameraSpec;
 use crate::vae::tests::{check_grad_step, lcg};
 use crate::vision::{
-    alignment_loss, replay_loss, traversability_map, HeadParams, HeadShape, HeadTrainer,
-    ReferenceFeature, ReplaySpace, VisionConfig, VisualHead,
+    alignment_loss, replay_loss, traversability_map, HeadLearner, HeadParams, HeadShape,
+    HeadTrainer, LabelledFrame, ReferenceFeature, ReplayMode, ReplaySpace, VisionConfig,
+    VisualHead,
 };
 
 fn spec(translation: [f64; 3], rotation: [f64; 4]) -> CameraSpec {
@@ -284,4 +286,40 @@ fn vision_head_learns_two_terrains_apart() {
         m0 > 0.85 && (m1 - 0.6).abs() < 0.05 && m0 - m1 > 0.25,
         "{m0} {m1}"
     );
+}
+
+#[test]
+fn vision_learner_replays_every_t_r_steps() {
+    // Left half labelled (terrain 0, T_V 0.9), right half unlabelled: the cut-mix target.
+    let grid = [6, 6];
+    let (features, gt) = two_cluster_features(grid, 8, 0.2, 4);
+    let mut frame = LabelledFrame::new(grid[0] * grid[1], 8);
+    frame.features.copy_from_slice(&features);
+    for (p, g) in gt.iter().enumerate() {
+        frame.terrain[p] = *g == 0;
+        frame.t_v[p] = if *g == 0 { 0.9 } else { f32::NAN };
+    }
+    for t_r in [1u64, 3] {
+        let cfg = VisionConfig {
+            head_channels: 16,
+            label_scale: 2,
+            replay_interval: 1,
+            replay_every: t_r as usize,
+            ..VisionConfig::default()
+        };
+        let shape = HeadShape::new(&cfg, grid, 8).unwrap();
+        let mut learner = HeadLearner::new(&cfg, shape, ReplayMode::Features, 5).unwrap();
+        let mut replayed = Vec::new();
+        for _ in 0..24 {
+            if let Some(r) = learner.learn(&frame, true).unwrap() {
+                replayed.push(r.replayed > 0);
+            }
+        }
+        // Step 0 has an empty B^R (it is filled after the first update); from then on the
+        // replay runs on the steps that are multiples of t_r.
+        let want: Vec<bool> = (0..replayed.len() as u64)
+            .map(|s| s > 0 && s % t_r == 0)
+            .collect();
+        assert_eq!(replayed, want, "t_r = {t_r}");
+    }
 }
