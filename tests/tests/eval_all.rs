@@ -58,7 +58,17 @@ fn a_short_eval_with_every_method_writes_every_key() {
                 .collect();
             assert_eq!(runs.len(), 2, "{name}");
             assert!((miou - (runs[0] + runs[1]) / 2.0).abs() < 1e-12, "{name}");
-            assert!(!m["forgetting"].as_array().unwrap().is_empty(), "{name}");
+            let forgetting = m["forgetting"].as_array().unwrap();
+            assert!(!forgetting.is_empty(), "{name}");
+            // Each point rates the test terrains: a mean prediction in [0, 1] per terrain
+            // that has a final IoU.
+            for point in forgetting {
+                let means = point["prediction_mean"].as_object().unwrap();
+                for terrain in m["iou_2d"].as_object().unwrap().keys() {
+                    let v = means[terrain].as_f64().unwrap();
+                    assert!((0.0..=1.0).contains(&v), "{name} {terrain}: {v}");
+                }
+            }
         }
     }
     // Six learned methods over three drives, each drive's features computed once.

@@ -22,7 +22,8 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use cotrate_core::vision::{
-    HeadLearner, HeadPredictor, HeadShape, LabelledFrame, ReplayMode, ReplayStats, VisionConfig,
+    HeadLearner, HeadPredictor, HeadShape, LabelledFrame, Miou2d, ReplayMode, ReplayStats,
+    VisionConfig,
 };
 
 use super::test_set::TestSet;
@@ -111,6 +112,9 @@ pub struct TrainFrame {
 pub struct ForgettingPoint {
     pub after: String,
     pub miou_2d: f64,
+    /// `mu_k` of the prediction over each test terrain at this point: whether a terrain's
+    /// rating was never learned or learned and then lost.
+    pub prediction_mean: BTreeMap<String, f64>,
 }
 
 /// What one method scored.
@@ -175,22 +179,29 @@ impl Training<'_> {
                 (k.clone(), v)
             })
             .collect();
-        let forgetting: Vec<f64> = (0..first.forgetting.len())
+        let forgetting: Vec<(f64, BTreeMap<String, f64>)> = (0..first.forgetting.len())
             .map(|i| {
-                mean(
-                    &mut runs
-                        .iter()
-                        .filter_map(|r| r.forgetting.get(i))
-                        .map(|q| q.miou_2d),
-                )
+                let points = || runs.iter().filter_map(|r| r.forgetting.get(i));
+                let miou = mean(&mut points().map(|q| q.miou_2d));
+                let means = first.forgetting[i]
+                    .prediction_mean
+                    .keys()
+                    .map(|k| {
+                        let v =
+                            mean(&mut points().filter_map(|q| q.prediction_mean.get(k)).copied());
+                        (k.clone(), v)
+                    })
+                    .collect();
+                (miou, means)
             })
             .collect();
         let losses = [0, 1].map(|k| mean(&mut runs.iter().map(|r| r.align_loss_first_last[k])));
         first.miou_2d = miou_2d;
         first.miou_2d_runs = miou_2d_runs;
         first.iou_2d = iou_2d;
-        for (p, v) in first.forgetting.iter_mut().zip(forgetting) {
-            p.miou_2d = v;
+        for (p, (miou, means)) in first.forgetting.iter_mut().zip(forgetting) {
+            p.miou_2d = miou;
+            p.prediction_mean = means;
         }
         first.align_loss_first_last = losses;
         Ok((first, predictor))
@@ -220,6 +231,14 @@ impl Training<'_> {
         let mut steps = 0;
         let mut losses = Vec::new();
         let last = frames.iter().map(|f| f.increment).max().unwrap_or(0);
+        let terrains: Vec<(u8, &'static str)> = test.terrains().collect();
+        let means = |m: &Miou2d| -> BTreeMap<String, f64> {
+            terrains
+                .iter()
+                .filter(|&&(id, _)| m.mean[id as usize].is_finite())
+                .map(|&(id, name)| (name.to_string(), m.mean[id as usize]))
+                .collect()
+        };
         let mut done = 0;
         for k in 0..=last {
             let end = frames[done..]
@@ -248,6 +267,7 @@ impl Training<'_> {
                 forgetting.push(ForgettingPoint {
                     after: names.get(k).cloned().unwrap_or_else(|| format!("block{k}")),
                     miou_2d: m.miou,
+                    prediction_mean: means(&m),
                 });
             }
         }
