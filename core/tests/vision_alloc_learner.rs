@@ -1,7 +1,7 @@
 //! Zero-allocation proof for the vision stages the runtime drives (paper, "Visual
 //! Traversability Estimation Model", "Continual Terrain Learning"): after warm-up, the
 //! [`FrameLabeller`] (keyframes, footprints, finished frames with masks), the
-//! [`HeadLearner`] in every replay mode (steps, `B^T` pushes, FPS and reservoir updates,
+//! [`HeadLearner`] in every replay mode (steps, `B^T` pushes, FPS, reservoir and balanced updates,
 //! stored outputs, cut-mix, the image bank) and [`HeadPredictor::predict`] allocate nothing,
 //! frame after frame.
 
@@ -40,11 +40,13 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
         })
         .collect();
     let (fps, reservoir) = (ReplaySelection::Fps, ReplaySelection::Reservoir);
+    let balanced = ReplaySelection::Balanced;
     let runs = [
         (ReplayMode::Features, ReplaySpace::Features, fps),
         (ReplayMode::Features, ReplaySpace::Traversability, fps),
         (ReplayMode::Features, ReplaySpace::Labels, fps),
         (ReplayMode::Features, ReplaySpace::Traversability, reservoir),
+        (ReplayMode::Features, ReplaySpace::Traversability, balanced),
         (ReplayMode::Off, ReplaySpace::Features, fps),
         (ReplayMode::Images, ReplaySpace::Features, fps),
     ];
@@ -55,6 +57,7 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
             replay_targets: match selection {
                 ReplaySelection::Fps => ReplayTargets::Kept,
                 ReplaySelection::Reservoir => ReplayTargets::Refreshed,
+                ReplaySelection::Balanced => ReplayTargets::Kept,
             },
             ..cfg.clone()
         };

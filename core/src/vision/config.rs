@@ -49,6 +49,10 @@ pub enum ReplaySelection {
     /// Reservoir sampling: every labelled feature that entered `B^T` since the start has
     /// the same chance to be in `B^R` (deterministic: the draw is a hash of the count).
     Reservoir,
+    /// Class-balanced reservoir sampling over tenths of `T_V`
+    /// ([`crate::vision::balanced::LabelBalance`]): a terrain met late, with few frames,
+    /// still gets its share of `B^R`.
+    Balanced,
 }
 
 /// Which per-patch colour statistics are appended to the backbone features (with

@@ -11,6 +11,7 @@
 //! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
 //! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, `(cos + 1) / 2` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
 //! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}`, feature cut-mix, `L_replay` | [`FeatureReplay`], [`replay_loss`] |
+//! | [`balanced`] | `B^R` by class-balanced reservoir over `T_V` (a deviation) | [`balanced::LabelBalance`] |
 //! | [`labeller`] | finished keyframes with `T_V`: store + footprints + masks | [`FrameLabeller`], [`LabelledFrame`] |
 //! | [`learner`] | `F_A` from `N_A` reference frames, one epoch per frame, replay modes | [`HeadLearner`], [`HeadPredictor`] |
 //! | [`centroid`] | backbone check: nearest-centroid patch accuracy against ground truth | [`NearestCentroid`] |
@@ -41,6 +42,7 @@
 //! ```
 
 pub mod align;
+pub mod balanced;
 pub mod batch_norm;
 pub mod centroid;
 pub mod config;

@@ -24,6 +24,7 @@
 //! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
 
 use crate::replay::reservoir_slot;
+use crate::vision::balanced::LabelBalance;
 use crate::vision::{
     HeadParams, HeadShape, ReplaySelection, ReplayTargets, VisionConfig, VisualHead,
 };
@@ -56,6 +57,9 @@ pub struct FeatureReplay {
     dropped: u64,
     pushed: u64,
     updates: u64,
+    /// Class counts of [`ReplaySelection::Balanced`].
+    #[serde(default)]
+    balance: LabelBalance,
 }
 
 /// What the buffers did over a run (diagnostics for `cotrate eval`).
@@ -100,6 +104,7 @@ impl FeatureReplay {
             dropped: 0,
             pushed: 0,
             updates: 0,
+            balance: LabelBalance::default(),
         })
     }
 
@@ -180,7 +185,7 @@ impl FeatureReplay {
     /// the features that entered (all of them under [`ReplayTargets::Refreshed`]) are stale
     /// until [`FeatureReplay::store_targets`] writes them.
     pub fn update(&mut self) -> usize {
-        if self.selection == ReplaySelection::Reservoir {
+        if self.selection != ReplaySelection::Fps {
             return self.update_reservoir();
         }
         let (d, ch) = (self.dim, self.channels);
@@ -225,7 +230,8 @@ impl FeatureReplay {
         keep
     }
 
-    /// [`ReplaySelection::Reservoir`]: the `n`-th feature ever pushed (1-based) goes through
+    /// [`ReplaySelection::Reservoir`] (and [`ReplaySelection::Balanced`], whose
+    /// [`LabelBalance`] picks the slot from the same hash): the `n`-th feature ever pushed (1-based) goes through
     /// [`reservoir_slot`] with the draw `u mod n` (`u` a SplitMix64 hash of `n`: stateless,
     /// so `B^R` is the same for every head seed), so `B^R` is a uniform sample of everything
     /// seen. A replaced or new slot
@@ -237,7 +243,17 @@ impl FeatureReplay {
         let first = self.pushed - self.temp_len as u64;
         for i in 0..self.temp_len {
             let n = first + i as u64 + 1;
-            let Some(slot) = reservoir_slot(self.replay_len, cap, || splitmix64(n) % n) else {
+            let slot = match self.selection {
+                ReplaySelection::Balanced => self.balance.slot(
+                    &self.replay_labels,
+                    self.replay_len,
+                    cap,
+                    self.temp_labels[i],
+                    splitmix64(n),
+                ),
+                _ => reservoir_slot(self.replay_len, cap, || splitmix64(n) % n),
+            };
+            let Some(slot) = slot else {
                 continue;
             };
             if slot == self.replay_len {
