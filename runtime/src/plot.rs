@@ -135,40 +135,125 @@ pub fn forgetting_curves(
 ) -> Result<(), RuntimeError> {
     let root = BitMapBackend::new(path, (1000, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-    let n = names.len().max(2);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(60)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0.0..(n - 1) as f64, 0.0f64..1.0)
-        .map_err(|e| plot_err(path, e))?;
-    let label = |x: &f64| names.get(x.round() as usize).cloned().unwrap_or_default();
-    chart
-        .configure_mesh()
-        .x_labels(n)
-        .x_label_formatter(&label)
-        .x_desc("after training on terrain")
-        .y_desc("2-D mIoU, all test terrains")
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
-    for (k, (name, ys)) in series.iter().enumerate() {
-        let color = PALETTE[k % PALETTE.len()];
-        let offset = names.len().saturating_sub(ys.len());
-        chart
-            .draw_series(LineSeries::new(
-                ys.iter()
-                    .enumerate()
-                    .map(|(i, &y)| ((i + offset) as f64, y)),
-                color.stroke_width(2),
-            ))
-            .map_err(|e| plot_err(path, e))?
-            .label(name.clone())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(3))
-            });
+    let axes = IncrementAxes {
+        title,
+        names,
+        y_desc: "2-D mIoU, all test terrains",
+        y: 0.0..1.0,
+    };
+    axes.draw(&root, series, path)?;
+    root.present().map_err(|e| plot_err(path, e))
+}
+
+/// What the head learns, increment by increment: one panel per method (`panels`: name and
+/// its series), one line per test terrain (its mean prediction after each increment).
+pub fn terrain_ratings(
+    path: &Path,
+    names: &[String],
+    panels: &[(String, Vec<(String, Vec<f64>)>)],
+) -> Result<(), RuntimeError> {
+    let rows = panels.len().div_ceil(2).max(1);
+    let root = BitMapBackend::new(path, (1600, 420 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
+    let lowest = panels
+        .iter()
+        .flat_map(|(_, s)| s.iter().flat_map(|(_, ys)| ys.iter().copied()))
+        .filter(|v| v.is_finite())
+        .fold(1.0f64, f64::min);
+    let y = ((lowest - 0.05) * 10.0).floor().clamp(0.0, 9.0) / 10.0..1.0;
+    for (area, (method, series)) in root.split_evenly((rows, 2)).iter().zip(panels) {
+        let title = format!("{method}: mean prediction per test terrain");
+        let axes = IncrementAxes {
+            title: &title,
+            names,
+            y_desc: "traversability",
+            y: y.clone(),
+        };
+        axes.draw(area, series, path)?;
     }
-    legend_and_present(&mut chart, &root, path)
+    root.present().map_err(|e| plot_err(path, e))
+}
+
+/// A chart with the increments on the x axis.
+struct IncrementAxes<'a> {
+    title: &'a str,
+    names: &'a [String],
+    y_desc: &'a str,
+    y: std::ops::Range<f64>,
+}
+
+impl IncrementAxes<'_> {
+    /// One line per series (name, a value per increment; a shorter series ends at the last
+    /// increment) with its legend.
+    fn draw(
+        &self,
+        area: &DrawingArea<BitMapBackend<'_>, Shift>,
+        series: &[(String, Vec<f64>)],
+        path: &Path,
+    ) -> Result<(), RuntimeError> {
+        // The key goes right of the plot, so that it hides no line.
+        let width = area.dim_in_pixel().0 as i32;
+        let (plot, key) = area.split_horizontally(width - KEY_WIDTH);
+        let names = self.names;
+        let n = names.len().max(2);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(self.title, ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(60)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..(n - 1) as f64, self.y.clone())
+            .map_err(|e| plot_err(path, e))?;
+        let label = |x: &f64| names.get(x.round() as usize).cloned().unwrap_or_default();
+        chart
+            .configure_mesh()
+            .x_labels(n)
+            .x_label_formatter(&label)
+            .x_desc("after training on terrain")
+            .y_desc(self.y_desc)
+            .draw()
+            .map_err(|e| plot_err(path, e))?;
+        for (k, (name, ys)) in series.iter().enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            let offset = names.len().saturating_sub(ys.len());
+            chart
+                .draw_series(LineSeries::new(
+                    ys.iter()
+                        .enumerate()
+                        .map(|(i, &y)| ((i + offset) as f64, y)),
+                    color.stroke_width(2),
+                ))
+                .map_err(|e| plot_err(path, e))?;
+            let y = 50 + 22 * k as i32;
+            key.draw(&PathElement::new(
+                vec![(5, y), (30, y)],
+                color.stroke_width(3),
+            ))
+            .map_err(|e| plot_err(path, e))?;
+            key.draw(&Text::new(
+                name.clone(),
+                (36, y - 8),
+                ("sans-serif", 15).into_font(),
+            ))
+            .map_err(|e| plot_err(path, e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Pixels right of an [`IncrementAxes`] plot for its key.
+const KEY_WIDTH: i32 = 190;
+
+/// Draw the series legend of `chart`.
+fn draw_legend<'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, BitMapBackend<'a>, CT>,
+    path: &Path,
+) -> Result<(), RuntimeError> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| plot_err(path, e))
 }
 
 /// Draw the series legend of `chart` and write `root`'s picture to `path`.
@@ -177,12 +262,6 @@ fn legend_and_present<'a, CT: CoordTranslate>(
     root: &DrawingArea<BitMapBackend<'a>, Shift>,
     path: &Path,
 ) -> Result<(), RuntimeError> {
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| plot_err(path, e))?;
-    root.present().map_err(|e| plot_err(path, e))?;
-    Ok(())
+    draw_legend(chart, path)?;
+    root.present().map_err(|e| plot_err(path, e))
 }

@@ -87,6 +87,7 @@ fn a_short_eval_with_every_method_writes_every_key() {
         "E2.png",
         "E3.png",
         "forgetting.png",
+        "ratings.png",
         "overlays.png",
     ] {
         assert!(out.join(png).metadata().unwrap().len() > 1000, "{png}");

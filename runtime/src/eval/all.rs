@@ -4,8 +4,8 @@
 //! alike, drives E1-E3 ([`super::run_eval`]: the learned heads through
 //! [`super::learned::LearnedSource`], backbone features shared per drive). One `eval.json`
 //! with every method's keys, `table.md` ([`super::table`]), `E1.png`..`E3.png` with every
-//! method's paths, `forgetting.png`, `overlays.png` (test frames, every learned method's
-//! traversability side by side; columns in `overlays.txt`).
+//! method's paths, `forgetting.png`, `ratings.png`, `overlays.png` (test frames, every
+//! learned method's traversability side by side; columns in `overlays.txt`).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -122,7 +122,12 @@ pub fn run_all(
                 r.vision = Some(m);
             }
         }
-        for name in ["forgetting.png", "overlays.png", "overlays.txt"] {
+        for name in [
+            "forgetting.png",
+            "ratings.png",
+            "overlays.png",
+            "overlays.txt",
+        ] {
             let (from, to) = (vdir.join(name), opts.out_dir.join(name));
             if from.exists() {
                 std::fs::copy(&from, &to).map_err(io(to))?;

@@ -10,8 +10,9 @@
 //!    robot's log with its own profile.
 //! 3. Train each [`Method`] on those frames in order and score it on the test frames
 //!    ([`TestSet`]) after every increment (forgetting curve) and at the end (per-terrain IoU).
-//! 4. Write `eval.json` and `forgetting.png`; hand each method's trained head back
-//!    ([`Evaluated`]) for the navigation drives ([`crate::eval::learned`]).
+//! 4. Write `eval.json`, `forgetting.png` and `ratings.png` (each test terrain's mean
+//!    prediction after every increment, a panel per method); hand each method's trained
+//!    head back ([`Evaluated`]) for the navigation drives ([`crate::eval::learned`]).
 //!
 //! The schedule is shortened for a short log ([`eval_profile`]): base training of the VAE at
 //! 80 % of the reference block, the reference interval its first 75 %, online jobs every
@@ -417,7 +418,26 @@ fn write_outputs(opts: &EvalOptions, report: &EvalReport) -> Result<(), RuntimeE
         ),
         &axis,
         &series,
-    )
+    )?;
+    // Per method, each test terrain's mean prediction after each increment.
+    let panels: Vec<(String, Vec<(String, Vec<f64>)>)> = report
+        .methods
+        .iter()
+        .map(|(n, m)| {
+            let terrains = m.forgetting.last().map(|p| p.prediction_mean.keys());
+            let lines = terrains
+                .into_iter()
+                .flatten()
+                .map(|t| {
+                    let ys = m.forgetting.iter();
+                    let ys = ys.map(|p| p.prediction_mean.get(t).copied().unwrap_or(f64::NAN));
+                    (t.clone(), ys.collect())
+                })
+                .collect();
+            (n.clone(), lines)
+        })
+        .collect();
+    crate::plot::terrain_ratings(&opts.out_dir.join("ratings.png"), &axis, &panels)
 }
 
 /// Replays the training log as `run --model` does and keeps every finished keyframe.
