@@ -21,7 +21,8 @@
 //! features into the unlabelled patches of a training map with those stored outputs as
 //! their targets, and `L_replay` ([`replay_loss`]) is the MSE there (on unit-normalised
 //! outputs, see [`replay_loss`]): the replay loss is
-//! evaluated on the pasted features, every step (`t_r` = 1), weighted `replay_weight`.
+//! evaluated on the pasted features every `t_r` steps (`vision.replay_every`, the paper's
+//! 1), weighted `replay_weight`.
 
 use crate::replay::reservoir_slot;
 use crate::vision::balanced::LabelBalance;
