@@ -42,18 +42,35 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
     let (fps, reservoir) = (ReplaySelection::Fps, ReplaySelection::Reservoir);
     let balanced = ReplaySelection::Balanced;
     let runs = [
-        (ReplayMode::Features, ReplaySpace::Features, fps),
-        (ReplayMode::Features, ReplaySpace::Traversability, fps),
-        (ReplayMode::Features, ReplaySpace::Labels, fps),
-        (ReplayMode::Features, ReplaySpace::Traversability, reservoir),
-        (ReplayMode::Features, ReplaySpace::Traversability, balanced),
-        (ReplayMode::Off, ReplaySpace::Features, fps),
-        (ReplayMode::Images, ReplaySpace::Features, fps),
+        (ReplayMode::Features, ReplaySpace::Features, fps, 0.0),
+        (ReplayMode::Features, ReplaySpace::Traversability, fps, 0.0),
+        (ReplayMode::Features, ReplaySpace::Labels, fps, 0.0),
+        (
+            ReplayMode::Features,
+            ReplaySpace::Traversability,
+            reservoir,
+            0.0,
+        ),
+        (
+            ReplayMode::Features,
+            ReplaySpace::Traversability,
+            reservoir,
+            0.25,
+        ),
+        (
+            ReplayMode::Features,
+            ReplaySpace::Traversability,
+            balanced,
+            0.0,
+        ),
+        (ReplayMode::Off, ReplaySpace::Features, fps, 0.0),
+        (ReplayMode::Images, ReplaySpace::Features, fps, 0.0),
     ];
-    for (mode, space, selection) in runs {
+    for (mode, space, selection, recent) in runs {
         let cfg = VisionConfig {
             replay_space: space,
             replay_selection: selection,
+            replay_recent_fraction: recent,
             replay_targets: match selection {
                 ReplaySelection::Fps => ReplayTargets::Kept,
                 ReplaySelection::Reservoir => ReplayTargets::Refreshed,

@@ -150,6 +150,10 @@ pub struct VisionConfig {
     /// Batch-norm statistics in training over the real patches only (the cut-mixed `B^R`
     /// patches are normalised with them but do not make them). Default false.
     pub bn_real_rows: bool,
+    /// Share of `B^R` kept for the most recent labelled features under the reservoir
+    /// selections (a ring refilled from each `B^T`, about the last 8 updates; the rest stays
+    /// a uniform sample of everything seen). Default 0.
+    pub replay_recent_fraction: f32,
 }
 
 impl Default for VisionConfig {
@@ -187,6 +191,7 @@ impl Default for VisionConfig {
             replay_selection: ReplaySelection::Fps,
             cut_mix_fraction: 1.0,
             bn_real_rows: false,
+            replay_recent_fraction: 0.0,
         }
     }
 }
@@ -271,6 +276,9 @@ impl VisionConfig {
         }
         if !(1..=1000).contains(&self.head_epochs) {
             return bad("vision.head_epochs", "must lie in 1..=1000");
+        }
+        if !(0.0..1.0).contains(&self.replay_recent_fraction) {
+            return bad("vision.replay_recent_fraction", "must lie in [0, 1)");
         }
         if !(0.0..=1.0).contains(&self.cut_mix_fraction) {
             return bad("vision.cut_mix_fraction", "must lie in [0, 1]");

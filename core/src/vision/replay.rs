@@ -61,6 +61,12 @@ pub struct FeatureReplay {
     /// Class counts of [`ReplaySelection::Balanced`].
     #[serde(default)]
     balance: LabelBalance,
+    /// Slots at the end of `B^R` kept for recent features (`vision.replay_recent_fraction`).
+    #[serde(default)]
+    recent: usize,
+    /// Recent features written so far (the ring's next slot is this modulo `recent`).
+    #[serde(default)]
+    recent_written: u64,
 }
 
 /// What the buffers did over a run (diagnostics for `cotrate eval`).
@@ -106,6 +112,8 @@ impl FeatureReplay {
             pushed: 0,
             updates: 0,
             balance: LabelBalance::default(),
+            recent: (cfg.replay_recent_fraction * r as f32).floor() as usize,
+            recent_written: 0,
         })
     }
 
@@ -239,7 +247,10 @@ impl FeatureReplay {
     /// takes a fresh `F^{B_R}`; under [`ReplayTargets::Refreshed`] every slot does.
     fn update_reservoir(&mut self) -> usize {
         let d = self.dim;
-        let cap = self.replay_labels.len();
+        let cap = self.replay_labels.len() - self.recent;
+        let held = self.replay_len.min(cap);
+        // The ring of recent features follows the reservoir's slots once those are full.
+        let ring = std::mem::replace(&mut self.replay_len, held);
         // The pushes of this interval are the last `temp_len` of `pushed`.
         let first = self.pushed - self.temp_len as u64;
         for i in 0..self.temp_len {
@@ -264,12 +275,33 @@ impl FeatureReplay {
             self.replay_labels[slot] = self.temp_labels[i];
             self.fresh[slot] = true;
         }
+        if self.replay_len == cap && self.recent > 0 {
+            self.replay_len = ring.max(cap);
+            self.take_recent(cap);
+        }
         if self.mode == ReplayTargets::Refreshed {
             self.fresh[..self.replay_len].fill(true);
         }
         self.temp_len = 0;
         self.updates += 1;
         self.replay_len
+    }
+
+    /// Writes `recent / 8` (at least 1) evenly spaced `B^T` features into the ring of
+    /// recent slots after the reservoir's `cap`, oldest first, so that it spans about the
+    /// last 8 updates.
+    fn take_recent(&mut self, cap: usize) {
+        let (d, n) = (self.dim, self.temp_len);
+        let take = (self.recent / 8).max(1).min(n);
+        for k in 0..take {
+            let i = k * n / take;
+            let slot = cap + (self.recent_written % self.recent as u64) as usize;
+            self.recent_written += 1;
+            self.replay[slot * d..(slot + 1) * d].copy_from_slice(&self.temp[i * d..(i + 1) * d]);
+            self.replay_labels[slot] = self.temp_labels[i];
+            self.fresh[slot] = true;
+            self.replay_len = self.replay_len.max(slot + 1);
+        }
     }
 }
 
@@ -635,6 +667,51 @@ mod tests {
         distinct.dedup();
         assert_eq!(distinct.len(), 50, "no feature twice");
         assert_eq!(replay.stats().updates, 10);
+    }
+
+    #[test]
+    fn vision_replay_recent_share_holds_the_last_intervals() {
+        // 48 reservoir slots and a ring of 16 (2 per update: the last 8 updates).
+        let cfg = VisionConfig {
+            replay_features: 64,
+            temp_features: 100,
+            replay_selection: ReplaySelection::Reservoir,
+            replay_recent_fraction: 0.25,
+            ..VisionConfig::default()
+        };
+        let shape = shape([1, 1], 2, 4);
+        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        for interval in 0..30 {
+            for i in 0..100 {
+                let f = [interval as f32, i as f32];
+                assert!(replay.push_temp(&f, interval as f32 / 30.0).unwrap());
+            }
+            let len = replay.update();
+            // The ring starts once the reservoir's 48 are full (after the first interval).
+            assert_eq!(
+                len,
+                48 + (2 * (interval + 1)).min(16),
+                "interval {interval}"
+            );
+        }
+        let features = replay.replay_features();
+        let ring: Vec<usize> = features
+            .chunks_exact(2)
+            .skip(48)
+            .map(|f| f[0] as usize)
+            .collect();
+        let mut want: Vec<usize> = (22..30).flat_map(|k| [k, k]).collect();
+        let mut got = ring.clone();
+        got.sort_unstable();
+        want.sort_unstable();
+        assert_eq!(got, want, "the ring holds the last 8 intervals, two each");
+        // The reservoir part is still a sample of all 30 intervals.
+        let early = features
+            .chunks_exact(2)
+            .take(48)
+            .filter(|f| f[0] < 15.0)
+            .count();
+        assert!((12..=36).contains(&early), "{early}");
     }
 
     #[test]
