@@ -145,12 +145,15 @@ pub fn forgetting_curves(
     root.present().map_err(|e| plot_err(path, e))
 }
 
+/// Named lines of a chart: each a name and a value per increment.
+pub type Series = Vec<(String, Vec<f64>)>;
+
 /// What the head learns, increment by increment: one panel per method (`panels`: name and
 /// its series), one line per test terrain (its mean prediction after each increment).
 pub fn terrain_ratings(
     path: &Path,
     names: &[String],
-    panels: &[(String, Vec<(String, Vec<f64>)>)],
+    panels: &[(String, Series)],
 ) -> Result<(), RuntimeError> {
     let rows = panels.len().div_ceil(2).max(1);
     let root = BitMapBackend::new(path, (1600, 420 * rows as u32)).into_drawing_area();
@@ -184,7 +187,7 @@ struct IncrementAxes<'a> {
 
 impl IncrementAxes<'_> {
     /// One line per series (name, a value per increment; a shorter series ends at the last
-    /// increment) with its legend.
+    /// increment), with a key beside the plot.
     fn draw(
         &self,
         area: &DrawingArea<BitMapBackend<'_>, Shift>,
@@ -243,9 +246,10 @@ impl IncrementAxes<'_> {
 /// Pixels right of an [`IncrementAxes`] plot for its key.
 const KEY_WIDTH: i32 = 190;
 
-/// Draw the series legend of `chart`.
-fn draw_legend<'a, CT: CoordTranslate>(
+/// Draw the series legend of `chart` and write `root`'s picture to `path`.
+fn legend_and_present<'a, CT: CoordTranslate>(
     chart: &mut ChartContext<'a, BitMapBackend<'a>, CT>,
+    root: &DrawingArea<BitMapBackend<'a>, Shift>,
     path: &Path,
 ) -> Result<(), RuntimeError> {
     chart
@@ -253,15 +257,6 @@ fn draw_legend<'a, CT: CoordTranslate>(
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()
-        .map_err(|e| plot_err(path, e))
-}
-
-/// Draw the series legend of `chart` and write `root`'s picture to `path`.
-fn legend_and_present<'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, BitMapBackend<'a>, CT>,
-    root: &DrawingArea<BitMapBackend<'a>, Shift>,
-    path: &Path,
-) -> Result<(), RuntimeError> {
-    draw_legend(chart, path)?;
+        .map_err(|e| plot_err(path, e))?;
     root.present().map_err(|e| plot_err(path, e))
 }

@@ -14,8 +14,8 @@
 //!   * `Features` (COTRATE): two consecutive frames; feature cut-mix pastes `B^R` features
 //!     into their unlabelled patches with the stored outputs `F^{B_R}` as replay targets
 //!     (loss weight `replay_weight`, every `replay_every` = `t_r` steps); labelled patch
-//!     features go to `B^T`, and every `replay_interval` steps `B^R = FPS(B^R u B^T)` (or a reservoir sample:
-//!     `vision.replay_selection`) and `F^{B_R}` is re-stored;
+//!     features go to `B^T`, and every `replay_interval` steps `B^R = FPS(B^R u B^T)` (or
+//!     a reservoir sample: `vision.replay_selection`) and `F^{B_R}` is re-stored;
 //!   * `Off` (no replay): two consecutive frames, nothing else;
 //!   * `Images` (image replay): the new frame and one of `IMAGE_BANK` past frames
 //!     (reservoir-sampled uniformly over everything seen, seeded).

@@ -240,17 +240,16 @@ impl FeatureReplay {
     }
 
     /// [`ReplaySelection::Reservoir`] (and [`ReplaySelection::Balanced`], whose
-    /// [`LabelBalance`] picks the slot from the same hash): the `n`-th feature ever pushed (1-based) goes through
-    /// [`reservoir_slot`] with the draw `u mod n` (`u` a SplitMix64 hash of `n`: stateless,
-    /// so `B^R` is the same for every head seed), so `B^R` is a uniform sample of everything
-    /// seen. A replaced or new slot
-    /// takes a fresh `F^{B_R}`; under [`ReplayTargets::Refreshed`] every slot does.
+    /// [`LabelBalance`] picks the slot from the same hash): the `n`-th feature ever pushed
+    /// (1-based) goes through [`reservoir_slot`] with the draw `u mod n` (`u` a SplitMix64
+    /// hash of `n`: stateless, so `B^R` is the same for every head seed), so `B^R` is a
+    /// uniform sample of everything seen. A replaced or new slot takes a fresh `F^{B_R}`;
+    /// under [`ReplayTargets::Refreshed`] every slot does.
     fn update_reservoir(&mut self) -> usize {
         let d = self.dim;
+        // The reservoir owns the first `cap` slots; the ring of recent features follows.
         let cap = self.replay_labels.len() - self.recent;
-        let held = self.replay_len.min(cap);
-        // The ring of recent features follows the reservoir's slots once those are full.
-        let ring = std::mem::replace(&mut self.replay_len, held);
+        self.replay_len = self.replay_len.min(cap);
         // The pushes of this interval are the last `temp_len` of `pushed`.
         let first = self.pushed - self.temp_len as u64;
         for i in 0..self.temp_len {
@@ -276,7 +275,6 @@ impl FeatureReplay {
             self.fresh[slot] = true;
         }
         if self.replay_len == cap && self.recent > 0 {
-            self.replay_len = ring.max(cap);
             self.take_recent(cap);
         }
         if self.mode == ReplayTargets::Refreshed {
@@ -289,7 +287,7 @@ impl FeatureReplay {
 
     /// Writes `recent / 8` (at least 1) evenly spaced `B^T` features into the ring of
     /// recent slots after the reservoir's `cap`, oldest first, so that it spans about the
-    /// last 8 updates.
+    /// last 8 updates; `B^R` then ends after the ring's filled slots.
     fn take_recent(&mut self, cap: usize) {
         let (d, n) = (self.dim, self.temp_len);
         let take = (self.recent / 8).max(1).min(n);
@@ -300,8 +298,8 @@ impl FeatureReplay {
             self.replay[slot * d..(slot + 1) * d].copy_from_slice(&self.temp[i * d..(i + 1) * d]);
             self.replay_labels[slot] = self.temp_labels[i];
             self.fresh[slot] = true;
-            self.replay_len = self.replay_len.max(slot + 1);
         }
+        self.replay_len = cap + self.recent_written.min(self.recent as u64) as usize;
     }
 }
 

@@ -45,7 +45,7 @@ use cotrate_sim::scenario::continual_blocks;
 use cotrate_sim::terrain::TERRAINS;
 use cotrate_sim::{Robot, Scenario, SimConfig};
 
-pub use methods::{FrameSet, Method, MethodResult, TrainFrame};
+pub use methods::{ForgettingPoint, FrameSet, Method, MethodResult, TrainFrame};
 pub use test_set::TestSet;
 
 use crate::executive::labels::LabelSource;
@@ -420,18 +420,22 @@ fn write_outputs(opts: &EvalOptions, report: &EvalReport) -> Result<(), RuntimeE
         &series,
     )?;
     // Per method, each test terrain's mean prediction after each increment.
-    let panels: Vec<(String, Vec<(String, Vec<f64>)>)> = report
+    let panels: Vec<(String, crate::plot::Series)> = report
         .methods
         .iter()
         .map(|(n, m)| {
+            let rating = |p: &ForgettingPoint, t: &str| {
+                p.prediction_mean.get(t).copied().unwrap_or(f64::NAN)
+            };
             let terrains = m.forgetting.last().map(|p| p.prediction_mean.keys());
             let lines = terrains
                 .into_iter()
                 .flatten()
                 .map(|t| {
-                    let ys = m.forgetting.iter();
-                    let ys = ys.map(|p| p.prediction_mean.get(t).copied().unwrap_or(f64::NAN));
-                    (t.clone(), ys.collect())
+                    (
+                        t.clone(),
+                        m.forgetting.iter().map(|p| rating(p, t)).collect(),
+                    )
                 })
                 .collect();
             (n.clone(), lines)
