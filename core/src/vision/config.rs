@@ -55,6 +55,20 @@ pub enum ReplaySelection {
     Balanced,
 }
 
+/// How the image-replay baseline puts its bank of past frames into a training step.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ImageReplay {
+    #[default]
+    /// Experience replay: the step's two new frames plus two frames of the bank, one step
+    /// per two new frames, so image replay makes as many steps over the same new frames as
+    /// cotrate and no-replay.
+    Appended,
+    /// Each new frame paired with one bank frame, one step per new frame: twice the steps
+    /// of the other methods (the baseline before 2026-12-20).
+    Paired,
+}
+
 /// Which per-patch colour statistics are appended to the backbone features (with
 /// `colour_stats_weight` > 0).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -154,6 +168,9 @@ pub struct VisionConfig {
     /// selections (a ring refilled from each `B^T`, about the last 8 updates; the rest stays
     /// a uniform sample of everything seen). Default 0.
     pub replay_recent_fraction: f32,
+    /// How the image-replay baseline replays its bank (see [`ImageReplay`]). Default
+    /// `appended`.
+    pub image_replay: ImageReplay,
 }
 
 impl Default for VisionConfig {
@@ -192,6 +209,7 @@ impl Default for VisionConfig {
             cut_mix_fraction: 1.0,
             bn_real_rows: false,
             replay_recent_fraction: 0.0,
+            image_replay: ImageReplay::Appended,
         }
     }
 }

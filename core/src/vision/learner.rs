@@ -17,8 +17,11 @@
 //!     features go to `B^T`, and every `replay_interval` steps `B^R = FPS(B^R u B^T)` (or
 //!     a reservoir sample: `vision.replay_selection`) and `F^{B_R}` is re-stored;
 //!   * `Off` (no replay): two consecutive frames, nothing else;
-//!   * `Images` (image replay): the new frame and one of `IMAGE_BANK` past frames
-//!     (reservoir-sampled uniformly over everything seen, seeded).
+//!   * `Images` (image replay): a bank of `IMAGE_BANK` past frames (reservoir-sampled
+//!     uniformly over everything seen, seeded). By `vision.image_replay`: two consecutive
+//!     frames plus two distinct bank frames drawn before the pair enters the bank
+//!     (`appended`: experience replay, the same steps over the same new frames as the
+//!     other methods), or each new frame with one bank frame (`paired`: twice the steps).
 //!
 //! [`HeadPredictor`] is inference: head forward with running statistics and the map
 //! `(cos(F_A, F_t) + 1) / 2` on the label grid. Everything is allocated in `new`.
@@ -29,12 +32,18 @@ use rand_chacha::ChaCha8Rng;
 use crate::replay::reservoir_slot;
 use crate::vision::{
     traversability_map, FeatureReplay, HeadParams, HeadShape, HeadStepReport, HeadTrainer,
-    LabelledFrame, ReferenceFeature, ReplayStats, VisionConfig, VisualHead,
+    ImageReplay, LabelledFrame, ReferenceFeature, ReplayStats, VisionConfig, VisualHead,
 };
 use crate::CoreError;
 
 /// Past frames the image-replay baseline keeps.
 pub const IMAGE_BANK: usize = 5;
+
+/// Bank frames appended to a step under [`ImageReplay::Appended`] (as many as new ones).
+const APPENDED: usize = 2;
+
+/// Maps in a training step at most: two new frames plus [`APPENDED`] bank frames.
+const MAX_MAPS: usize = 2 + APPENDED;
 
 /// How the learner fights forgetting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -43,7 +52,8 @@ pub enum ReplayMode {
     Features,
     /// Nothing.
     Off,
-    /// A bank of [`IMAGE_BANK`] past frames replayed as the second map of each batch.
+    /// A bank of [`IMAGE_BANK`] past frames replayed with the new ones
+    /// ([`ImageReplay`]).
     Images,
 }
 
@@ -114,6 +124,8 @@ pub struct HeadLearner {
     replay_interval: u64,
     replay_every: u64,
     epochs: usize,
+    #[serde(default)]
+    image_replay: ImageReplay,
     pub predictor: HeadPredictor,
     trainer: HeadTrainer,
     replay: FeatureReplay,
@@ -144,6 +156,16 @@ impl HeadLearner {
             return CoreError::invalid("vision.batch", "the learner pairs frames: must be 2");
         }
         let (p, d, c) = (shape.patches(), shape.dim, shape.channels);
+        // The trainer's buffers hold the largest step this mode makes.
+        let maps = if mode == ReplayMode::Images {
+            MAX_MAPS
+        } else {
+            2
+        };
+        let train_cfg = VisionConfig {
+            batch: maps,
+            ..cfg.clone()
+        };
         Ok(HeadLearner {
             mode,
             shape,
@@ -152,8 +174,9 @@ impl HeadLearner {
             replay_interval: cfg.replay_interval as u64,
             replay_every: cfg.replay_every as u64,
             epochs: cfg.head_epochs,
+            image_replay: cfg.image_replay,
             predictor: HeadPredictor::new(shape, seed),
-            trainer: HeadTrainer::new(cfg, shape)?,
+            trainer: HeadTrainer::new(&train_cfg, shape)?,
             replay: FeatureReplay::new(cfg, &shape)?,
             reference: ReferenceFeature::new(c),
             references_used: 0,
@@ -162,11 +185,11 @@ impl HeadLearner {
             bank: (0..IMAGE_BANK).map(|_| LabelledFrame::new(p, d)).collect(),
             bank_len: 0,
             seen: 0,
-            batch: vec![0.0; 2 * p * d],
-            labels: vec![f32::NAN; 2 * shape.label_positions()],
+            batch: vec![0.0; maps * p * d],
+            labels: vec![f32::NAN; maps * shape.label_positions()],
             targets: vec![f32::NAN; 2 * p * c],
             replay_labels: vec![f32::NAN; 2 * p],
-            patch_labels: vec![f32::NAN; 2 * p],
+            patch_labels: vec![f32::NAN; maps * p],
             steps: 0,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0F_A0),
         })
@@ -231,45 +254,74 @@ impl HeadLearner {
             return Ok(None);
         }
         self.seen += 1;
-        match self.mode {
-            ReplayMode::Features | ReplayMode::Off => {
-                if !self.has_pending {
-                    self.pending.copy_from(frame);
-                    self.has_pending = true;
-                    return Ok(None);
-                }
-                self.has_pending = false;
-            }
-            ReplayMode::Images => {
-                let pick = (self.bank_len > 0).then(|| self.rng.gen_range(0..self.bank_len));
-                // Reservoir sampling over every frame seen.
-                let (rng, seen) = (&mut self.rng, self.seen);
-                let slot = reservoir_slot(self.bank_len, IMAGE_BANK, || rng.gen_range(0..seen));
-                if slot == Some(self.bank_len) {
-                    self.bank_len += 1;
-                }
-                let Some(pick) = pick else {
-                    if let Some(s) = slot {
-                        self.bank[s].copy_from(frame);
-                    }
-                    return Ok(None);
-                };
+        let paired = self.mode == ReplayMode::Images && self.image_replay == ImageReplay::Paired;
+        if paired {
+            let pick = (self.bank_len > 0).then(|| self.rng.gen_range(0..self.bank_len));
+            if let Some(pick) = pick {
                 self.pending.copy_from(&self.bank[pick]);
-                if let Some(s) = slot {
-                    self.bank[s].copy_from(frame);
-                }
             }
+            if let Some(s) = self.bank_slot(self.seen) {
+                self.bank[s].copy_from(frame);
+            }
+            return match pick {
+                Some(_) => self.step_maps(frame, [None; APPENDED]).map(Some),
+                None => Ok(None),
+            };
         }
-        self.step_pair(frame).map(Some)
+        if !self.has_pending {
+            self.pending.copy_from(frame);
+            self.has_pending = true;
+            return Ok(None);
+        }
+        self.has_pending = false;
+        if self.mode != ReplayMode::Images {
+            return self.step_maps(frame, [None; APPENDED]).map(Some);
+        }
+        // Two distinct bank frames, drawn before the pair enters the bank.
+        let n = self.bank_len;
+        let first = (n > 0).then(|| self.rng.gen_range(0..n));
+        let second = first.filter(|_| n > 1).map(|a| {
+            let b = self.rng.gen_range(0..n - 1);
+            b + usize::from(b >= a)
+        });
+        let report = self.step_maps(frame, [first, second])?;
+        if let Some(s) = self.bank_slot(self.seen - 1) {
+            self.bank[s].copy_from(&self.pending);
+        }
+        if let Some(s) = self.bank_slot(self.seen) {
+            self.bank[s].copy_from(frame);
+        }
+        Ok(Some(report))
     }
 
-    /// One step on `[pending, frame]`.
-    fn step_pair(&mut self, frame: &LabelledFrame) -> Result<HeadStepReport, CoreError> {
+    /// The image-bank slot of the `count`-th frame seen (reservoir sampling), if any.
+    fn bank_slot(&mut self, count: u64) -> Option<usize> {
+        let rng = &mut self.rng;
+        let slot = reservoir_slot(self.bank_len, IMAGE_BANK, || rng.gen_range(0..count))?;
+        if slot == self.bank_len {
+            self.bank_len += 1;
+        }
+        Some(slot)
+    }
+
+    /// One step on `[pending, frame]` and the bank frames `bank` (image replay).
+    fn step_maps(
+        &mut self,
+        frame: &LabelledFrame,
+        bank: [Option<usize>; APPENDED],
+    ) -> Result<HeadStepReport, CoreError> {
         let (p, d, c) = (self.shape.patches(), self.shape.dim, self.shape.channels);
         let lp = self.shape.label_positions();
-        for (k, f) in [&self.pending, frame].into_iter().enumerate() {
+        let replayed = bank.iter().flatten().map(|&i| &self.bank[i]);
+        let mut maps = 0;
+        for (k, f) in [&self.pending, frame]
+            .into_iter()
+            .chain(replayed)
+            .enumerate()
+        {
             self.batch[k * p * d..(k + 1) * p * d].copy_from_slice(&f.features);
             self.patch_labels[k * p..(k + 1) * p].copy_from_slice(&f.t_v);
+            maps = k + 1;
         }
         let (mut replay_targets, mut replay_labels) = (None, None);
         if self.mode == ReplayMode::Features && self.steps.is_multiple_of(self.replay_every) {
@@ -288,14 +340,14 @@ impl HeadLearner {
                 replay_labels = Some(&self.replay_labels[..]);
             }
         }
-        for (q, l) in self.labels.iter_mut().enumerate() {
+        for (q, l) in self.labels[..maps * lp].iter_mut().enumerate() {
             let (k, q) = (q / lp, q % lp);
             *l = self.patch_labels[k * p + patch_of(&self.shape, q)];
         }
         let report = self.trainer.step(
             &mut self.predictor.params,
-            &self.batch,
-            &self.labels,
+            &self.batch[..maps * p * d],
+            &self.labels[..maps * lp],
             replay_targets,
             replay_labels,
             &self.predictor.f_a,

@@ -66,7 +66,9 @@ pub use sgd::Sgd;
 pub use train::{HeadStepReport, HeadTrainer};
 
 pub use centroid::NearestCentroid;
-pub use config::{ColourStatistics, ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
+pub use config::{
+    ColourStatistics, ImageReplay, ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig,
+};
 pub use footprint::{FootprintProjector, ProjectionStats};
 pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
 pub use labeller::{FrameLabeller, LabelledFrame};

@@ -11,8 +11,8 @@ use crate::camera::CameraSpec;
 use crate::vae::tests::{check_grad_step, lcg};
 use crate::vision::{
     alignment_loss, replay_loss, traversability_map, HeadLearner, HeadParams, HeadShape,
-    HeadTrainer, LabelledFrame, ReferenceFeature, ReplayMode, ReplaySpace, VisionConfig,
-    VisualHead,
+    HeadTrainer, ImageReplay, LabelledFrame, ReferenceFeature, ReplayMode, ReplaySpace,
+    VisionConfig, VisualHead,
 };
 
 fn spec(translation: [f64; 3], rotation: [f64; 4]) -> CameraSpec {
@@ -321,5 +321,65 @@ fn vision_learner_replays_every_t_r_steps() {
             .map(|s| s > 0 && s % t_r == 0)
             .collect();
         assert_eq!(replayed, want, "t_r = {t_r}");
+    }
+}
+
+#[test]
+fn vision_image_replay_appends_two_past_frames_or_pairs_one() {
+    // Frame i (1-based) has i labelled patches, so a step's labelled count names its frames.
+    let grid = [6, 6];
+    let (features, gt) = two_cluster_features(grid, 8, 0.2, 4);
+    let frames: Vec<LabelledFrame> = (1..=12)
+        .map(|i| {
+            let mut f = LabelledFrame::new(grid[0] * grid[1], 8);
+            f.features.copy_from_slice(&features);
+            let left = (0..gt.len()).filter(|&p| gt[p] == 0);
+            for (n, p) in left.enumerate() {
+                f.terrain[p] = true;
+                f.t_v[p] = if n < i { 0.9 } else { f32::NAN };
+            }
+            f
+        })
+        .collect();
+    for mode in [ImageReplay::Appended, ImageReplay::Paired] {
+        let cfg = VisionConfig {
+            head_channels: 16,
+            label_scale: 2,
+            image_replay: mode,
+            ..VisionConfig::default()
+        };
+        let shape = HeadShape::new(&cfg, grid, 8).unwrap();
+        let per_patch = cfg.label_scale * cfg.label_scale;
+        let mut learner = HeadLearner::new(&cfg, shape, ReplayMode::Images, 5).unwrap();
+        let mut steps = Vec::new();
+        for (i, f) in frames.iter().enumerate() {
+            if let Some(r) = learner.learn(f, true).unwrap() {
+                steps.push((i + 1, r.labelled / per_patch));
+            }
+        }
+        match mode {
+            ImageReplay::Appended => {
+                // One step per pair (2j+1, 2j+2), plus two distinct earlier frames (the
+                // first pair has no bank yet; the second can only take frames 1 and 2).
+                assert_eq!(steps.len(), 6, "{steps:?}");
+                for (j, &(i, labelled)) in steps.iter().enumerate() {
+                    assert_eq!(i, 2 * j + 2);
+                    let bank = labelled - (4 * j + 3);
+                    match j {
+                        0 => assert_eq!(bank, 0),
+                        1 => assert_eq!(bank, 1 + 2),
+                        _ => assert!((3..=4 * j - 1).contains(&bank), "{steps:?}"),
+                    }
+                }
+            }
+            ImageReplay::Paired => {
+                // One step per frame after the first, each with one earlier frame.
+                assert_eq!(steps.len(), 11, "{steps:?}");
+                for &(i, labelled) in &steps {
+                    assert!((i + 1..=2 * i - 1).contains(&labelled), "{steps:?}");
+                }
+            }
+        }
+        assert_eq!(learner.steps(), steps.len() as u64);
     }
 }

@@ -7,12 +7,13 @@
 //! |---|---|
 //! | `cotrate` | [`ReplayMode::Features`]: `B^R`, feature cut-mix, `L_replay` weight 20 |
 //! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
-//! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames replayed with each new one |
+//! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames; two of them appended to each batch of two new frames (`vision.image_replay`) |
 //! | `joint` | all frames of the increments so far at once, shuffled, `max(`[`JOINT_EPOCHS`]`, head_epochs)` epochs (upper bound) |
 //! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`crate::executive::labels`]) |
 //! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set |
 //!
-//! The online methods make `vision.head_epochs` passes over each increment's frames.
+//! The online methods make `vision.head_epochs` passes over each increment's frames, one
+//! step per two new frames (image replay's `paired` option: one per new frame).
 
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
