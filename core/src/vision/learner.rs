@@ -284,14 +284,15 @@ impl HeadLearner {
             let b = self.rng.gen_range(0..n - 1);
             b + usize::from(b >= a)
         });
-        let report = self.step_maps(frame, [first, second])?;
+        // The pair enters the bank even if its step fails (a non-finite loss).
+        let report = self.step_maps(frame, [first, second]);
         if let Some(s) = self.bank_slot(self.seen - 1) {
             self.bank[s].copy_from(&self.pending);
         }
         if let Some(s) = self.bank_slot(self.seen) {
             self.bank[s].copy_from(frame);
         }
-        Ok(Some(report))
+        report.map(Some)
     }
 
     /// The image-bank slot of the `count`-th frame seen (reservoir sampling), if any.
