@@ -202,19 +202,33 @@ impl IncrementAxes<'_> {
         let mut chart = ChartBuilder::on(&plot)
             .caption(self.title, ("sans-serif", 22))
             .margin(15)
-            .x_label_area_size(60)
+            .x_label_area_size(120)
             .y_label_area_size(50)
             .build_cartesian_2d(0.0..(n - 1) as f64, self.y.clone())
             .map_err(|e| plot_err(path, e))?;
-        let label = |x: &f64| names.get(x.round() as usize).cloned().unwrap_or_default();
+        // The names are drawn below by hand, turned upright: level, eleven terrains would
+        // overlap in ~800 px.
         chart
             .configure_mesh()
             .x_labels(n)
-            .x_label_formatter(&label)
+            .x_label_formatter(&|_| String::new())
             .x_desc("after training on terrain")
             .y_desc(self.y_desc)
             .draw()
             .map_err(|e| plot_err(path, e))?;
+        let base = plot.get_base_pixel();
+        let style = ("sans-serif", 13)
+            .into_font()
+            .transform(FontTransform::Rotate90);
+        for (i, name) in names.iter().enumerate() {
+            let (x, y) = chart.backend_coord(&(i as f64, self.y.start));
+            plot.draw(&Text::new(
+                name.clone(),
+                (x - base.0 + 7, y - base.1 + 6),
+                style.clone(),
+            ))
+            .map_err(|e| plot_err(path, e))?;
+        }
         for (k, (name, ys)) in series.iter().enumerate() {
             let color = PALETTE[k % PALETTE.len()];
             let offset = names.len().saturating_sub(ys.len());
