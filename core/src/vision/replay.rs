@@ -627,21 +627,32 @@ mod tests {
         }
     }
 
-    #[test]
-    fn vision_replay_reservoir_keeps_a_uniform_sample_of_all_intervals() {
+    /// A reservoir `B^R` of `features` (a `recent` share kept for the latest) over 2-D
+    /// features, with a `B^T` of one interval ([`push_interval`]).
+    fn interval_replay(features: usize, recent: f32) -> FeatureReplay {
         let cfg = VisionConfig {
-            replay_features: 50,
+            replay_features: features,
             temp_features: 100,
             replay_selection: ReplaySelection::Reservoir,
+            replay_recent_fraction: recent,
             ..VisionConfig::default()
         };
-        let shape = shape([1, 1], 2, 4);
-        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        FeatureReplay::new(&cfg, &shape([1, 1], 2, 4)).unwrap()
+    }
+
+    /// Pushes interval `interval`'s 100 features `[interval, i]`, all labelled `label`.
+    fn push_interval(replay: &mut FeatureReplay, interval: usize, label: f32) {
+        for i in 0..100 {
+            let f = [interval as f32, i as f32];
+            assert!(replay.push_temp(&f, label).unwrap());
+        }
+    }
+
+    #[test]
+    fn vision_replay_reservoir_keeps_a_uniform_sample_of_all_intervals() {
+        let mut replay = interval_replay(50, 0.0);
         for interval in 0..10 {
-            for i in 0..100 {
-                let f = [interval as f32, i as f32];
-                assert!(replay.push_temp(&f, interval as f32 / 10.0).unwrap());
-            }
+            push_interval(&mut replay, interval, interval as f32 / 10.0);
             assert_eq!(replay.update(), 50);
             assert_eq!(replay.temp_len(), 0);
         }
@@ -670,20 +681,9 @@ mod tests {
     #[test]
     fn vision_replay_recent_share_holds_the_last_intervals() {
         // 48 reservoir slots and a ring of 16 (2 per update: the last 8 updates).
-        let cfg = VisionConfig {
-            replay_features: 64,
-            temp_features: 100,
-            replay_selection: ReplaySelection::Reservoir,
-            replay_recent_fraction: 0.25,
-            ..VisionConfig::default()
-        };
-        let shape = shape([1, 1], 2, 4);
-        let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+        let mut replay = interval_replay(64, 0.25);
         for interval in 0..30 {
-            for i in 0..100 {
-                let f = [interval as f32, i as f32];
-                assert!(replay.push_temp(&f, interval as f32 / 30.0).unwrap());
-            }
+            push_interval(&mut replay, interval, interval as f32 / 30.0);
             let len = replay.update();
             // The ring starts once the reservoir's 48 are full (after the first interval).
             assert_eq!(
