@@ -20,7 +20,7 @@
 //!   terrain the log only reaches in its last seconds, is no visit (its block is still kept as
 //!   a run of that terrain; score-eval only scores terrains in its order).
 //! * **Effort**: `/gt/effort_table` (`cotrate_sim_msgs/TerrainEffortTable`, once at the start),
-//!   terrain name -> ground-truth effort in (0, 1].
+//!   terrain name -> ground-truth effort in [0, 1] (min-max: easiest terrain 0, hardest 1).
 //!
 //! A log without the ground-truth topics, or with ones that do not decode, is a typed
 //! [`AdapterError`] naming the file and the topic; nothing here panics on bad input.

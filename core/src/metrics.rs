@@ -9,7 +9,9 @@
 //!   percentiles, as numpy's default); [`average_range`]: mean of the 5..95 range over runs.
 //! * [`stability`]: `1 - mean over terrains of (|mean_final - mean_first| + |std_final -
 //!   std_first|)`.
-//! * [`pearson`]: Pearson correlation; [`mean_std`]: mean and population std.
+//! * [`pearson`]: Pearson correlation; [`spearman`]: Pearson correlation of the ranks (ties
+//!   share their mean rank), e.g. of terrains' mean predictions against their labels;
+//!   [`mean_std`]: mean and population std.
 //!
 //! Offline (they allocate). NaN scores are ignored; a metric with nothing to average (no
 //! pair, no run, fewer than two points, zero variance) is NaN, which JSON writers emit as
@@ -154,6 +156,43 @@ pub fn pearson(x: &[f32], y: &[f32]) -> f32 {
     (sxy / (sxx.sqrt() * syy.sqrt())) as f32
 }
 
+/// Ranks of `xs` from 1 (ties get the mean of the ranks they span).
+fn ranks(xs: &[f64]) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..xs.len()).collect();
+    order.sort_by(|&a, &b| xs[a].total_cmp(&xs[b]));
+    let mut out = vec![0.0; xs.len()];
+    let mut i = 0;
+    while i < order.len() {
+        let mut j = i;
+        while j + 1 < order.len() && xs[order[j + 1]] == xs[order[i]] {
+            j += 1;
+        }
+        let rank = (i + j) as f64 / 2.0 + 1.0;
+        for &o in &order[i..=j] {
+            out[o] = rank;
+        }
+        i = j + 1;
+    }
+    out
+}
+
+/// Spearman rank correlation of paired samples (pairs with a NaN skipped): [`pearson`] of
+/// their ranks. NaN with fewer than two pairs or when either side is constant. Panics if the
+/// lengths differ.
+pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
+    assert_eq!(x.len(), y.len(), "spearman: paired samples");
+    let (a, b): (Vec<f64>, Vec<f64>) = x
+        .iter()
+        .zip(y)
+        .filter(|(a, b)| !a.is_nan() && !b.is_nan())
+        .map(|(&a, &b)| (a, b))
+        .unzip();
+    let (ra, rb) = (ranks(&a), ranks(&b));
+    let ra: Vec<f32> = ra.iter().map(|&r| r as f32).collect();
+    let rb: Vec<f32> = rb.iter().map(|&r| r as f32).collect();
+    f64::from(pearson(&ra, &rb))
+}
+
 /// Mean and population standard deviation (NaN values skipped; `(NaN, NaN)` if none).
 pub fn mean_std(xs: &[f32]) -> (f32, f32) {
     let vals: Vec<f64> = xs
@@ -225,5 +264,19 @@ mod tests {
         let (m, s) = mean_std(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]);
         assert!(close(m, 5.0) && close(s, 2.0));
         assert!(mean_std(&[]).0.is_nan());
+    }
+
+    #[test]
+    fn spearman_hand_computed_with_ties_and_nan() {
+        // Monotone but not linear: 1; reversed: -1.
+        assert!((spearman(&[1.0, 2.0, 3.0, 4.0], &[1.0, 8.0, 27.0, 64.0]) - 1.0).abs() < 1e-6);
+        assert!((spearman(&[1.0, 2.0, 3.0], &[0.9, 0.5, 0.1]) + 1.0).abs() < 1e-6);
+        // x ranks 1, 2.5, 2.5, 4; y ranks 1, 2, 3, 4: r = 4.5 / sqrt(4.5 * 5) = 0.9487.
+        let r = spearman(&[0.1, 0.5, 0.5, 0.9], &[1.0, 2.0, 3.0, 4.0]);
+        assert!((r - 4.5 / (4.5f64 * 5.0).sqrt()).abs() < 1e-6, "{r}");
+        // The NaN pair is skipped; a constant side has no ranking.
+        assert!((spearman(&[1.0, f64::NAN, 2.0], &[3.0, 0.0, 4.0]) - 1.0).abs() < 1e-6);
+        assert!(spearman(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]).is_nan());
+        assert!(spearman(&[1.0], &[1.0]).is_nan());
     }
 }

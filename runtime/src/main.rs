@@ -937,7 +937,16 @@ fn eval_vision_only(a: &EvalArgs, robot: cotrate_sim::Robot) -> Result<()> {
     let v = evaluate(&opts, &mut progress)?;
     pb.finish_and_clear();
     for (name, m) in &v.report.methods {
-        println!("{name:<14} 2-D mIoU {:.3}", m.miou_2d);
+        let f = &m.fidelity;
+        println!(
+            "{name:<14} 2-D mIoU {:.3}  label band {:.3}  spearman pred-label {:.2}  \
+             pred-truth {:.2}  MAE pred-label {:.3}",
+            m.miou_2d,
+            f.miou_2d_label_band,
+            f.spearman_pred_label,
+            f.spearman_pred_truth,
+            f.mae_pred_label
+        );
     }
     println!("eval.json, forgetting.png in {}", a.out_dir.display());
     Ok(())

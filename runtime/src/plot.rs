@@ -124,24 +124,49 @@ pub fn score_timeline(path: &Path, title: &str, scores: &[[f64; 2]]) -> Result<(
     Ok(())
 }
 
-/// Forgetting curves of the vision evaluation: 2-D mIoU over all test terrains after every
-/// increment, one line per method (`series`: name, mIoU per increment); `names` label the
+/// The forgetting figure of the vision evaluation. Top row: the 2-D mIoU after every
+/// increment, one line per method, with the paper's bands (`miou`) and with the labels'
+/// bands (`band`); below, a panel per method (`panels`) with each test terrain's mean
+/// prediction after every increment (solid) and the mean label it is trained towards
+/// (dashed, same colour; `levels[i]` for panel `i`, by terrain name). `names` label the
 /// increments on the x axis.
-pub fn forgetting_curves(
+pub fn forgetting_figure(
     path: &Path,
     title: &str,
     names: &[String],
-    series: &[(String, Vec<f64>)],
+    curves: [&[(String, Vec<f64>)]; 2],
+    panels: &[(String, Series)],
+    levels: &[Vec<f64>],
 ) -> Result<(), RuntimeError> {
-    let root = BitMapBackend::new(path, (1000, 500)).into_drawing_area();
+    let rows = 1 + panels.len().div_ceil(2);
+    let root = BitMapBackend::new(path, (1600, 420 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| plot_err(path, e))?;
-    let axes = IncrementAxes {
-        title,
-        names,
-        y_desc: "2-D mIoU, all test terrains",
-        y: 0.0..1.0,
-    };
-    axes.draw(&root, series, path)?;
+    let (top, rest) = root.split_vertically(420);
+    let halves = top.split_evenly((1, 2));
+    let titles = [
+        format!("{title}: 2-D mIoU (bands of the prediction)"),
+        format!("{title}: 2-D mIoU (bands of the labels)"),
+    ];
+    for ((area, series), t) in halves.iter().zip(curves).zip(&titles) {
+        let axes = IncrementAxes {
+            title: t,
+            names,
+            y_desc: "2-D mIoU, all test terrains",
+            y: 0.0..1.0,
+        };
+        axes.draw(area, series, &[], path)?;
+    }
+    let cells = rest.split_evenly((rows - 1, 2));
+    for (i, (area, (method, series))) in cells.iter().zip(panels).enumerate() {
+        let t = format!("{method}: prediction (solid) and label (dashed)");
+        let axes = IncrementAxes {
+            title: &t,
+            names,
+            y_desc: "traversability",
+            y: 0.0..1.0,
+        };
+        axes.draw(area, series, levels.get(i).map_or(&[], Vec::as_slice), path)?;
+    }
     root.present().map_err(|e| plot_err(path, e))
 }
 
@@ -172,7 +197,7 @@ pub fn terrain_ratings(
             y_desc: "traversability",
             y: y.clone(),
         };
-        axes.draw(area, series, path)?;
+        axes.draw(area, series, &[], path)?;
     }
     root.present().map_err(|e| plot_err(path, e))
 }
@@ -187,11 +212,13 @@ struct IncrementAxes<'a> {
 
 impl IncrementAxes<'_> {
     /// One line per series (name, a value per increment; a shorter series ends at the last
-    /// increment), with a key beside the plot.
+    /// increment), with a key beside the plot; `levels[k]` (when given and finite) is drawn
+    /// as a dashed level line in series `k`'s colour.
     fn draw(
         &self,
         area: &DrawingArea<BitMapBackend<'_>, Shift>,
         series: &[(String, Vec<f64>)],
+        levels: &[f64],
         path: &Path,
     ) -> Result<(), RuntimeError> {
         // The key goes right of the plot, so that it hides no line.
@@ -240,6 +267,14 @@ impl IncrementAxes<'_> {
                     color.stroke_width(2),
                 ))
                 .map_err(|e| plot_err(path, e))?;
+            if let Some(&level) = levels.get(k).filter(|l| l.is_finite()) {
+                // Dashes a quarter of an increment long.
+                let dashes = (0..4 * (n - 1)).step_by(2).map(|d| {
+                    let x = d as f64 / 4.0;
+                    PathElement::new(vec![(x, level), (x + 0.25, level)], color.stroke_width(1))
+                });
+                chart.draw_series(dashes).map_err(|e| plot_err(path, e))?;
+            }
             let y = 50 + 22 * k as i32;
             key.draw(&PathElement::new(
                 vec![(5, y), (30, y)],

@@ -37,8 +37,18 @@ fn a_short_eval_with_every_method_writes_every_key() {
         let m = &methods[name];
         for env in ["E1", "E2", "E3"] {
             let e = &m["envs"][env];
-            assert!(e["effort"].as_f64().unwrap() > 0.0, "{name} {env}");
-            assert!(e["epl"].as_f64().unwrap() > 0.0, "{name} {env}");
+            // Min-max effort: the easiest terrain costs 0, so a path may cost little.
+            assert!(e["effort"].as_f64().unwrap() >= 0.0, "{name} {env}");
+            assert!(e["epl"].as_f64().unwrap() >= 0.0, "{name} {env}");
+            assert!(e["epl"].as_f64().unwrap() <= 1.0, "{name} {env}");
+            // capture: euclidean 0 and oracle 1 by definition, when the oracle saves.
+            let capture = e["capture"].as_f64();
+            assert!(e.get("capture").is_some(), "{name} {env}");
+            match (name, capture) {
+                ("euclidean", Some(c)) => assert_eq!(c, 0.0),
+                ("oracle", Some(c)) => assert!((c - 1.0).abs() < 1e-12),
+                _ => {}
+            }
             assert_eq!(e["paths"].as_array().unwrap().len(), 3, "{name} {env}");
             assert_eq!(e["miou_25d"].is_null(), name == "euclidean", "{name} {env}");
         }
@@ -58,6 +68,28 @@ fn a_short_eval_with_every_method_writes_every_key() {
                 .collect();
             assert_eq!(runs.len(), 2, "{name}");
             assert!((miou - (runs[0] + runs[1]) / 2.0).abs() < 1e-12, "{name}");
+            // Does the head reproduce its labels: every figure there, in its range.
+            let band = m["miou_2d_label_band"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&band), "{name}: {band}");
+            let mae = m["mae_pred_label"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&mae), "{name}: {mae}");
+            for key in ["spearman_pred_label", "spearman_pred_truth"] {
+                let r = m[key].as_f64().unwrap();
+                assert!((-1.0..=1.0).contains(&r), "{name} {key}: {r}");
+            }
+            let fidelity = m["label_fidelity"].as_object().unwrap();
+            assert!(!fidelity.is_empty(), "{name}");
+            for (terrain, f) in fidelity {
+                for key in [
+                    "label_mean",
+                    "label_std",
+                    "prediction_mean",
+                    "prediction_std",
+                ] {
+                    let v = f[key].as_f64().unwrap();
+                    assert!((0.0..=1.0).contains(&v), "{name} {terrain} {key}: {v}");
+                }
+            }
             let forgetting = m["forgetting"].as_array().unwrap();
             assert!(!forgetting.is_empty(), "{name}");
             // Each point rates the test terrains: a mean prediction in [0, 1] per terrain
@@ -78,7 +110,12 @@ fn a_short_eval_with_every_method_writes_every_key() {
     // One overlay column per learned method, named beside the picture.
     let columns = std::fs::read_to_string(out.join("overlays.txt")).unwrap();
     assert_eq!(columns.lines().count(), 1 + 6, "{columns}");
+    assert!(json["effort_scale"]
+        .as_str()
+        .unwrap()
+        .starts_with("min-max"));
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(table.contains("## Labels and capture"), "{table}");
     for name in ALL_METHODS {
         assert!(table.contains(&format!("| {name} |")), "{name}:\n{table}");
     }

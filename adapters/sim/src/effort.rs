@@ -1,7 +1,10 @@
 //! Ground-truth terrain effort (paper, Sec. "Evaluation": `u_i`, mean motor power per
 //! terrain, normalised): for each terrain the robot model drives at its nominal speed for
 //! 12 s over a flat field of that terrain, turning for 3 s of every 11 like the mission loops (same physics as the log, fixed seed),
-//! and the mean motor power after a 2 s settle is the terrain's power; effort = power / max.
+//! and the mean motor power after a 2 s settle is the terrain's power. Effort is min-max
+//! normalised over the robot's terrains, `u = (power - min) / (max - min)`: the easiest
+//! terrain 0, the hardest 1 (the paper's scale: its EPL reaches 0.02 on Husky E2, which a
+//! `power / max` scale, whose easiest terrain sits at 0.2-0.4, never allows).
 //! Independent of the run seed, so every log of a robot carries the same table.
 
 use rand::SeedableRng;
@@ -33,7 +36,7 @@ fn drive(robot: Robot, k: usize) -> Command {
     }
 }
 
-/// Mean motor power (W) per terrain id and the normalised effort in (0, 1].
+/// Mean motor power (W) per terrain id and the min-max normalised effort in [0, 1].
 pub fn effort_table(robot: Robot) -> (Vec<f64>, Vec<f64>) {
     let mut power = Vec::with_capacity(TERRAINS.len());
     for id in 0..TERRAINS.len() {
@@ -72,8 +75,10 @@ pub fn effort_table(robot: Robot) -> (Vec<f64>, Vec<f64>) {
         }
         power.push(sum / (steps - settle) as f64);
     }
-    let max = power.iter().cloned().fold(f64::MIN, f64::max).max(1e-9);
-    let effort = power.iter().map(|p| p / max).collect();
+    let max = power.iter().cloned().fold(f64::MIN, f64::max);
+    let min = power.iter().cloned().fold(f64::MAX, f64::min);
+    let span = (max - min).max(1e-9);
+    let effort = power.iter().map(|p| (p - min) / span).collect();
     (power, effort)
 }
 
@@ -82,11 +87,14 @@ mod tests {
     use super::*;
 
     #[test]
-    fn asphalt_is_easier_than_sand_for_both_robots() {
+    fn asphalt_is_easier_than_sand_and_effort_spans_zero_to_one() {
         for robot in [Robot::Spot, Robot::Husky] {
             let (p, e) = effort_table(robot);
             assert!(p[0] < p[9], "{robot:?}: {p:?}");
-            assert!(e.iter().all(|v| *v > 0.0 && *v <= 1.0));
+            assert!(e.iter().all(|v| (0.0..=1.0).contains(v)), "{e:?}");
+            // Min-max: the easiest terrain is 0, the hardest 1.
+            assert_eq!(e.iter().cloned().fold(f64::MAX, f64::min), 0.0);
+            assert_eq!(e.iter().cloned().fold(f64::MIN, f64::max), 1.0);
         }
     }
 }

@@ -90,7 +90,7 @@ pub static EFFORT_TABLE: MsgDef = MsgDef {
     name: "cotrate_sim_msgs/msg/TerrainEffortTable",
     body: "# Ground-truth effort per terrain for one robot: mean simulated motor power while\n\
 # driving straight at nominal speed on flat ground of that terrain, and that power\n\
-# normalised by the largest one (effort in (0, 1]). Arrays are indexed by terrain id.\n\
+# min-max normalised over the terrains (easiest 0, hardest 1). Arrays are indexed by id.\n\
 std_msgs/Header header\n\
 string robot\n\
 string[] names\n\

@@ -7,7 +7,11 @@
 //! * [`ReferenceFeature`]: the running mean of sampled head features.
 //! * [`alignment_loss`]: `L = mean over labelled positions of (cos(F_A, F_t) - T_V,t)^2` and
 //!   `dL/dF_t`, with `d cos / d f = F_A / (|F_A| |f|) - cos f / |f|^2`.
-//! * [`traversability_map`]: the inference map `(cos + 1) / 2` in [0, 1].
+//! * [`traversability_map`]: the inference map `clamp(cos, 0, 1)`: the paper rescales the
+//!   cosines to [0, 1] for inference; the loss trains `cos` towards `T_V` in [0, 1], so the
+//!   map that gives back what was trained is the identity on [0, 1] (an affine rescale such
+//!   as `(cos + 1) / 2` would put a label of 0 at 0.5 and halve the contrast the planner
+//!   sees), and a cosine outside it (never a training target) is clamped.
 
 use rand::Rng;
 
@@ -136,9 +140,9 @@ pub fn alignment_loss(
     (loss / labelled as f64, labelled)
 }
 
-/// Inference: `(cos(F_A, F_t) + 1) / 2` per position into `out`.
+/// Inference: `clamp(cos(F_A, F_t), 0, 1)` per position into `out` (see the module docs).
 pub fn traversability_map(f_a: &[f32], features: &[f32], out: &mut [f32]) {
-    cosines(f_a, features, |p, _, _, cos| out[p] = (cos + 1.0) / 2.0);
+    cosines(f_a, features, |p, _, _, cos| out[p] = cos.clamp(0.0, 1.0));
 }
 
 #[cfg(test)]
@@ -168,7 +172,7 @@ mod tests {
     }
 
     #[test]
-    fn vision_reference_and_map_are_the_cosine_rescaled() {
+    fn vision_reference_and_map_are_the_cosine_clamped_to_the_label_range() {
         let mut reference = ReferenceFeature::new(2);
         let mut out = [0.0; 2];
         assert!(reference.mean(&mut out).is_err());
@@ -185,8 +189,10 @@ mod tests {
         );
         reference.mean(&mut out).unwrap();
         assert_eq!(out, [1.0, 0.0]);
-        let mut map = [0.0; 3];
-        traversability_map(&out, &[2.0, 0.0, 0.0, 1.0, -1.0, 0.0], &mut map);
-        assert_eq!(map, [1.0, 0.5, 0.0]);
+        // cos 1, 0, -1 and 0.6: the trained range [0, 1] is kept as it is, below 0 is 0.
+        let mut map = [0.0; 4];
+        traversability_map(&out, &[2.0, 0.0, 0.0, 1.0, -1.0, 0.0, 3.0, 4.0], &mut map);
+        assert_eq!(map[..3], [1.0, 0.0, 0.0]);
+        assert!((map[3] - 0.6).abs() < 1e-6, "{map:?}");
     }
 }

@@ -9,6 +9,13 @@
 //! `B^R` rows `false` (`vision.bn_real_rows`), so that the statistics the head learns and
 //! infers with are those of real maps. With `mean`/`var` over the set `R`, `dz_j =
 //! gamma inv_std (d_j - [j in R] (sum_all d + xhat_j sum_all d xhat) / |R|)`.
+//!
+//! With [`BatchNorm::set_running`] (`vision.bn_statistics = "running"`, a deviation) training
+//! normalises with the running statistics as they were before the batch (then updates them
+//! from it), as inference does: the statistics are constants of the step, `dz = gamma
+//! inv_std d`. A continual head sees batches of two maps of one terrain: batch statistics
+//! take each batch's mean out, i.e. the terrain the labels are about, and the head learns on
+//! features it never sees at inference.
 
 /// `eps` added to the variance (PyTorch's default).
 pub const BN_EPS: f32 = 1e-5;
@@ -22,6 +29,9 @@ pub struct BatchNorm {
     sum_dy_xhat: Vec<f64>,
     /// Rows in the statistics of the last training forward.
     counted: usize,
+    /// Training normalises with the running statistics ([`BatchNorm::set_running`]).
+    #[serde(default)]
+    running: bool,
 }
 
 /// The learned and the running parameters of one layer, borrowed.
@@ -38,7 +48,13 @@ impl BatchNorm {
             sum_dy: vec![0.0; c],
             sum_dy_xhat: vec![0.0; c],
             counted: 0,
+            running: false,
         }
+    }
+
+    /// Training normalises with the running statistics (see the module docs).
+    pub fn set_running(&mut self, on: bool) {
+        self.running = on;
     }
 
     /// Training: `xhat = (z - mean) / sqrt(var + eps)` over the `m` rows of `z` (the
@@ -81,9 +97,15 @@ impl BatchNorm {
             } else {
                 var
             };
+            let used = if self.running {
+                self.inv_std[j] = 1.0 / (running_var[j] + BN_EPS).sqrt();
+                running_mean[j]
+            } else {
+                mean as f32
+            };
             running_mean[j] = (1.0 - momentum) * running_mean[j] + momentum * mean as f32;
             running_var[j] = (1.0 - momentum) * running_var[j] + momentum * unbiased as f32;
-            let mean = mean as f32;
+            let mean = used;
             for r in 0..m {
                 let i = r * c + j;
                 xhat[i] = (z[i] - mean) * self.inv_std[j];
@@ -136,6 +158,14 @@ impl BatchNorm {
         for j in 0..c {
             dgamma[j] += self.sum_dy_xhat[j] as f32;
             dbeta[j] += self.sum_dy[j] as f32;
+        }
+        if self.running {
+            for dr in d[..m * c].chunks_exact_mut(c) {
+                for j in 0..c {
+                    dr[j] *= gamma[j] * self.inv_std[j];
+                }
+            }
+            return;
         }
         let inv_n = 1.0 / self.counted.max(1) as f32;
         let rows = rows.filter(|_| self.counted < m);

@@ -82,6 +82,18 @@ pub enum ColourStatistics {
     Chromaticity,
 }
 
+/// Which statistics the head's batch norm normalises with in training.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BnStatistics {
+    /// The batch's own (the paper's conv-BN head, PyTorch's training mode).
+    #[default]
+    Batch,
+    /// The running statistics, as at inference ([`crate::vision::batch_norm`]; a deviation
+    /// for batches of one terrain).
+    Running,
+}
+
 /// Vision parameters; [`VisionConfig::validate`] once, then plain values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -171,6 +183,9 @@ pub struct VisionConfig {
     /// How the image-replay baseline replays its bank (see [`ImageReplay`]). Default
     /// `appended`.
     pub image_replay: ImageReplay,
+    /// The statistics the head's batch norm trains with (see [`BnStatistics`]). Default
+    /// `batch`.
+    pub bn_statistics: BnStatistics,
 }
 
 impl Default for VisionConfig {
@@ -210,6 +225,7 @@ impl Default for VisionConfig {
             bn_real_rows: false,
             replay_recent_fraction: 0.0,
             image_replay: ImageReplay::Appended,
+            bn_statistics: BnStatistics::Batch,
         }
     }
 }

@@ -231,6 +231,12 @@ impl VisualHead {
         }
     }
 
+    /// Training normalises with the running statistics (`vision.bn_statistics =
+    /// "running"`, [`crate::vision::batch_norm`]).
+    pub fn set_running_statistics(&mut self, on: bool) {
+        self.bn.set_running(on);
+    }
+
     pub fn shape(&self) -> &HeadShape {
         &self.shape
     }

@@ -24,7 +24,7 @@
 //!     other methods), or each new frame with one bank frame (`paired`: twice the steps).
 //!
 //! [`HeadPredictor`] is inference: head forward with running statistics and the map
-//! `(cos(F_A, F_t) + 1) / 2` on the label grid. Everything is allocated in `new`.
+//! `clamp(cos(F_A, F_t), 0, 1)` on the label grid ([`traversability_map`]). Everything is allocated in `new`.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -37,6 +37,32 @@ pub struct Miou2d {
 
 /// 2-D mIoU of `values` against `labels` (same length; the shorter one bounds the pairs).
 pub fn miou_2d(values: &[f32], labels: &[u8]) -> Miou2d {
+    let (mut m, n, gt) = statistics(values, labels);
+    let mut bands = [[f64::NAN; 2]; 256];
+    for (k, band) in bands.iter_mut().enumerate() {
+        if n[k] > 0 {
+            *band = [m.mean[k] - 2.0 * m.std[k], m.mean[k] + 2.0 * m.std[k]];
+        }
+    }
+    band_iou(values, labels, &bands, &gt, &mut m);
+    m
+}
+
+/// The 2-D mIoU with each terrain's band given by the caller: `bands[k] = [lo, hi]` (NaN =
+/// no reference for `k`: its IoU is NaN and it is not in the mean), e.g. `mu_k +- 2 s_k` of
+/// the labels the head was trained towards, so that a prediction that compresses or
+/// reverses the terrains' ratings scores low (with its own bands it would not). `mean` and
+/// `std` are the prediction's, as in [`miou_2d`]; the mean is over the terrains with a
+/// finite value and a band.
+pub fn miou_2d_in_bands(values: &[f32], labels: &[u8], bands: &[[f64; 2]; 256]) -> Miou2d {
+    let (mut m, _, gt) = statistics(values, labels);
+    band_iou(values, labels, bands, &gt, &mut m);
+    m
+}
+
+/// `mu_k`, `s_k` of the values per label (in a [`Miou2d`] with no IoU yet), the finite
+/// values and the positions per label.
+fn statistics(values: &[f32], labels: &[u8]) -> (Miou2d, [u64; 256], [u64; 256]) {
     let mut n = [0u64; 256];
     let mut sum = [0f64; 256];
     let mut sq = [0f64; 256];
@@ -53,19 +79,38 @@ pub fn miou_2d(values: &[f32], labels: &[u8]) -> Miou2d {
             sq[k as usize] += v * v;
         }
     }
-    let mut lo = [0f64; 256];
-    let mut hi = [0f64; 256];
-    let mut present = [0usize; 256];
-    let mut terrains = 0;
     let (mut mean, mut std) = ([f64::NAN; 256], [f64::NAN; 256]);
     for k in 0..256 {
         if n[k] > 0 {
+            let mu = sum[k] / n[k] as f64;
+            mean[k] = mu;
+            std[k] = (sq[k] / n[k] as f64 - mu * mu).max(0.0).sqrt();
+        }
+    }
+    let m = Miou2d {
+        iou: [f64::NAN; 256],
+        mean,
+        std,
+        miou: f64::NAN,
+        terrains: 0,
+    };
+    (m, n, gt)
+}
+
+/// IoU per terrain with a finite mean and band, and their mean, into `m`.
+fn band_iou(
+    values: &[f32],
+    labels: &[u8],
+    bands: &[[f64; 2]; 256],
+    gt: &[u64; 256],
+    m: &mut Miou2d,
+) {
+    let mut present = [0usize; 256];
+    let mut terrains = 0;
+    for k in 0..256 {
+        if m.mean[k].is_finite() && bands[k][0].is_finite() && bands[k][1].is_finite() {
             present[terrains] = k;
             terrains += 1;
-            let mu = sum[k] / n[k] as f64;
-            let s = (sq[k] / n[k] as f64 - mu * mu).max(0.0).sqrt();
-            (mean[k], std[k]) = (mu, s);
-            (lo[k], hi[k]) = (mu - 2.0 * s, mu + 2.0 * s);
         }
     }
     let mut inter = [0u64; 256];
@@ -76,30 +121,24 @@ pub fn miou_2d(values: &[f32], labels: &[u8]) -> Miou2d {
         }
         let v = f64::from(v);
         for &k in &present[..terrains] {
-            if v >= lo[k] && v <= hi[k] {
+            if v >= bands[k][0] && v <= bands[k][1] {
                 predicted[k] += 1;
                 inter[k] += u64::from(label as usize == k);
             }
         }
     }
-    let mut iou = [f64::NAN; 256];
     let mut total = 0.0;
     for &k in &present[..terrains] {
         let union = predicted[k] + gt[k] - inter[k];
-        iou[k] = inter[k] as f64 / union as f64;
-        total += iou[k];
+        m.iou[k] = inter[k] as f64 / union as f64;
+        total += m.iou[k];
     }
-    Miou2d {
-        iou,
-        mean,
-        std,
-        miou: if terrains == 0 {
-            f64::NAN
-        } else {
-            total / terrains as f64
-        },
-        terrains,
-    }
+    m.terrains = terrains;
+    m.miou = if terrains == 0 {
+        f64::NAN
+    } else {
+        total / terrains as f64
+    };
 }
 
 #[cfg(test)]
@@ -145,5 +184,34 @@ mod tests {
         assert!((m.mean[1] - 0.5).abs() < 1e-12 && (m.std[1] - 0.25).abs() < 1e-12);
         assert!((m.miou - (2.0 / 3.0 + 0.4) / 2.0).abs() < 1e-12);
         assert!(miou_2d(&[f32::NAN], &[0]).miou.is_nan());
+    }
+
+    #[test]
+    fn vision_miou_in_label_bands_sees_a_compressed_ranking() {
+        // Labels: terrain 0 at 0.9 +- 0.05, terrain 1 at 0.2 +- 0.05. A head that keeps the
+        // order but squeezes both into 0.8-0.9 scores 1 with its own bands, not with the
+        // labels'.
+        let labels = [0, 0, 0, 0, 1, 1, 1, 1];
+        let squeezed = [0.89, 0.9, 0.9, 0.91, 0.8, 0.8, 0.81, 0.79];
+        assert_eq!(miou_2d(&squeezed, &labels).miou, 1.0);
+        let mut bands = [[f64::NAN; 2]; 256];
+        bands[0] = [0.8, 1.0];
+        bands[1] = [0.1, 0.3];
+        let m = miou_2d_in_bands(&squeezed, &labels, &bands);
+        // M_0 = every pixel (all in [0.8, 1]): 4 / 8; M_1 = none: 0 / 4.
+        assert_eq!(m.terrains, 2);
+        assert!(
+            (m.iou[0] - 0.5).abs() < 1e-12 && m.iou[1] == 0.0,
+            "{:?}",
+            &m.iou[..2]
+        );
+        assert!((m.miou - 0.25).abs() < 1e-12);
+        // A head that reproduces its labels scores 1; a terrain with no band is left out.
+        let right = [0.9, 0.9, 0.88, 0.92, 0.2, 0.2, 0.18, 0.22];
+        assert_eq!(miou_2d_in_bands(&right, &labels, &bands).miou, 1.0);
+        bands[1] = [f64::NAN; 2];
+        let one = miou_2d_in_bands(&right, &labels, &bands);
+        assert_eq!((one.terrains, one.miou), (1, 1.0));
+        assert!(one.iou[1].is_nan() && (one.mean[1] - 0.2).abs() < 1e-6);
     }
 }

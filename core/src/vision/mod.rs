@@ -9,13 +9,13 @@
 //! | [`footprint`] | visual footprints `T_F` | [`FootprintProjector`] |
 //! | [`masks`] | terrain masks `T_M`, `T_V` = mean `T_F` per segment | [`TerrainMasks`], [`mask_quality`] |
 //! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
-//! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, `(cos + 1) / 2` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
+//! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, inference `clamp(cos, 0, 1)` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
 //! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}`, feature cut-mix, `L_replay` | [`FeatureReplay`], [`replay_loss`] |
 //! | [`balanced`] | `B^R` by class-balanced reservoir over `T_V` (a deviation) | [`balanced::LabelBalance`] |
 //! | [`labeller`] | finished keyframes with `T_V`: store + footprints + masks | [`FrameLabeller`], [`LabelledFrame`] |
 //! | [`learner`] | `F_A` from `N_A` reference frames, one epoch per frame, replay modes | [`HeadLearner`], [`HeadPredictor`] |
 //! | [`centroid`] | backbone check: nearest-centroid patch accuracy against ground truth | [`NearestCentroid`] |
-//! | [`miou`] | Table I's 2-D mIoU (mean +- 2 std bands) over (values, labels) | [`miou_2d`] |
+//! | [`miou`] | Table I's 2-D mIoU (mean +- 2 std bands of the prediction, or of the labels) over (values, labels) | [`miou_2d`], [`miou_2d_in_bands`] |
 //! | [`train`] | SGD momentum 0.9, weight decay 1e-4, batch 2 | [`HeadTrainer`] with [`Sgd`] |
 //!
 //! ```
@@ -67,14 +67,15 @@ pub use train::{HeadStepReport, HeadTrainer};
 
 pub use centroid::NearestCentroid;
 pub use config::{
-    ColourStatistics, ImageReplay, ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig,
+    BnStatistics, ColourStatistics, ImageReplay, ReplaySelection, ReplaySpace, ReplayTargets,
+    VisionConfig,
 };
 pub use footprint::{FootprintProjector, ProjectionStats};
 pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
 pub use labeller::{FrameLabeller, LabelledFrame};
 pub use learner::{HeadLearner, HeadPredictor, ReplayMode, IMAGE_BANK};
 pub use masks::{mask_quality, MaskQuality, MaskStats, TerrainMasks, UNLABELLED};
-pub use miou::{miou_2d, Miou2d, IGNORE_LABEL};
+pub use miou::{miou_2d, miou_2d_in_bands, Miou2d, IGNORE_LABEL};
 
 #[cfg(test)]
 pub(crate) mod tests;

@@ -10,8 +10,8 @@ use rand::SeedableRng;
 use crate::camera::CameraSpec;
 use crate::vae::tests::{check_grad_step, lcg};
 use crate::vision::{
-    alignment_loss, replay_loss, traversability_map, HeadLearner, HeadParams, HeadShape,
-    HeadTrainer, ImageReplay, LabelledFrame, ReferenceFeature, ReplayMode, ReplaySpace,
+    alignment_loss, replay_loss, traversability_map, BnStatistics, HeadLearner, HeadParams,
+    HeadShape, HeadTrainer, ImageReplay, LabelledFrame, ReferenceFeature, ReplayMode, ReplaySpace,
     VisionConfig, VisualHead,
 };
 
@@ -105,6 +105,12 @@ fn vision_head_gradients_of_every_parameter_match_finite_differences_through_bot
     head_gradients_match_finite_differences(ReplaySpace::Features, false);
 }
 
+/// Batch norm with the running statistics in training (`bn_statistics = "running"`).
+#[test]
+fn vision_head_gradients_match_finite_differences_with_running_statistics() {
+    head_gradients(ReplaySpace::Traversability, false, BnStatistics::Running);
+}
+
 /// Batch-norm statistics over the real (not cut-mixed) patches only (`bn_real_rows`).
 #[test]
 fn vision_head_gradients_match_finite_differences_with_statistics_of_real_patches() {
@@ -123,13 +129,28 @@ fn vision_head_gradients_match_finite_differences_with_replay_on_the_labels() {
 }
 
 fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: bool) {
+    head_gradients(space, bn_real_rows, BnStatistics::Batch);
+}
+
+fn head_gradients(space: ReplaySpace, bn_real_rows: bool, bn: BnStatistics) {
     let shape = tiny_head_shape();
     let cfg = VisionConfig {
         replay_space: space,
         bn_real_rows,
+        bn_statistics: bn,
         ..VisionConfig::default()
     };
     let mut params = HeadParams::init(shape, 5);
+    // Running statistics away from their init (mean 0, var 1), as after some steps.
+    for (j, (m, v)) in params
+        .running_mean
+        .iter_mut()
+        .zip(params.running_var.iter_mut())
+        .enumerate()
+    {
+        *m = 0.2 * (j as f32 * 0.9).sin();
+        *v = 0.5 + 0.3 * (j as f32 * 0.4).cos().abs();
+    }
     // Non-trivial batch-norm parameters and bias.
     for (i, v) in params.data[shape.layout()[1].start..]
         .iter_mut()
@@ -187,6 +208,7 @@ fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: boo
     assert_eq!(report.replayed, shape.patches());
     let grad = trainer.grad().to_vec();
     let mut head = VisualHead::new(shape, 2);
+    head.set_running_statistics(bn == BnStatistics::Running);
     let real: Vec<bool> = targets.chunks_exact(c).map(|t| t[0].is_nan()).collect();
     head.set_statistics_rows(bn_real_rows.then_some(&real[..]));
     let mut d = vec![0.0; 2 * shape.label_positions() * shape.channels];
@@ -201,6 +223,9 @@ fn head_gradients_match_finite_differences(space: ReplaySpace, bn_real_rows: boo
         let (x, g) = (&params.data[range.clone()], &grad[range.clone()]);
         check_grad_step(name, x, g, 1e-3, |v| {
             probe.data[range.clone()].copy_from_slice(v);
+            // The forward updates the running statistics: every probe starts from the step's.
+            probe.running_mean.copy_from_slice(&params.running_mean);
+            probe.running_var.copy_from_slice(&params.running_var);
             let out = head.forward(&mut probe, &features, Some(0.1)).unwrap();
             let align = alignment_loss(&f_a, out, &labels, 1.0, &mut d).0;
             let replay = match space {

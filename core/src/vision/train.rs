@@ -11,7 +11,7 @@ use crate::vision::align::alignment_loss;
 use crate::vision::head::{HeadParams, HeadShape, VisualHead};
 use crate::vision::replay::replay_loss;
 use crate::vision::sgd::Sgd;
-use crate::vision::{ReplaySpace, VisionConfig};
+use crate::vision::{BnStatistics, ReplaySpace, VisionConfig};
 use crate::CoreError;
 
 /// `cos(a, b)` (0 if either is zero).
@@ -63,8 +63,10 @@ impl HeadTrainer {
     pub fn new(cfg: &VisionConfig, shape: HeadShape) -> Result<HeadTrainer, CoreError> {
         cfg.validate()?;
         let n = shape.param_len();
+        let mut head = VisualHead::new(shape, cfg.batch);
+        head.set_running_statistics(cfg.bn_statistics == BnStatistics::Running);
         Ok(HeadTrainer {
-            head: VisualHead::new(shape, cfg.batch),
+            head,
             grad: vec![0.0; n],
             d_out: vec![0.0; cfg.batch * shape.label_positions() * shape.channels],
             d_patch: vec![0.0; cfg.batch * shape.patches() * shape.channels],

@@ -138,6 +138,11 @@ pub struct EnvResult {
     pub iou_2d: Option<BTreeMap<String, f64>>,
     /// Map and replay counters of the drive.
     pub map: crate::map_group::MapCounters,
+    /// The share of the oracle's saving over euclidean the method gets: `(euclidean effort
+    /// - effort) / (euclidean effort - oracle effort)` (1 = the oracle's saving, 0 = none,
+    /// negative = costlier than euclidean); null without both references in the run or
+    /// when the oracle saves nothing.
+    pub capture: Option<f64>,
 }
 
 /// One method over the environments (exact keys).
@@ -192,6 +197,37 @@ pub struct EvalReport {
     /// Feature sharing of the learned methods (absent without any).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub features: Option<FeatureStats>,
+    /// How `u` is normalised ([`EFFORT_SCALE`]).
+    pub effort_scale: &'static str,
+}
+
+/// The effort scale of `effort` and `epl` (`eval.json` `effort_scale`).
+pub const EFFORT_SCALE: &str =
+    "min-max: u = (power - min) / (max - min) over the robot's terrains (easiest 0, hardest 1)";
+
+/// Fills every method's [`EnvResult::capture`] from the euclidean and oracle efforts.
+pub fn fill_capture(methods: &mut BTreeMap<String, MethodResult>) {
+    let effort = |m: &BTreeMap<String, MethodResult>, name: &str, env: &str| {
+        m.get(name).and_then(|r| r.envs.get(env)).map(|e| e.effort)
+    };
+    let envs: Vec<String> = methods
+        .values()
+        .flat_map(|m| m.envs.keys().cloned())
+        .collect();
+    for env in envs {
+        let (Some(e), Some(o)) = (
+            effort(methods, "euclidean", &env),
+            effort(methods, "oracle", &env),
+        ) else {
+            continue;
+        };
+        let saved = e - o;
+        for m in methods.values_mut() {
+            if let Some(r) = m.envs.get_mut(&env) {
+                r.capture = (saved > 1e-12).then(|| (e - r.effort) / saved);
+            }
+        }
+    }
 }
 
 /// The methods `cotrate eval` knows without a model.
@@ -347,6 +383,7 @@ pub fn run_eval(
         }
     }
     progress(total, total, "done");
+    fill_capture(&mut methods);
     timing.wall_s = wall.elapsed().as_secs_f64();
     let report = EvalReport {
         robot: cfg.robot.name().to_string(),
@@ -359,6 +396,7 @@ pub fn run_eval(
             reused: l.cache.reused,
             peak_bytes: l.cache.peak_bytes,
         }),
+        effort_scale: EFFORT_SCALE,
     };
     write_report(&cfg.out_dir, &report)?;
     Ok(report)

@@ -296,6 +296,7 @@ pub fn score(
             miou_2d: None,
             iou_2d: None,
             map: drive.group.counters(),
+            capture: None,
         },
         points,
     )

@@ -2,7 +2,7 @@
 //! ground-truth label image (`/gt/terrain_label`, terrain id per pixel) and the effort table,
 //! the upper bound a learned method can reach with this map and planner.
 //!
-//! `T = 1 - u` (`u` the table's normalised effort in (0, 1]), obstacle pixels 0, sky pixels
+//! `T = 1 - u` (`u` the table's min-max effort in [0, 1]: the easiest terrain 1, the hardest 0), obstacle pixels 0, sky pixels
 //! NaN (not predicted). With it the edge cost `sqrt(l^2 + dz^2) (1 + (1 - T) w_trav)` is, on
 //! flat ground, `ds (1 + w_trav u)`: the planner minimises `length + w_trav U` on the map,
 //! while `euclidean` minimises the length alone.

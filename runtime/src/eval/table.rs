@@ -7,6 +7,10 @@
 //! test world's ground truth: the upper bounds `oracle` (label images) and `joint` (all
 //! terrains at once) come first and take no marks, as the paper's Joint row. A missing
 //! value (no traversability layer, no visual model) is `-`.
+//!
+//! A second table, "Labels and capture", has per method whether its head reproduces its
+//! labels ([`crate::eval_vision::fidelity`]) and the share of the oracle's saving over
+//! euclidean its paths get per environment ([`super::EnvResult::capture`]).
 
 use super::{EvalReport, MethodResult};
 
@@ -151,6 +155,47 @@ pub fn table_md(report: &EvalReport) -> String {
         }
         out.push('\n');
     }
+    out.push_str(&fidelity_md(report, &names));
+    out
+}
+
+/// The second table: does the head reproduce its labels, and how much of the oracle's
+/// saving do its paths get (no marks; `-` where a method has no such figure).
+fn fidelity_md(report: &EvalReport, names: &[&str]) -> String {
+    let mut out = String::from(
+        "\n## Labels and capture\n\n\
+         Over the test world's terrains: Spearman of the mean prediction against the mean \
+         label (`spearman_pred_label`) and against `1 - u` (`spearman_pred_truth`), mean \
+         |prediction - label| (`mae_pred_label`), the 2-D mIoU (%) in the labels' +-2 std \
+         bands beside the paper-literal one; per environment `capture` = (euclidean effort - \
+         effort) / (euclidean effort - oracle effort). Effort: min-max `u` (easiest terrain \
+         0, hardest 1).\n\n\
+         | method | spearman pred-label | spearman pred-truth | MAE pred-label | \
+         2-D mIoU label band | 2-D mIoU | capture E1 | capture E2 | capture E3 |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
+    );
+    let cell = |x: Option<f64>, digits: usize| match x.filter(|x| x.is_finite()) {
+        Some(x) => format!("{x:.digits$}"),
+        None => "-".to_string(),
+    };
+    for name in names {
+        let m = &report.methods[*name];
+        let v = m.vision.as_ref();
+        let f = v.map(|v| &v.fidelity);
+        out.push_str(&format!(
+            "| {name} | {} | {} | {} | {} | {} |",
+            cell(f.map(|f| f.spearman_pred_label), 2),
+            cell(f.map(|f| f.spearman_pred_truth), 2),
+            cell(f.map(|f| f.mae_pred_label), 3),
+            cell(f.map(|f| 100.0 * f.miou_2d_label_band), 1),
+            cell(v.map(|v| 100.0 * v.miou_2d), 1),
+        ));
+        for env in ENVS {
+            let c = m.envs.get(env).and_then(|e| e.capture);
+            out.push_str(&format!(" {} |", cell(c, 2)));
+        }
+        out.push('\n');
+    }
     out
 }
 
@@ -160,6 +205,7 @@ mod tests {
 
     use super::*;
     use crate::eval::{EnvResult, Timing};
+    use crate::eval_vision::fidelity::Fidelity;
     use crate::eval_vision::MethodResult as Vision;
 
     fn method(effort: [f64; 3], miou_25d: Option<f64>, miou_2d: Option<f64>) -> MethodResult {
@@ -175,6 +221,7 @@ mod tests {
                     miou_2d: None,
                     iou_2d: None,
                     map: Default::default(),
+                    capture: Some(0.5),
                 };
                 (e.to_string(), r)
             })
@@ -188,6 +235,15 @@ mod tests {
             prediction_mean_std: BTreeMap::new(),
             align_loss_first_last: [0.0; 2],
             replay: None,
+            miou_2d_label_band_runs: vec![m / 2.0],
+            train_fit: [0.1, 0.9],
+            fidelity: Fidelity {
+                label_fidelity: BTreeMap::new(),
+                spearman_pred_label: 0.9,
+                spearman_pred_truth: 0.8,
+                mae_pred_label: 0.05,
+                miou_2d_label_band: m / 2.0,
+            },
         });
         MethodResult { envs, vision }
     }
@@ -220,8 +276,27 @@ mod tests {
             methods,
             timing: Timing::default(),
             features: None,
+            effort_scale: crate::eval::EFFORT_SCALE,
         };
         let md = table_md(&report);
+        let (md, labels) = md.split_once("## Labels and capture").unwrap();
+        // The second table: the label figures of the learned methods, capture for all.
+        let cotrate = labels
+            .lines()
+            .find(|l| l.starts_with("| cotrate "))
+            .unwrap();
+        assert_eq!(
+            cotrate,
+            "| cotrate | 0.90 | 0.80 | 0.050 | 10.0 | 20.0 | 0.50 | 0.50 | 0.50 |"
+        );
+        let euclidean = labels
+            .lines()
+            .find(|l| l.starts_with("| euclidean "))
+            .unwrap();
+        assert_eq!(
+            euclidean,
+            "| euclidean | - | - | - | - | - | 0.50 | 0.50 | 0.50 |"
+        );
         let rows: Vec<&str> = md
             .lines()
             .filter(|l| l.starts_with("| ") && !l.starts_with("| method"))

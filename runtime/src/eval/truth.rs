@@ -27,7 +27,7 @@ pub struct GroundTruth {
     pub terrain: Vec<u8>,
     /// Terrain names by id.
     pub names: Vec<String>,
-    /// Normalised effort `u` in (0, 1] by id (NaN for ids the table does not give).
+    /// Normalised effort `u` in [0, 1] (min-max over the robot's terrains) by id (NaN for ids the table does not give).
     pub effort: Vec<f64>,
     /// Start/goal pairs (m, `world`).
     pub goals: Vec<([f64; 2], [f64; 2])>,

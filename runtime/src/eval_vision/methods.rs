@@ -8,7 +8,7 @@
 //! | `cotrate` | [`ReplayMode::Features`]: `B^R`, feature cut-mix, `L_replay` weight 20 |
 //! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
 //! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames; two of them appended to each batch of two new frames (`vision.image_replay`) |
-//! | `joint` | all frames of the increments so far at once, shuffled, `max(`[`JOINT_EPOCHS`]`, head_epochs)` epochs (upper bound) |
+//! | `joint` | every frame at once, shuffled, [`JOINT_EPOCHS`] epochs (the paper's 30; upper bound), scored once at the end |
 //! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`crate::executive::labels`]) |
 //! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set |
 //!
@@ -22,17 +22,21 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
+use cotrate_core::metrics::pearson;
+use cotrate_core::vision::learner::patch_of;
 use cotrate_core::vision::{
     HeadLearner, HeadPredictor, HeadShape, LabelledFrame, Miou2d, ReplayMode, ReplayStats,
     VisionConfig,
 };
 
+use super::fidelity::{Fidelity, LabelStats};
 use super::test_set::TestSet;
 use crate::RuntimeError;
 
-/// Epochs of the joint upper bound (at least; never fewer than the online methods'
-/// `vision.head_epochs`).
-pub const JOINT_EPOCHS: usize = 3;
+/// Epochs of the joint upper bound (the paper's 30; never fewer than the online methods'
+/// `vision.head_epochs`). It is trained once, on every increment's frames: it has no
+/// increments to forget, so its forgetting curve is its final point.
+pub const JOINT_EPOCHS: usize = 30;
 
 /// A method of the evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -113,6 +117,8 @@ pub struct TrainFrame {
 pub struct ForgettingPoint {
     pub after: String,
     pub miou_2d: f64,
+    /// The 2-D mIoU in the bands of the method's labels ([`super::fidelity`]).
+    pub miou_2d_label_band: f64,
     /// `mu_k` of the prediction over each test terrain at this point: whether a terrain's
     /// rating was never learned or learned and then lost.
     pub prediction_mean: BTreeMap<String, f64>,
@@ -136,6 +142,18 @@ pub struct MethodResult {
     /// `B^T` / `B^R` counts of the first repeat (methods with feature replay).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub replay: Option<ReplayStats>,
+    /// The label-band 2-D mIoU of each head seed.
+    pub miou_2d_label_band_runs: Vec<f64>,
+    /// How the first head fits its own training labels (every labelled patch of the
+    /// training keyframes, [`train_fit`]): `[mean |prediction - T_V|, Pearson r]`. Against
+    /// the test-world figures it tells an underfitting head from features that do not carry
+    /// over to another world.
+    pub train_fit: [f64; 2],
+    /// Does the final head reproduce its labels ([`super::fidelity`]; means over the head
+    /// seeds): `label_fidelity`, `spearman_pred_label`, `spearman_pred_truth`,
+    /// `mae_pred_label`, `miou_2d_label_band`.
+    #[serde(flatten)]
+    pub fidelity: Fidelity,
 }
 
 /// What one method trains on: its settings, the head's shapes and the finished keyframes in
@@ -146,6 +164,10 @@ pub struct Training<'a> {
     pub shape: HeadShape,
     pub frames: &'a [TrainFrame],
     pub names: &'a [String],
+    /// The `T_V` statistics per terrain of `frames` (the label bands).
+    pub labels: &'a LabelStats,
+    /// `1 - u` per terrain id (the simulator's effort table).
+    pub truth: &'a [f64],
 }
 
 impl Training<'_> {
@@ -171,6 +193,8 @@ impl Training<'_> {
             sum / n.max(1) as f64
         };
         let miou_2d_runs: Vec<f64> = runs.iter().map(|r| r.miou_2d).collect();
+        let band_runs: Vec<f64> = runs.iter().map(|r| r.fidelity.miou_2d_label_band).collect();
+        let fidelity: Vec<Fidelity> = runs.iter().map(|r| r.fidelity.clone()).collect();
         let miou_2d = mean(&mut miou_2d_runs.iter().copied());
         let iou_2d: BTreeMap<String, f64> = first
             .iou_2d
@@ -180,10 +204,11 @@ impl Training<'_> {
                 (k.clone(), v)
             })
             .collect();
-        let forgetting: Vec<(f64, BTreeMap<String, f64>)> = (0..first.forgetting.len())
+        let forgetting: Vec<(f64, f64, BTreeMap<String, f64>)> = (0..first.forgetting.len())
             .map(|i| {
                 let points = || runs.iter().filter_map(|r| r.forgetting.get(i));
                 let miou = mean(&mut points().map(|q| q.miou_2d));
+                let band = mean(&mut points().map(|q| q.miou_2d_label_band));
                 let means = first.forgetting[i]
                     .prediction_mean
                     .keys()
@@ -193,15 +218,18 @@ impl Training<'_> {
                         (k.clone(), v)
                     })
                     .collect();
-                (miou, means)
+                (miou, band, means)
             })
             .collect();
         let losses = [0, 1].map(|k| mean(&mut runs.iter().map(|r| r.align_loss_first_last[k])));
         first.miou_2d = miou_2d;
         first.miou_2d_runs = miou_2d_runs;
         first.iou_2d = iou_2d;
-        for (p, (miou, means)) in first.forgetting.iter_mut().zip(forgetting) {
+        first.miou_2d_label_band_runs = band_runs;
+        first.fidelity = Fidelity::mean(&fidelity);
+        for (p, (miou, band, means)) in first.forgetting.iter_mut().zip(forgetting) {
             p.miou_2d = miou;
+            p.miou_2d_label_band = band;
             p.prediction_mean = means;
         }
         first.align_loss_first_last = losses;
@@ -221,6 +249,8 @@ impl Training<'_> {
             shape,
             frames,
             names,
+            labels,
+            truth,
         } = self;
         let mode = match method {
             Method::Cotrate | Method::ZeroShot => ReplayMode::Features,
@@ -247,10 +277,12 @@ impl Training<'_> {
                 .position(|f| f.increment > k)
                 .map_or(frames.len(), |p| done + p);
             if method == Method::Joint {
-                learner = HeadLearner::new(cfg, shape, mode, seed)?;
-                losses.clear();
-                train_joint(&mut learner, &frames[..end], seed, &mut losses)?;
-                steps += learner.steps();
+                // Once, on everything (the last increment); nothing to score before.
+                if k < last {
+                    continue;
+                }
+                train_joint(&mut learner, frames, seed, &mut losses)?;
+                steps = learner.steps();
             } else {
                 for _ in 0..learner.epochs() {
                     for f in &frames[done..end] {
@@ -268,11 +300,14 @@ impl Training<'_> {
                 forgetting.push(ForgettingPoint {
                     after: names.get(k).cloned().unwrap_or_else(|| format!("block{k}")),
                     miou_2d: m.miou,
+                    miou_2d_label_band: test.score_in_label_bands(labels).miou,
                     prediction_mean: means(&m),
                 });
             }
         }
         let m = test.score(&mut learner.predictor)?;
+        let fidelity = Fidelity::new(&m, &test.score_in_label_bands(labels), labels, truth);
+        let fit = train_fit(&mut learner.predictor, frames)?;
         let iou_2d = test
             .terrains()
             .filter(|&(id, _)| m.iou[id as usize].is_finite())
@@ -298,9 +333,42 @@ impl Training<'_> {
             prediction_mean_std,
             align_loss_first_last: first_last,
             replay: (mode == ReplayMode::Features).then(|| learner.replay_stats()),
+            miou_2d_label_band_runs: vec![fidelity.miou_2d_label_band],
+            train_fit: fit,
+            fidelity,
         };
         Ok((result, learner.predictor))
     }
+}
+
+/// `[mean |prediction - T_V|, Pearson r]` of `predictor` over the labelled patches of
+/// `frames` (each patch's label against the prediction at its label-grid positions).
+pub fn train_fit(
+    predictor: &mut HeadPredictor,
+    frames: &[TrainFrame],
+) -> Result<[f64; 2], RuntimeError> {
+    let shape = *predictor.shape();
+    let mut out = vec![f32::NAN; shape.label_positions()];
+    let (mut pred, mut label) = (Vec::new(), Vec::new());
+    for f in frames {
+        if !predictor.predict(&f.frame.features, &mut out)? {
+            continue;
+        }
+        for (q, &p) in out.iter().enumerate() {
+            let t = f.frame.t_v[patch_of(&shape, q)];
+            if t.is_finite() && p.is_finite() {
+                pred.push(p);
+                label.push(t);
+            }
+        }
+    }
+    let mae = pred
+        .iter()
+        .zip(&label)
+        .map(|(p, l)| f64::from((p - l).abs()))
+        .sum::<f64>()
+        / pred.len().max(1) as f64;
+    Ok([mae, f64::from(pearson(&pred, &label))])
 }
 
 /// The head seed of repeat `r` (`seed` itself for the first).

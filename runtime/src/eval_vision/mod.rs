@@ -21,6 +21,7 @@
 //! Everything else is the bundled profile's (its `[vision]` section: the settings measured on
 //! the tuning seeds, BENCHMARKS.md "Vision (issue 9)").
 
+pub mod fidelity;
 pub mod methods;
 pub mod overlay;
 pub mod probe;
@@ -99,7 +100,8 @@ pub struct EvalReport {
     pub vision: cotrate_core::vision::VisionConfig,
     /// Diagnostics per terrain increment: mean `T_V` over the labelled patches of its
     /// training keyframes, the fraction of patches labelled, and the simulator's
-    /// ground-truth effort of the terrain (normalised power; `T_V` should fall as it rises).
+    /// ground-truth effort of the terrain (min-max normalised power; `T_V` should fall as it
+    /// rises).
     pub labels_per_increment: BTreeMap<String, IncrementLabels>,
     /// Nearest-centroid accuracy and mask precision / recall of the features
     /// ([`probe::probe`]).
@@ -332,6 +334,20 @@ pub fn evaluate(
     let gts = probe::gt_patch_grids(&logs[0].0, [gh, gw])?;
     let probe = probe::probe(shape, backbone.model_dim(), &frames, &gts, &test);
     timing.insert("probe_s".into(), t.elapsed().as_secs_f64());
+    // The labels each frame set trains towards, per ground-truth terrain, and the truth.
+    let label_stats = fidelity::LabelStats::from_frames(&frames, &gts);
+    let traction_stats = fidelity::LabelStats::from_frames(&traction_frames, &gts);
+    let other_stats = match logs.get(2) {
+        Some((log, _, _)) => {
+            fidelity::LabelStats::from_frames(&other_frames, &probe::gt_patch_grids(log, [gh, gw])?)
+        }
+        None => fidelity::LabelStats::from_frames(&[], &gts),
+    };
+    let truth: Vec<f64> = cotrate_sim::effort::effort_table(opts.robot)
+        .1
+        .iter()
+        .map(|u| 1.0 - u)
+        .collect();
 
     let names: Vec<String> = TERRAINS.iter().map(|t| t.name.to_string()).collect();
     let mut methods = BTreeMap::new();
@@ -339,10 +355,10 @@ pub fn evaluate(
     for (i, &m) in opts.methods.iter().enumerate() {
         let t = Instant::now();
         progress(m.name(), i as f64 / opts.methods.len() as f64);
-        let (vision, frames) = match m.frames() {
-            FrameSet::Vae => (&profile.vision, &frames),
-            FrameSet::Traction => (&profile.vision, &traction_frames),
-            FrameSet::OtherRobot => (&other_profile.vision, &other_frames),
+        let (vision, frames, labels) = match m.frames() {
+            FrameSet::Vae => (&profile.vision, &frames, &label_stats),
+            FrameSet::Traction => (&profile.vision, &traction_frames, &traction_stats),
+            FrameSet::OtherRobot => (&other_profile.vision, &other_frames, &other_stats),
         };
         if HeadShape::new(vision, [gh, gw], backbone.dim())? != shape {
             return Err(RuntimeError::Eval {
@@ -355,6 +371,8 @@ pub fn evaluate(
             shape,
             frames,
             names: &names,
+            labels,
+            truth: &truth,
         };
         let (r, mut predictor) = training.run(&mut test, opts.seed, opts.head_seeds)?;
         timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
@@ -405,21 +423,16 @@ fn write_outputs(opts: &EvalOptions, report: &EvalReport) -> Result<(), RuntimeE
         .max_by_key(|m| m.forgetting.len())
         .map(|m| m.forgetting.iter().map(|p| p.after.clone()).collect())
         .unwrap_or_default();
-    let series: Vec<(String, Vec<f64>)> = report
-        .methods
-        .iter()
-        .map(|(n, m)| (n.clone(), m.forgetting.iter().map(|p| p.miou_2d).collect()))
-        .collect();
-    crate::plot::forgetting_curves(
-        &opts.out_dir.join("forgetting.png"),
-        &format!(
-            "{} seed {}: 2-D mIoU after each terrain",
-            report.robot, report.seed
-        ),
-        &axis,
-        &series,
-    )?;
-    // Per method, each test terrain's mean prediction after each increment.
+    let curve = |f: fn(&ForgettingPoint) -> f64| -> Vec<(String, Vec<f64>)> {
+        report
+            .methods
+            .iter()
+            .map(|(n, m)| (n.clone(), m.forgetting.iter().map(f).collect()))
+            .collect()
+    };
+    let (miou, band) = (curve(|p| p.miou_2d), curve(|p| p.miou_2d_label_band));
+    // Per method, each test terrain's mean prediction after each increment, and its label.
+    let mut levels = Vec::new();
     let panels: Vec<(String, crate::plot::Series)> = report
         .methods
         .iter()
@@ -427,20 +440,39 @@ fn write_outputs(opts: &EvalOptions, report: &EvalReport) -> Result<(), RuntimeE
             let rating = |p: &ForgettingPoint, t: &str| {
                 p.prediction_mean.get(t).copied().unwrap_or(f64::NAN)
             };
-            let terrains = m.forgetting.last().map(|p| p.prediction_mean.keys());
+            let terrains: Vec<&String> = m
+                .forgetting
+                .last()
+                .map(|p| p.prediction_mean.keys().collect())
+                .unwrap_or_default();
+            levels.push(
+                terrains
+                    .iter()
+                    .map(|t| {
+                        let f = m.fidelity.label_fidelity.get(*t);
+                        f.map_or(f64::NAN, |f| f.label_mean)
+                    })
+                    .collect(),
+            );
             let lines = terrains
-                .into_iter()
-                .flatten()
+                .iter()
                 .map(|t| {
-                    (
-                        t.clone(),
-                        m.forgetting.iter().map(|p| rating(p, t)).collect(),
-                    )
+                    let ys = m.forgetting.iter().map(|p| rating(p, t)).collect();
+                    ((*t).clone(), ys)
                 })
                 .collect();
             (n.clone(), lines)
         })
         .collect();
+    let title = format!("{} seed {}", report.robot, report.seed);
+    crate::plot::forgetting_figure(
+        &opts.out_dir.join("forgetting.png"),
+        &title,
+        &axis,
+        [&miou, &band],
+        &panels,
+        &levels,
+    )?;
     crate::plot::terrain_ratings(&opts.out_dir.join("ratings.png"), &axis, &panels)
 }
 

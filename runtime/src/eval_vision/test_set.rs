@@ -6,6 +6,7 @@
 use cotrate_core::vision::{miou_2d, HeadPredictor, HeadShape, Miou2d, IGNORE_LABEL};
 use cotrate_sim::terrain::TERRAINS;
 
+use super::fidelity::{label_band_miou, LabelStats};
 use crate::RuntimeError;
 
 /// Test features and labels.
@@ -104,6 +105,12 @@ impl TestSet {
             )?;
         }
         Ok(&self.values)
+    }
+
+    /// The 2-D mIoU of the predictions [`TestSet::score`] made last, in the bands of
+    /// `labels` ([`super::fidelity`]).
+    pub fn score_in_label_bands(&self, labels: &LabelStats) -> Miou2d {
+        label_band_miou(&self.values, &self.labels, labels)
     }
 
     /// Pooled 2-D mIoU of `predictor` over every test frame.
