@@ -198,14 +198,11 @@ mod tests {
         bands[0] = [0.8, 1.0];
         bands[1] = [0.1, 0.3];
         let m = miou_2d_in_bands(&squeezed, &labels, &bands);
-        // M_0 = every pixel (all in [0.8, 1]): 4 / 8; M_1 = none: 0 / 4.
+        // M_0 = the 4 pixels of 0 and 3 of 1 (0.79 is outside [0.8, 1]): 4 / 7; M_1 = none.
         assert_eq!(m.terrains, 2);
-        assert!(
-            (m.iou[0] - 0.5).abs() < 1e-12 && m.iou[1] == 0.0,
-            "{:?}",
-            &m.iou[..2]
-        );
-        assert!((m.miou - 0.25).abs() < 1e-12);
+        assert!((m.iou[0] - 4.0 / 7.0).abs() < 1e-12, "{:?}", &m.iou[..2]);
+        assert_eq!(m.iou[1], 0.0);
+        assert!((m.miou - 2.0 / 7.0).abs() < 1e-12);
         // A head that reproduces its labels scores 1; a terrain with no band is left out.
         let right = [0.9, 0.9, 0.88, 0.92, 0.2, 0.2, 0.18, 0.22];
         assert_eq!(miou_2d_in_bands(&right, &labels, &bands).miou, 1.0);

@@ -304,11 +304,11 @@ fn vision_head_learns_two_terrains_apart() {
             .collect();
         v.iter().sum::<f32>() / v.len() as f32
     };
-    // T_V 0.9 -> cos 0.9 -> map 0.95; T_V 0.2 -> map 0.6. Measured 0.89 and 0.60: the
+    // T_V 0.9 -> cos 0.9 -> map 0.9; T_V 0.2 -> map 0.2. Measured 0.78 and 0.20: the
     // bilinear border between the terrains and the running statistics pull terrain 0 down.
     let (m0, m1) = (mean(0.0), mean(1.0));
     assert!(
-        m0 > 0.85 && (m1 - 0.6).abs() < 0.05 && m0 - m1 > 0.25,
+        m0 > 0.7 && (m1 - 0.2).abs() < 0.1 && m0 - m1 > 0.5,
         "{m0} {m1}"
     );
 }
