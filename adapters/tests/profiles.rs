@@ -254,11 +254,12 @@ fn map_and_plan_tables_default_and_are_checked() {
     assert_eq!(p.map, ranged);
     assert_eq!(load_profile("husky-sim").unwrap().map, ranged);
     assert_eq!(load_profile("jackal").unwrap().map, MapConfig::default());
-    // spot-sim weighs traversability 1x (BENCHMARKS "w_trav for Spot"); the rest is default.
+    // spot-sim weighs traversability 8x, as husky-sim (BENCHMARKS "Effort on the paper's
+    // scale"); the rest is default.
     assert_eq!(
         p.plan,
         PlanConfig {
-            w_trav: 1.0,
+            w_trav: 8.0,
             ..PlanConfig::default()
         }
     );

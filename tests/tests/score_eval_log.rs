@@ -71,9 +71,13 @@ fn check_robot(robot: Robot, profile_name: &str) {
     assert_eq!(log.visit_order[0], "asphalt");
     assert_eq!(log.robot, robot.name());
     assert_eq!(log.effort.len(), 11, "{:?}", log.effort);
+    // Min-max effort: every terrain in [0, 1], the easiest 0 and the hardest 1.
     for (name, e) in &log.effort {
-        assert!(*e > 0.0 && *e <= 1.0, "{name}: {e}");
+        assert!((0.0..=1.0).contains(e), "{name}: {e}");
     }
+    let lo = log.effort.values().cloned().fold(f64::MAX, f64::min);
+    let hi = log.effort.values().cloned().fold(f64::MIN, f64::max);
+    assert_eq!((lo, hi), (0.0, 1.0), "{:?}", log.effort);
     assert!(log.runs.len() >= log.visit_order.len());
     for (k, r) in log.runs.iter().enumerate() {
         assert_eq!(r.run, format!("block{k:02}"));
