@@ -19,11 +19,12 @@
 //! `models/MODEL_CARD.md`; `models/export_dinov3.py` makes conforming files.
 //!
 //! Depends on `tract-onnx` (inference), `image` (PNG decoding in the CLI), `clap`,
-//! `serde_json`, `anyhow` (CLI only) and `thiserror`. The `multithread` feature (on by
+//! `serde_json`, `anyhow` (CLI only, feature `cli`, on by default) and `thiserror`. The `multithread` feature (on by
 //! default) turns on tract-linalg's rayon executor so `threads > 1` works;
 //! `--no-default-features` builds a single-threaded, rayon-free backbone.
 
 pub mod backbone;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod colour;
 pub mod error;
@@ -32,6 +33,7 @@ pub mod preprocess;
 pub mod profile;
 
 pub use backbone::{set_tract_isa, Backbone, BackboneOptions, DEFAULT_REGISTER_TOKENS, PATCH_SIZE};
+#[cfg(feature = "cli")]
 pub use cli::{
     bench_backbone, run_bench_backbone, run_features, BenchBackboneArgs, BenchResult, FeaturesArgs,
 };
