@@ -1,7 +1,7 @@
 //! Guards the speed of voxel fusion (paper, "Traversability-Aware Navigation"): an
 //! Ouster-like scan (128 x 1024 points, the paper's OS0-128) into the voxel map, in points/s
 //! (the sensor delivers ~1.3 M points/s at 10 Hz), with and without a prediction. The A*
-//! comparison with `pathfinding` is `runtime/benches/plan.rs`; the whole input path
+//! comparison with `pathfinding` is `runtime/cli/benches/plan.rs`; the whole input path
 //! (PointCloud2 to voxels) is `cotrate bench map`. Numbers in BENCHMARKS.md.
 //!
 //! `cargo bench -p cotrate-core --bench voxel` (add `-- --quick` for a short run).

@@ -6,8 +6,8 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 
-use cotrate::executive::{Executive, ExecutiveConfig, Sample};
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::executive::{Executive, ExecutiveConfig, Sample};
 
 fn feed(exec: &mut Executive, s: usize, k: u64, dt: f64) {
     let t = k as f64 * dt;

@@ -2,7 +2,7 @@
 //! normalisation, reference, sensor replay, and the executive's own state so that a resumed
 //! run ends with the same digest as an uninterrupted one). With vision (paper, "Continual
 //! Terrain Learning") they carry the head, `F_A`, `B^R` and the keyframe store
-//! ([`crate::vision_group::VisionSnapshot`]); with a `[lidar]`, the voxel and 2.5-D maps
+//! ([`crate::vision_state::VisionSnapshot`]); with a `[lidar]`, the voxel and 2.5-D maps
 //! ([`crate::map_group::MapSnapshot`]).
 //!
 //! Format: 8-byte magic `COTRATE\0`, a little-endian `u32` format version, then the bincode

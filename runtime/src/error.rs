@@ -1,4 +1,4 @@
-//! The one error enum of the runtime crate (the CLI wraps it in `anyhow`).
+//! The one error enum of the engine crate (the CLI wraps it in `anyhow`).
 
 use std::path::PathBuf;
 
@@ -11,8 +11,12 @@ pub enum RuntimeError {
     #[error(transparent)]
     Adapter(#[from] cotrate_adapters::error::AdapterError),
     /// The visual backbone failed to load or run.
+    #[cfg(feature = "vision")]
     #[error(transparent)]
     Backbone(#[from] cotrate_backbone::BackboneError),
+    /// A backbone model was given to an engine built without the `vision` feature.
+    #[error("vision model {model}: this engine was built without the `vision` feature")]
+    VisionUnavailable { model: PathBuf },
     /// The trainer thread is gone (it panicked or its channel closed).
     #[error("trainer thread stopped: {what}")]
     TrainerGone { what: &'static str },

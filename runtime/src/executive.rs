@@ -38,20 +38,14 @@ use crate::digest::Digest;
 use crate::map_group::{MapGroup, MapSnapshot};
 use crate::timing::{Timing, CYCLE};
 use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
-use crate::vision_group::{VisionCounters, VisionGroup, VisionSnapshot};
+use crate::vision_group::VisionGroup;
+use crate::vision_state::{VisionCounters, VisionSnapshot};
 use crate::RuntimeError;
 
 pub mod labels;
 use labels::{LabelSource, TractionLabels};
 
-/// How the executive treats a late trainer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Mode {
-    /// Replay and tests: adopt at a fixed later cycle, waiting if needed.
-    Deterministic,
-    /// On the robot: never wait; adopt when ready.
-    Live,
-}
+pub use crate::rate_group::{Mode, RateGroup, RATE_GROUPS};
 
 /// Executive settings that are not part of the robot profile.
 #[derive(Debug, Clone)]
@@ -85,48 +79,6 @@ pub const OUTPUT_CAPACITY: usize = 1024;
 
 /// Rows the proprio group processes in one cycle at most (normally one per cycle).
 pub const MAX_ROWS_PER_CYCLE: usize = 64;
-
-/// A rate group of the cyclic executive: what runs, and how often.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RateGroup {
-    pub name: &'static str,
-    /// Nominal rate in Hz; `None`: every cycle (the base rate).
-    pub rate_hz: Option<f64>,
-}
-
-impl RateGroup {
-    /// Period in cycles at the given base rate (at least 1).
-    pub fn period_cycles(&self, base_rate_hz: f64) -> u64 {
-        self.rate_hz
-            .map_or(1, |r| ((base_rate_hz / r).round() as u64).max(1))
-    }
-}
-
-/// The rate groups, in the order a cycle runs them. `vision` runs with a backbone model and
-/// a profile camera ([`crate::vision_group::VisionGroup`]); `lidar` and `planning` only for
-/// profiles with a `[lidar]` ([`crate::map_group::MapGroup`]).
-pub const RATE_GROUPS: [RateGroup; 5] = [
-    RateGroup {
-        name: "proprio",
-        rate_hz: None,
-    },
-    RateGroup {
-        name: "learning",
-        rate_hz: Some(10.0),
-    },
-    RateGroup {
-        name: "vision",
-        rate_hz: Some(10.0),
-    },
-    RateGroup {
-        name: "lidar",
-        rate_hz: Some(10.0),
-    },
-    RateGroup {
-        name: "planning",
-        rate_hz: Some(1.0),
-    },
-];
 
 /// One scalar sample for channel `channel` (profile order) at time `t` (s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -312,7 +264,12 @@ impl Executive {
             in_flight: None,
         };
         let trainer = TrainerThread::spawn(profile, job_cap, cfg.seed, cfg.trainer.clone())?;
-        let vision = crate::vision_group::load(profile, &cfg)?;
+        let vision = crate::vision_group::load(
+            profile,
+            cfg.vision_model.as_deref(),
+            cfg.seed,
+            &cfg.trainer,
+        )?;
         Ok(Executive {
             profile: profile.clone(),
             mode: cfg.mode,

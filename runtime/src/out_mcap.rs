@@ -176,7 +176,7 @@ pub fn path(t_ns: u64, map: &ElevationMap, cells: &[Cell]) -> Path {
 }
 
 /// Where a run's outputs go: an MCAP log ([`OutMcap`]) or live ROS 2 topics
-/// (`crate::live_out`). Both build their messages with the functions of this module and
+/// (`cotrate::live_out` in the CLI). Both build their messages with the functions of this module and
 /// [`crate::out_vision::VisionMessages`], so every output has one encoder.
 pub trait OutputSink {
     /// `/cotrate/map` and `/cotrate/costmap` of `map` at `t_ns`.
@@ -198,7 +198,7 @@ pub trait OutputSink {
     /// `/cotrate/traversability`: one predicted image.
     fn write_traversability(
         &mut self,
-        map: &crate::vision_group::TraversabilityMap,
+        map: &crate::vision_state::TraversabilityMap,
     ) -> Result<(), RuntimeError>;
 }
 
@@ -260,7 +260,7 @@ impl OutputSink for OutMcap {
 
     fn write_traversability(
         &mut self,
-        map: &crate::vision_group::TraversabilityMap,
+        map: &crate::vision_state::TraversabilityMap,
     ) -> Result<(), RuntimeError> {
         self.vision.write_map(&mut self.w, map)
     }

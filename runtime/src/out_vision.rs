@@ -9,14 +9,14 @@
 //!   the interface package `cotrate_msgs/`) per published window, frame `base_link`.
 //!
 //! [`VisionMessages`] builds both messages in reused buffers; the MCAP writer
-//! ([`VisionOutputs`]) and the live publisher (`crate::live_out`) send what it built.
+//! ([`VisionOutputs`]) and the live publisher (`cotrate::live_out` in the CLI) send what it built.
 
 use cotrate_adapters::mcap_writer::Ros2McapWriter;
 use cotrate_adapters::ros2_msgs::cotrate_msgs::Score;
 use cotrate_adapters::ros2_msgs::sensor_msgs::Image;
 use cotrate_adapters::ros2_msgs::{Header, Ros2Message};
 
-use crate::vision_group::TraversabilityMap;
+use crate::vision_state::TraversabilityMap;
 use crate::RuntimeError;
 
 /// Topic of the traversability images.

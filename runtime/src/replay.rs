@@ -14,8 +14,8 @@ use cotrate_core::profile::Profile;
 
 use crate::checkpoint;
 use crate::executive::{Executive, ExecutiveConfig, Sample};
+use crate::image_input::ImageInput;
 use crate::out_mcap::{OutMcap, OutputSink};
-use crate::vision_group::ImageInput;
 use crate::RuntimeError;
 
 /// Options of one replay.
@@ -31,8 +31,9 @@ pub struct RunOptions {
     pub goal: Option<[f64; 2]>,
     /// Write the outputs as ROS 2 MCAP ([`crate::out_mcap`]).
     pub out_mcap: Option<PathBuf>,
-    /// PNG of the final 2.5-D map with the last planned path.
-    pub map_png: Option<PathBuf>,
+    /// Keep the final 2.5-D map and the last planned path in [`RunReport::final_map`] (the
+    /// CLI draws `run --map-png` from it).
+    pub keep_map: bool,
     /// Keep every finished keyframe of the vision group in [`RunReport::frames`] (eval).
     pub record_frames: bool,
     /// Replay at this many log seconds per wall second (sleeping between messages) instead
@@ -86,6 +87,17 @@ pub struct RunReport {
     /// Finished keyframes `(frame, taken in the reference interval)` with `record_frames`.
     #[serde(skip)]
     pub frames: Vec<(cotrate_core::vision::LabelledFrame, bool)>,
+    /// The final 2.5-D map and the last planned path (m, `odom`), with
+    /// [`RunOptions::keep_map`] on a profile with a `[lidar]`.
+    #[serde(skip)]
+    pub final_map: Option<FinalMap>,
+}
+
+/// A run's final 2.5-D map and the last path planned on it.
+#[derive(Debug, Clone)]
+pub struct FinalMap {
+    pub elevation: cotrate_core::map::ElevationMap,
+    pub path: Vec<[f64; 2]>,
 }
 
 /// Replay `log` through a fresh executive. `progress(fraction)` is called now and then.
@@ -170,12 +182,16 @@ pub fn run_log(
     if let Some(out) = out {
         out.finish()?;
     }
-    if let (Some(png), Some(map)) = (&opts.map_png, exec.map()) {
-        let grid = map.elevation().grid();
-        let path: Vec<[f64; 2]> = map.path().iter().map(|&c| grid.center_of(c)).collect();
-        let title = format!("{}: 2.5-D map, {}", profile.name, log.display());
-        crate::eval::plot::map_png(png, &title, map.elevation(), &[path])?;
-    }
+    let final_map = match exec.map() {
+        Some(map) if opts.keep_map => {
+            let grid = map.elevation().grid();
+            Some(FinalMap {
+                elevation: map.elevation().clone(),
+                path: map.path().iter().map(|&c| grid.center_of(c)).collect(),
+            })
+        }
+        _ => None,
+    };
     let t0 = exec.start_time();
     let frames = match exec.vision_mut() {
         Some(v) if opts.record_frames => {
@@ -202,13 +218,9 @@ pub fn run_log(
         bulk_drops.push((format!("bulk_stream_ended: {damage}"), 1));
     }
     let messages = (stats.messages_read, stats.messages_dropped);
-    Ok(run_report(
-        &exec,
-        scores,
-        messages,
-        [drops, bulk_drops],
-        frames,
-    ))
+    let mut report = run_report(&exec, scores, messages, [drops, bulk_drops], frames);
+    report.final_map = final_map;
+    Ok(report)
 }
 
 /// Sleeps so that log time `t` is reached no earlier than `(t - t_first) / rate` wall
@@ -250,7 +262,7 @@ impl Pacer {
 /// The `run` JSON of `exec` after a run: `messages` = (read, dropped) by the input side;
 /// `drops` = [the input's drop reasons, the bulk stages' drop reasons], listed before and
 /// after the executive's own.
-pub(crate) fn run_report(
+pub fn run_report(
     exec: &Executive,
     scores: Vec<[f64; 2]>,
     messages: (u64, u64),
@@ -296,11 +308,12 @@ pub(crate) fn run_report(
         trainer_wait: exec.timing().waits(),
         thread_policy: exec.policy_notes().to_vec(),
         frames,
+        final_map: None,
     }
 }
 
 /// `--out-mcap` (and live topics): the new scores and the newest traversability map.
-pub(crate) fn write_vision_outputs(
+pub fn write_vision_outputs(
     exec: &mut Executive,
     outs: &mut [&mut dyn OutputSink],
     scores: &[[f64; 2]],
@@ -390,7 +403,7 @@ impl BulkInput {
 
 /// Decode one bulk message and hand it to the executive's stage for it. An undecodable
 /// message is an adapter error, counted by the caller.
-pub(crate) fn feed_bulk(
+pub fn feed_bulk(
     exec: &mut Executive,
     images: &mut ImageInput,
     m: &BulkMessage<'_>,
@@ -418,7 +431,7 @@ pub(crate) fn feed_bulk(
 
 /// After the cycles up to `t_ns`: `/cotrate/map` and `/cotrate/costmap` when the planning
 /// group re-cut the map, `/cotrate/path` when it planned (`written`: the counts seen last).
-pub(crate) fn write_map_outputs(
+pub fn write_map_outputs(
     outs: &mut [&mut dyn OutputSink],
     exec: &Executive,
     t_ns: u64,

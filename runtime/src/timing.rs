@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use cotrate_core::profile::Profile;
 use cotrate_core::timing::TimingSpec;
 
-use crate::executive::RATE_GROUPS;
+use crate::rate_group::RATE_GROUPS;
 
 /// Sub-buckets per power of two.
 const SUB: u32 = 8;

@@ -21,16 +21,9 @@
 //! inference (BENCHMARKS.md "Visual backbone": ~1 allocation per plan node); everything else
 //! of this group allocates nothing per run (`tests/tests/vision_alloc_group.rs`).
 
-use std::collections::BTreeMap;
-
 use heapless::Deque;
 use nalgebra::Isometry3;
-use serde::{Deserialize, Serialize};
 
-use cotrate_adapters::bulk_reader::{BulkKind, BulkMessage};
-use cotrate_adapters::cdr;
-use cotrate_adapters::image_decode::{decode_compressed, decode_image, drop_reason, Rgb8Frame};
-use cotrate_adapters::ros2_msgs::sensor_msgs::{CompressedImage, Image};
 use cotrate_backbone::colour::ColourStats;
 use cotrate_backbone::{Backbone, BackboneOptions, PATCH_SIZE};
 use cotrate_core::camera::CameraSpec;
@@ -41,9 +34,10 @@ use cotrate_core::vision::{
 };
 
 use crate::digest::Digest;
-use crate::executive::{Executive, ExecutiveConfig, Mode};
 use crate::head_trainer::{FrameBatch, HeadJob, HeadResult, HeadTrainerThread};
+use crate::rate_group::Mode;
 use crate::trainer::TrainerOptions;
+use crate::vision_state::{ReadyHead, TraversabilityMap, VisionCounters, VisionSnapshot};
 use crate::RuntimeError;
 
 /// Scored windows queued between two runs of the group (10 Hz group, 10 windows/s).
@@ -51,93 +45,26 @@ pub const WINDOW_QUEUE: usize = 256;
 /// Finished keyframes per head job.
 pub const JOB_FRAMES: usize = 8;
 
-/// What the vision group counts (the `run` JSON's vision counters).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct VisionCounters {
-    pub frames_read: u64,
-    pub frames_dropped: u64,
-    pub keyframes: u64,
-    /// Keyframes labelled by a footprint, summed over windows.
-    pub footprint_labels: u64,
-    pub finished_frames: u64,
-    pub head_jobs: u64,
-    pub head_train_steps: u64,
-    pub head_adoptions: u64,
-    pub maps: u64,
-    /// Scored windows dropped: no pose at their stamp, or a full queue.
-    pub windows_dropped: u64,
-}
-
-/// The last traversability map, for the driver (`--out-mcap`).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct TraversabilityMap {
-    pub stamp_ns: u64,
-    pub frame_id: String,
-    /// `[H, W]` of the label grid.
-    pub size: [usize; 2],
-    pub values: Vec<f32>,
-    /// A new map since the driver last took one.
-    pub fresh: bool,
-}
-
-/// Camera messages of a log into the vision group: raw and compressed images decoded into
-/// one reused rgb8 buffer; an undecodable frame is counted (`frames_dropped`) under its
-/// reason, an unknown encoding under its name (the run report's drops).
-#[derive(Debug, Default)]
-pub struct ImageInput {
-    frame: Rgb8Frame,
-    drops: BTreeMap<String, u64>,
-}
-
-impl ImageInput {
-    /// Decodes `m` (an Image or CompressedImage) and queues it; nothing without vision.
-    pub fn feed(&mut self, exec: &mut Executive, m: &BulkMessage<'_>) {
-        let Some(v) = exec.vision_mut() else { return };
-        let decoded = if m.kind == BulkKind::CompressedImage {
-            cdr::decode::<CompressedImage>(m.payload, "sensor_msgs/msg/CompressedImage")
-                .and_then(|msg| decode_compressed(&msg, &mut self.frame).map(|_| msg.header))
-        } else {
-            cdr::decode::<Image>(m.payload, "sensor_msgs/msg/Image")
-                .and_then(|msg| decode_image(&msg, &mut self.frame).map(|_| msg.header))
-        };
-        match decoded {
-            Ok(header) => {
-                let stamp = &header.stamp;
-                let ns = u64::try_from(stamp.sec).unwrap_or(0) * 1_000_000_000
-                    + u64::from(stamp.nanosec);
-                let ns = if ns == 0 { m.log_time_ns } else { ns };
-                let f = &self.frame;
-                v.push_frame(ns, &header.frame_id, f.width, f.height, &f.rgb);
-            }
-            Err(e) => {
-                v.count_undecodable();
-                *self.drops.entry(drop_reason(&e)).or_insert(0) += 1;
-            }
-        }
-    }
-
-    /// `(reason, count)` of the frames that did not decode.
-    pub fn drops(&self) -> impl Iterator<Item = (String, u64)> + '_ {
-        self.drops.iter().map(|(k, v)| (k.clone(), *v))
-    }
-}
-
 /// Backbone input `(height, width)` for a camera: its size rounded down to whole patches.
 pub fn backbone_input(camera: &CameraSpec) -> (usize, usize) {
     let round = |v: u32| ((v as usize / PATCH_SIZE) * PATCH_SIZE).max(PATCH_SIZE);
     (round(camera.height), round(camera.width))
 }
 
-/// Loads the backbone and builds the group when `cfg` names a model and `profile` has a
+/// Loads the backbone and builds the group when a `model` is given and `profile` has a
 /// camera. A model with a symbolic input size runs at [`backbone_input`]; one with a fixed
 /// size at its own.
-pub fn load(profile: &Profile, cfg: &ExecutiveConfig) -> Result<Option<VisionGroup>, RuntimeError> {
-    let (Some(model), Some(camera)) = (&cfg.vision_model, &profile.camera) else {
+pub fn load(
+    profile: &Profile,
+    model: Option<&std::path::Path>,
+    seed: u64,
+    trainer: &TrainerOptions,
+) -> Result<Option<VisionGroup>, RuntimeError> {
+    let (Some(model), Some(_)) = (model, &profile.camera) else {
         return Ok(None);
     };
-    let _ = camera;
     let backbone = load_backbone(profile, model)?;
-    VisionGroup::new(profile, backbone, cfg.seed, cfg.trainer.clone())
+    VisionGroup::new(profile, backbone, seed, trainer.clone())
 }
 
 /// The backbone at [`backbone_input`] of the profile camera (a symbolic-size model), or at
@@ -160,37 +87,6 @@ pub fn load_backbone(profile: &Profile, model: &std::path::Path) -> Result<Backb
         Ok(b) => Ok(b),
         Err(first) => Backbone::load(model, &unsized_).map_err(|_| first.into()),
     }
-}
-
-/// The vision group's part of a checkpoint: the keyframe store with its pending labels,
-/// the adopted head with `F_A`, the learner (head weights, optimiser, `F_A`, `B^R` with its
-/// stored targets, `B^T`, the image bank, its random state), the queues, and the job in
-/// flight with its finished result, so that a resumed run continues bit-identically.
-#[derive(Serialize, Deserialize)]
-pub struct VisionSnapshot {
-    labeller: FrameLabeller,
-    predictor: HeadPredictor,
-    learner: HeadLearner,
-    windows: Vec<(f64, f32)>,
-    collecting: FrameBatch,
-    /// The camera frame queued for the next run: `(stamp_ns, frame_id, [w, h], rgb8)`.
-    queued: Option<(u64, String, [usize; 2], Vec<u8>)>,
-    /// `(job id, due cycle)` and the finished head of that job.
-    in_flight: Option<(u64, u64)>,
-    ready: Option<ReadyHead>,
-    next_job: u64,
-    map: TraversabilityMap,
-    counters: VisionCounters,
-    digest: Digest,
-}
-
-/// A finished head job carried across a checkpoint, adopted at its due cycle.
-#[derive(Serialize, Deserialize)]
-struct ReadyHead {
-    id: u64,
-    out: HeadPredictor,
-    steps: u64,
-    failed_frames: u64,
 }
 
 /// The vision rate group's state.

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """A ROS 2 DDS peer in Cyclone DDS (PyPI `cyclonedds`), not Rust: the other side of
-`cotrate live` in tests/live_ros2 (runtime/tests/live_ros2.rs).
+`cotrate live` in tests/live_ros2 (runtime/cli/tests/live_ros2.rs).
 
 Publishes the IMU (`/imu/data`, sensor_msgs/msg/Imu) and odometry
 (`/jackal_velocity_controller/odom`, nav_msgs/msg/Odometry) of a recorded ROS 2 MCAP log at

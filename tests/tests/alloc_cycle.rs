@@ -10,9 +10,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use cotrate::executive::{Executive, ExecutiveConfig, Sample};
 use cotrate_adapters::mcap_reader::McapLog;
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::executive::{Executive, ExecutiveConfig, Sample};
 use cotrate_tests::jackal_log;
 
 struct Counting;

@@ -2,12 +2,12 @@
 //! going backwards, a missing channel. Each gives a clear error or counted drops, never a
 //! panic, and the good data around it is still used.
 
-use cotrate::executive::{Executive, ExecutiveConfig, Sample};
-use cotrate::replay::{run_log, RunOptions};
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::executive::{Executive, ExecutiveConfig, Sample};
+use cotrate_runtime::replay::{run_log, RunOptions};
 use cotrate_tests::jackal_log;
 
-fn full_run() -> cotrate::replay::RunReport {
+fn full_run() -> cotrate_runtime::replay::RunReport {
     let profile = load_profile("jackal").unwrap();
     run_log(&profile, &jackal_log(), &RunOptions::default(), &mut |_| {}).unwrap()
 }

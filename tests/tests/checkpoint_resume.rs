@@ -1,8 +1,8 @@
 //! Checkpoint -> resume: a run stopped mid-log with `--save` and resumed with
 //! `--checkpoint` ends with the same digest and scores as an uninterrupted run.
 
-use cotrate::replay::{run_log, RunOptions};
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::replay::{run_log, RunOptions};
 use cotrate_tests::jackal_log;
 
 #[test]
@@ -63,12 +63,12 @@ fn checkpoint_for_other_profile_is_refused() {
         &mut |_| {},
     )
     .unwrap();
-    let err = cotrate::checkpoint::load(&ck, "spot")
+    let err = cotrate_runtime::checkpoint::load(&ck, "spot")
         .err()
         .expect("must refuse");
     assert!(err.to_string().contains("profile"), "{err}");
     std::fs::write(&ck, b"garbage").unwrap();
-    let err = cotrate::checkpoint::load(&ck, "jackal")
+    let err = cotrate_runtime::checkpoint::load(&ck, "jackal")
         .err()
         .expect("must refuse");
     assert!(err.to_string().contains("magic"), "{err}");

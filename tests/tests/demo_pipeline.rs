@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use cotrate::demo::{pipeline, DemoOptions};
-use cotrate::map_group::PlanStatus;
+use cotrate_runtime::map_group::PlanStatus;
 
 #[path = "../../adapters/tests/common/python.rs"]
 #[allow(dead_code)] // the shared runner: this test uses `run_json_with` only

@@ -3,10 +3,10 @@
 
 use std::time::Duration;
 
-use cotrate::executive::ExecutiveConfig;
-use cotrate::replay::{run_log, RunOptions};
-use cotrate::trainer::TrainerOptions;
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::executive::ExecutiveConfig;
+use cotrate_runtime::replay::{run_log, RunOptions};
+use cotrate_runtime::trainer::TrainerOptions;
 use cotrate_tests::jackal_log;
 
 #[test]
@@ -54,7 +54,7 @@ fn different_seed_different_digest() {
 /// waits for and adopts every job (`slow_trainer_same_digest`).
 #[test]
 fn live_mode_never_waits_for_a_late_trainer() {
-    use cotrate::executive::Mode;
+    use cotrate_runtime::executive::Mode;
     let profile = load_profile("jackal").unwrap();
     let live = RunOptions {
         exec: ExecutiveConfig {

@@ -9,9 +9,9 @@ mod e2_log;
 use cotrate::eval::learned::{FeatureCache, LearnedSource};
 use cotrate::eval::nav::{drive, read_truth, score};
 use cotrate::eval::TravSource;
-use cotrate::vision_group::load_backbone;
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::vision::{HeadPredictor, HeadShape};
+use cotrate_runtime::vision_group::load_backbone;
 
 fn tiny_model() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/tiny_dinov3.onnx")

@@ -5,8 +5,8 @@
 
 mod map_common;
 
-use cotrate::map_group::{MapGroup, PlanStatus};
 use cotrate_adapters::ros2_msgs::PointField;
+use cotrate_runtime::map_group::{MapGroup, PlanStatus};
 use map_common::{at, cloud, floor_and_box, group};
 use nalgebra::Isometry3;
 

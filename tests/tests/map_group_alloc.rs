@@ -31,7 +31,7 @@ fn map_and_planning_cycles_allocate_nothing() {
         .collect();
     let image: Vec<f32> = (0..32 * 24).map(|i| (i % 32) as f32 / 32.0).collect();
     let img = TravImage::new(&image, 32, 24).unwrap();
-    let step = |g: &mut cotrate::map_group::MapGroup, k: u32| {
+    let step = |g: &mut cotrate_runtime::map_group::MapGroup, k: u32| {
         let t = f64::from(k) * 0.1;
         // The robot drives along x: the window scrolls every other cloud.
         let robot = at(0.1 * f64::from(k), 0.0);
@@ -58,6 +58,6 @@ fn map_and_planning_cycles_allocate_nothing() {
     assert_eq!(c.plans, 5);
     assert!(matches!(
         g.plan_status(),
-        Some(cotrate::map_group::PlanStatus::Planned { .. })
+        Some(cotrate_runtime::map_group::PlanStatus::Planned { .. })
     ));
 }

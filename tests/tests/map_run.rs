@@ -8,8 +8,8 @@ mod map_common;
 
 use std::path::{Path, PathBuf};
 
-use cotrate::replay::{run_log, RunOptions, RunReport};
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::replay::{run_log, RunOptions, RunReport};
 use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 use map_common::python::python_ready;
 

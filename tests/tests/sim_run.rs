@@ -4,12 +4,12 @@
 
 use std::time::Duration;
 
-use cotrate::executive::ExecutiveConfig;
-use cotrate::replay::{run_log, RunOptions};
-use cotrate::trainer::TrainerOptions;
 use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::profile::ScoreMetric;
+use cotrate_runtime::executive::ExecutiveConfig;
+use cotrate_runtime::replay::{run_log, RunOptions};
+use cotrate_runtime::trainer::TrainerOptions;
 use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 
 #[test]

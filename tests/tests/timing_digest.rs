@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use cotrate::executive::ExecutiveConfig;
-use cotrate::replay::{run_log, RunOptions, RunReport};
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::profile::Profile;
+use cotrate_runtime::executive::ExecutiveConfig;
+use cotrate_runtime::replay::{run_log, RunOptions, RunReport};
 use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 use cotrate_tests::jackal_log;
 

@@ -5,10 +5,10 @@
 //! first online period, after base training at 20 s) every IMU sample is scaled by 1e20,
 //! so the first online job's windows overflow the loss.
 
-use cotrate::executive::{Executive, ExecutiveConfig, Sample};
 use cotrate_adapters::mcap_reader::McapLog;
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::CoreError;
+use cotrate_runtime::executive::{Executive, ExecutiveConfig, Sample};
 use cotrate_tests::jackal_log;
 
 #[test]

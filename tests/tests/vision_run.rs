@@ -9,12 +9,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use cotrate::executive::ExecutiveConfig;
-use cotrate::replay::{run_log, RunOptions};
-use cotrate::trainer::TrainerOptions;
-use cotrate::RuntimeError;
 use cotrate_adapters::profile::load_profile;
 use cotrate_core::profile::Profile;
+use cotrate_runtime::executive::ExecutiveConfig;
+use cotrate_runtime::replay::{run_log, RunOptions};
+use cotrate_runtime::trainer::TrainerOptions;
+use cotrate_runtime::RuntimeError;
 use cotrate_sim::{simulate, Robot, Scenario, SimConfig};
 
 fn tiny_model() -> PathBuf {

@@ -10,7 +10,7 @@
 //! admissible heuristic.
 //!
 //! The planner, the brute-force check in the tests and the `pathfinding` comparison of
-//! `runtime/benches/plan.rs` (`cotrate::bench_plan`) all take their costs from here.
+//! `runtime/cli/benches/plan.rs` (`cotrate::bench_plan`) all take their costs from here.
 
 use super::{GridView, PlanConfig, UnknownCells, UnknownTraversability};
 use crate::CoreError;

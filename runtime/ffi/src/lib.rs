@@ -31,8 +31,8 @@ use std::fmt::Write as _;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
-use cotrate::executive::{Executive, ExecutiveConfig, Mode, Sample};
-use cotrate::{checkpoint, RuntimeError};
+use cotrate_runtime::executive::{Executive, ExecutiveConfig, Mode, Sample};
+use cotrate_runtime::{checkpoint, RuntimeError};
 
 /// Success.
 pub const COTRATE_OK: i32 = 0;

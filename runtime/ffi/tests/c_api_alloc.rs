@@ -78,7 +78,7 @@ fn check_timing(core: *mut CotrateCore, messages: u64) {
         );
     }
     assert_eq!(
-        cotrate::timing::GROUP_NAMES,
+        cotrate_runtime::timing::GROUP_NAMES,
         ["proprio", "learning", "vision", "lidar", "planning", "cycle"],
         "COTRATE_GROUP_* follow the executive's groups"
     );

@@ -7,8 +7,8 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::Command;
 
-use cotrate::replay::{run_log, RunOptions};
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::replay::{run_log, RunOptions};
 
 /// `target/<profile>/` of this test binary (`target/<profile>/deps/<test>`).
 fn target_profile_dir() -> PathBuf {
@@ -42,7 +42,7 @@ fn the_c_host_prints_the_scores_of_cotrate_run() {
         .arg(crate_dir.join("include"))
         .arg(crate_dir.join("examples/host.c"))
         .arg(&lib)
-        // Unused parts of the runtime (plot fonts) drop out; what the core needs stays.
+        // Code the host does not call drops out.
         .args(["-Wl,--gc-sections", "-lpthread", "-ldl", "-lm", "-o"])
         .arg(&host)
         .output()

@@ -5,9 +5,9 @@ mod common;
 
 use std::ffi::CString;
 
-use cotrate::replay::{run_log, RunOptions};
 use cotrate_adapters::profile::load_profile;
 use cotrate_ffi::*;
+use cotrate_runtime::replay::{run_log, RunOptions};
 
 #[test]
 fn c_api_scores_equal_cotrate_run_on_the_jackal_log() {

@@ -10,11 +10,11 @@ pub mod alloc;
 #[path = "../../../adapters/tests/common/python.rs"]
 pub mod python;
 
-use cotrate::map_group::MapGroup;
 use cotrate_adapters::ros2_msgs::{PointCloud2, PointField};
 use cotrate_core::camera::CameraSpec;
 use cotrate_core::map::MapConfig;
 use cotrate_core::plan::PlanConfig;
+use cotrate_runtime::map_group::MapGroup;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 /// A 12 m map, LiDAR 0.5 m above `base_link`, a 32 x 24 forward camera tilted down.

@@ -16,8 +16,8 @@ use cotrate_sim::Robot;
 use super::learned::FeatureCache;
 use super::{run_eval, table, write_report, EvalConfig, EvalReport, LearnedHeads, METHODS};
 use crate::eval_vision::{self, EvalOptions, Method};
-use crate::vision_group::load_backbone;
-use crate::RuntimeError;
+use cotrate_runtime::vision_group::load_backbone;
+use cotrate_runtime::RuntimeError;
 
 /// Every method, in the default order.
 pub const ALL_METHODS: [&str; 8] = [

@@ -1,11 +1,11 @@
 //! `cotrate bench plan` (paper, "Path Evaluation"): our A* on a `size x size` 2.5-D grid with
 //! the paper's edge cost against the `pathfinding` crate's `astar` on the same grid and costs
 //! in the same process (both must find paths of equal cost, checked before timing), and the
-//! whole map + plan cycle of the planning rate group ([`crate::map_group::MapGroup`]: one
+//! whole map + plan cycle of the planning rate group ([`cotrate_runtime::map_group::MapGroup`]: one
 //! Ouster-like cloud fused, the 2.5-D map cut, a plan across it).
 //!
 //! The grid, the `pathfinding` call and the equal-cost check live here once; the criterion
-//! bench `runtime/benches/plan.rs` uses them too. `pathfinding` gets its obstacles
+//! bench `runtime/cli/benches/plan.rs` uses them too. `pathfinding` gets its obstacles
 //! precomputed outside the timing (its successor closure reads a `Vec<bool>`) and integer
 //! costs (micrometres, rounded up, so its heuristic stays admissible); ours finds obstacles
 //! lazily inside `plan`.
@@ -20,7 +20,7 @@ use cotrate_core::plan::{AStar, Cell, CostModel, GridView, PlanConfig};
 use cotrate_core::CoreError;
 
 use crate::bench_map::median;
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Cell edge of the benchmark grid (m).
 pub const RESOLUTION_M: f64 = 0.1;

@@ -8,13 +8,13 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use cotrate::executive::{ExecutiveConfig, Mode};
-use cotrate::replay::{run_log, RunOptions};
 use cotrate::score_eval::{evaluate, prepare_run, EvalConfig, EvalReport, SourceKind};
 use cotrate::{bench, bench_map, bench_plan, plot};
 use cotrate_adapters::csv_runs::read_csv_runs;
 use cotrate_adapters::labelled_log::read_labelled_log;
 use cotrate_adapters::profile::load_profile;
+use cotrate_runtime::executive::{ExecutiveConfig, Mode};
+use cotrate_runtime::replay::{run_log, RunOptions};
 
 #[derive(Parser)]
 #[command(
@@ -492,7 +492,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
             },
             seed: a.seed,
             vision_model: a.model.clone(),
-            trainer: cotrate::trainer::TrainerOptions {
+            trainer: cotrate_runtime::trainer::TrainerOptions {
                 artificial_delay: std::time::Duration::from_millis(a.slow_trainers_ms),
                 ..Default::default()
             },
@@ -503,7 +503,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         until_s: a.until,
         goal: a.goal.as_ref().map(|g| [g[0], g[1]]),
         out_mcap: a.out_mcap.clone(),
-        map_png: a.map_png.clone(),
+        keep_map: a.map_png.is_some(),
         ..RunOptions::default()
     };
     let pb = bar(1000, "replay");
@@ -511,6 +511,9 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         pb.set_position((f * 1000.0) as u64)
     })?;
     pb.finish_and_clear();
+    if let Some(png) = &a.map_png {
+        cotrate::map_png::write_final_map(png, &profile.name, &a.log, &report)?;
+    }
     write_json(&a.out_json, &report)?;
     if let Some(p) = &a.plot {
         plot::score_timeline(
@@ -524,7 +527,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         "messages read {} dropped {} | windows scored {} | train steps {} | adoptions {} | digest {}",
         c.messages_read, c.messages_dropped, c.windows_scored, c.train_steps, c.weight_adoptions, report.digest
     );
-    print!("{}", cotrate::timing::table(&report.timing));
+    print!("{}", cotrate_runtime::timing::table(&report.timing));
     if let Some(m) = report.map {
         println!(
             "map: clouds fused {} (bad layout {}, no pose {}, queue full {}) | points {} | 2.5-D updates {} | plans {} (goal outside map {}, unreachable {}) | last plan {:?}",
@@ -737,13 +740,13 @@ fn default_model() -> PathBuf {
     if here.exists() {
         return here;
     }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/tiny_ssl.onnx")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models/tiny_ssl.onnx")
 }
 
 /// `../shared/data` next to the repository (the bundled development data).
 fn default_data_dir() -> PathBuf {
     let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    here.join("../../shared/data")
+    here.join("../../../shared/data")
 }
 
 fn sim_cmd(a: &SimArgs) -> Result<()> {
@@ -890,7 +893,7 @@ fn bench_cycle_cmd(a: &BenchCycleArgs) -> Result<()> {
             run.log_s, run.wall_s, run.realtime_factor, run.train_steps, run.head_train_steps,
             run.trainer_wait.waits, run.trainer_wait.total_ms, run.trainer_wait.max_ms
         );
-        print!("{}", cotrate::timing::table(&run.timing));
+        print!("{}", cotrate_runtime::timing::table(&run.timing));
     }
     write_json(&a.json, &r)
 }

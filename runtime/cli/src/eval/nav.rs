@@ -27,8 +27,8 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use super::metrics::{miou_25d, path_effort};
 use super::truth::GroundTruth;
 use super::{EnvResult, PathResult, PredictionBuffer, TravSource, EVAL_EXTENT_M};
-use crate::map_group::{MapGroup, PlanStatus};
-use crate::RuntimeError;
+use cotrate_runtime::map_group::{MapGroup, PlanStatus};
+use cotrate_runtime::RuntimeError;
 
 /// Ground-truth label images.
 pub const LABEL_TOPIC: &str = "/gt/terrain_label";

@@ -6,7 +6,7 @@ use std::path::Path;
 use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 pub(crate) const PALETTE: [RGBColor; 12] = [
     RGBColor(31, 119, 180),

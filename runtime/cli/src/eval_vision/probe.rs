@@ -27,7 +27,7 @@ use cotrate_core::vision::{mask_quality, HeadShape, NearestCentroid, TerrainMask
 use cotrate_sim::terrain::TERRAINS;
 
 use super::{TestSet, TrainFrame};
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Thresholds `c` the mask quality is measured at.
 pub const MASK_THRESHOLDS: [f32; 9] = [0.5, 0.6, 0.7, 0.8, 0.85, 0.9, 0.95, 0.97, 0.99];

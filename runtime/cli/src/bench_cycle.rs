@@ -1,5 +1,5 @@
 //! `cotrate bench cycle`: a log replayed as fast as possible, twice, for the per-rate-group
-//! timing of [`crate::timing`]: once with the trainers busy (the run as `run` does it) and
+//! timing of [`cotrate_runtime::timing`]: once with the trainers busy (the run as `run` does it) and
 //! once with them idle (after the VAE's base job, every job comes back at once with the
 //! weights unchanged, so the executive does the same work with the trainer's CPU free).
 //! `pace` replays at a fixed multiple of log time instead (1.0: sensor rate, as on a robot),
@@ -13,10 +13,10 @@ use serde::Serialize;
 
 use cotrate_core::profile::Profile;
 
-use crate::executive::ExecutiveConfig;
-use crate::replay::{run_log, RunOptions};
-use crate::timing::GroupReport;
-use crate::RuntimeError;
+use cotrate_runtime::executive::ExecutiveConfig;
+use cotrate_runtime::replay::{run_log, RunOptions};
+use cotrate_runtime::timing::GroupReport;
+use cotrate_runtime::RuntimeError;
 
 /// One replay's figures.
 #[derive(Debug, Clone, Serialize)]
@@ -31,7 +31,7 @@ pub struct CycleRun {
     pub frames_read: u64,
     pub timing: BTreeMap<String, GroupReport>,
     /// Deterministic mode's waits for the trainers (not in `timing`).
-    pub trainer_wait: crate::timing::WaitReport,
+    pub trainer_wait: cotrate_runtime::timing::WaitReport,
 }
 
 /// The `bench cycle` JSON.
@@ -41,7 +41,7 @@ pub struct BenchCycleReport {
     pub log: String,
     pub model: Option<String>,
     /// `deterministic` (replay semantics: adoption waits for a late trainer) or `live`.
-    pub mode: crate::executive::Mode,
+    pub mode: cotrate_runtime::executive::Mode,
     /// Log seconds per wall second the replay was held to (`null`: as fast as possible).
     pub pace: Option<f64>,
     /// The busy run's timing (the object `run` writes).

@@ -21,7 +21,7 @@ use cotrate_core::source::ScoreSource;
 use cotrate_core::sync::sync_streams;
 use cotrate_core::window_set::{WindowMeta, WindowSet};
 
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Which score source to evaluate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]

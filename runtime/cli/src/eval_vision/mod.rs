@@ -48,11 +48,11 @@ use cotrate_sim::{Robot, Scenario, SimConfig};
 pub use methods::{ForgettingPoint, FrameSet, Method, MethodResult, TrainFrame};
 pub use test_set::TestSet;
 
-use crate::executive::labels::LabelSource;
-use crate::executive::ExecutiveConfig;
-use crate::replay::{run_log, RunOptions};
-use crate::vision_group::load_backbone;
-use crate::RuntimeError;
+use cotrate_runtime::executive::labels::LabelSource;
+use cotrate_runtime::executive::ExecutiveConfig;
+use cotrate_runtime::replay::{run_log, RunOptions};
+use cotrate_runtime::vision_group::load_backbone;
+use cotrate_runtime::RuntimeError;
 
 /// Default log length (s): one robot's eval takes a few minutes on 2 cores in release.
 pub const DEFAULT_SECONDS: f64 = 160.0;

@@ -16,7 +16,7 @@ use cotrate_backbone::Backbone;
 use cotrate_core::vision::HeadPredictor;
 
 use super::{PredictionBuffer, TravSource};
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Backbone features of the camera frames of one drive, by stamp.
 pub struct FeatureCache {

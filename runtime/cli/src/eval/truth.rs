@@ -9,7 +9,7 @@
 
 use cotrate_adapters::ros2_msgs::{PoseArray, TerrainEffortTable, TerrainGrid};
 
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Terrain id of rocks, walls and curb faces in the terrain grid and label images.
 pub const OBSTACLE_ID: u8 = 254;

@@ -11,7 +11,7 @@ use cotrate_core::CoreError;
 
 use super::truth::{GroundTruth, OBSTACLE_ID};
 use super::{PredictionBuffer, TravSource};
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Label id -> traversability.
 #[derive(Debug, Clone)]

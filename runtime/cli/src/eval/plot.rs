@@ -11,7 +11,7 @@ use cotrate_core::map::ElevationMap;
 use cotrate_sim::{Scenario, SimConfig};
 
 use crate::plot::{plot_err, PALETTE};
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Pixels per metre of the top-down pictures.
 pub const PX_PER_M: f64 = 10.0;

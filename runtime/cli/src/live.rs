@@ -1,7 +1,7 @@
 //! `cotrate live`: the executive fed from a running ROS 2 graph (cargo feature `ros2`).
 //!
 //! The same [`Executive`] as `cotrate run`, in [`Mode::Live`] (never waits for the trainer),
-//! fed the way [`crate::replay`] feeds it: input time is the messages' header stamps. Every
+//! fed the way [`cotrate_runtime::replay`] feeds it: input time is the messages' header stamps. Every
 //! subscription of the profile ([`cotrate_adapters::live::live_topics`]) is read through a
 //! [`LiveNode`]; channel topics are decoded by the MCAP reader's decoder
 //! ([`cotrate_adapters::channel_decode`]), bulk topics (pose, camera, cloud, goal) by the
@@ -27,14 +27,16 @@ use cotrate_adapters::bulk_reader::BulkMessage;
 use cotrate_adapters::live::{live_topics, LiveNode, LiveTopic};
 use cotrate_core::profile::Profile;
 
-use crate::checkpoint;
-use crate::executive::{Executive, ExecutiveConfig, Mode, Sample};
 use crate::live_diag::Diagnostics;
 use crate::live_out::LiveOutputs;
-use crate::out_mcap::{OutMcap, OutputSink};
-use crate::replay::{feed_bulk, run_report, write_map_outputs, write_vision_outputs, RunReport};
-use crate::vision_group::ImageInput;
-use crate::RuntimeError;
+use cotrate_runtime::checkpoint;
+use cotrate_runtime::executive::{Executive, ExecutiveConfig, Mode, Sample};
+use cotrate_runtime::image_input::ImageInput;
+use cotrate_runtime::out_mcap::{OutMcap, OutputSink};
+use cotrate_runtime::replay::{
+    feed_bulk, run_report, write_map_outputs, write_vision_outputs, RunReport,
+};
+use cotrate_runtime::RuntimeError;
 
 /// Sleep between two polls that found nothing.
 const IDLE: Duration = Duration::from_millis(2);

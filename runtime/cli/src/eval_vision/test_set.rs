@@ -6,7 +6,7 @@
 use cotrate_core::vision::{miou_2d, HeadPredictor, HeadShape, Miou2d, IGNORE_LABEL};
 use cotrate_sim::terrain::TERRAINS;
 
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Test features and labels.
 #[derive(Debug, Clone)]

@@ -1,7 +1,7 @@
 //! `cotrate eval` (paper, "Experimental Settings" and Table I): for each test environment
 //! E1, E2, E3 of a seed the simulator writes the robot's drive along its start/goal pairs as
 //! an ordinary ROS 2 log; per method the log is replayed through the LiDAR and planning rate
-//! groups ([`crate::map_group::MapGroup`]: every point takes the method's traversability of
+//! groups ([`cotrate_runtime::map_group::MapGroup`]: every point takes the method's traversability of
 //! the camera frame closest in time), and every start/goal pair of `/gt/goals` is planned on
 //! the resulting 2.5-D map. Per method and environment: `effort`, `epl`, `miou_25d` and the
 //! `paths` ([`metrics`], against [`truth`]); pictures of each environment with every
@@ -39,7 +39,7 @@ use cotrate_core::vision::HeadPredictor;
 use cotrate_core::CoreError;
 use cotrate_sim::{Robot, Scenario, SimConfig};
 
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Side of the evaluation map (m): the 50 m test environments with their walls and a margin.
 pub const EVAL_EXTENT_M: f64 = 64.0;
@@ -137,7 +137,7 @@ pub struct EnvResult {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub iou_2d: Option<BTreeMap<String, f64>>,
     /// Map and replay counters of the drive.
-    pub map: crate::map_group::MapCounters,
+    pub map: cotrate_runtime::map_group::MapCounters,
 }
 
 /// One method over the environments (exact keys).

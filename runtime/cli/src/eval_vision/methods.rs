@@ -9,7 +9,7 @@
 //! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
 //! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames; two of them appended to each batch of two new frames (`vision.image_replay`) |
 //! | `joint` | all frames of the increments so far at once, shuffled, `max(`[`JOINT_EPOCHS`]`, head_epochs)` epochs (upper bound) |
-//! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`crate::executive::labels`]) |
+//! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`cotrate_runtime::executive::labels`]) |
 //! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set |
 //!
 //! The online methods make `vision.head_epochs` passes over each increment's frames, one
@@ -28,7 +28,7 @@ use cotrate_core::vision::{
 };
 
 use super::test_set::TestSet;
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Epochs of the joint upper bound (at least; never fewer than the online methods'
 /// `vision.head_epochs`).

@@ -1,7 +1,7 @@
 //! The outputs of `cotrate live` on ROS 2 topics: `/cotrate/score` always, and where the
 //! vision and map stages run `/cotrate/traversability`, `/cotrate/map`, `/cotrate/costmap`
 //! and `/cotrate/path`, with the same message types and encoders as `run --out-mcap`
-//! ([`crate::out_mcap`], [`crate::out_vision`]). With `--out-mcap` the same outputs also
+//! ([`cotrate_runtime::out_mcap`], [`cotrate_runtime::out_vision`]). With `--out-mcap` the same outputs also
 //! go to the MCAP log (the replay's output functions take a list of sinks). `/diagnostics`
 //! ([`crate::live_diag`]) is live only.
 
@@ -13,10 +13,12 @@ use cotrate_core::map::ElevationMap;
 use cotrate_core::plan::{Cell, PlanConfig};
 
 use crate::live_diag::DIAGNOSTICS_TOPIC;
-use crate::out_mcap::{costmap, grid_map, path, OutputSink, COSTMAP_TOPIC, MAP_TOPIC, PATH_TOPIC};
-use crate::out_vision::{VisionMessages, SCORE_TOPIC, TRAVERSABILITY_TOPIC};
-use crate::vision_group::TraversabilityMap;
-use crate::RuntimeError;
+use cotrate_runtime::out_mcap::{
+    costmap, grid_map, path, OutputSink, COSTMAP_TOPIC, MAP_TOPIC, PATH_TOPIC,
+};
+use cotrate_runtime::out_vision::{VisionMessages, SCORE_TOPIC, TRAVERSABILITY_TOPIC};
+use cotrate_runtime::vision_state::TraversabilityMap;
+use cotrate_runtime::RuntimeError;
 
 /// Output writer indices of the [`LiveNode`] (`None`: that stage does not run).
 #[derive(Debug, Clone, Copy)]

@@ -28,8 +28,8 @@ use cotrate_core::plan::PlanConfig;
 use cotrate_sim::lidar::LidarModel;
 use cotrate_sim::{LidarConfig, Robot, Scenario, SimConfig};
 
-use crate::map_group::MapGroup;
-use crate::RuntimeError;
+use cotrate_runtime::map_group::MapGroup;
+use cotrate_runtime::RuntimeError;
 
 /// Median of `v` (sorted in place); NaN when empty.
 pub fn median(v: &mut [f64]) -> f64 {

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 
 use cotrate_adapters::ros2_msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue};
 
-use crate::timing::{GroupReport, GROUP_NAMES};
+use cotrate_runtime::timing::{GroupReport, GROUP_NAMES};
 
 /// The topic operators watch.
 pub const DIAGNOSTICS_TOPIC: &str = "/diagnostics";

@@ -11,7 +11,7 @@ use std::path::Path;
 
 use image::{Rgb, RgbImage};
 
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// One frame to draw: `rgb` (`width x height`), the predictions (one per column, each on
 /// `grid`, NaN = none) and optional ground-truth ids per pixel (255 = no terrain).

@@ -17,9 +17,9 @@ use cotrate_adapters::mcap_merge::{merge, MergeStats};
 use cotrate_sim::{Robot, Scenario, SimConfig};
 
 use crate::eval_vision::{eval_profile, CAMERA_HZ};
-use crate::executive::ExecutiveConfig;
-use crate::replay::{run_log, RunOptions, RunReport};
-use crate::RuntimeError;
+use cotrate_runtime::executive::ExecutiveConfig;
+use cotrate_runtime::replay::{run_log, RunOptions, RunReport};
+use cotrate_runtime::RuntimeError;
 
 /// What the pipeline part of the demo runs on.
 #[derive(Debug, Clone)]
@@ -123,11 +123,12 @@ pub fn pipeline(
         },
         goal: Some(goal),
         out_mcap: Some(outputs.clone()),
-        map_png: Some(map_png.clone()),
+        keep_map: true,
         ..RunOptions::default()
     };
     let t = Instant::now();
     let run = run_log(&profile, &world, &run_opts, &mut |f| progress("run", f))?;
+    crate::map_png::write_final_map(&map_png, &profile.name, &world, &run)?;
     let run_s = t.elapsed().as_secs_f64();
     let scores_png = opts.out_dir.join("scores.png");
     crate::plot::score_timeline(
