@@ -9,7 +9,7 @@
 //! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
 //! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames; two of them appended to each batch of two new frames (`vision.image_replay`) |
 //! | `joint` | every frame at once, shuffled, [`JOINT_EPOCHS`] epochs (the paper's 30; upper bound), scored once at the end |
-//! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`crate::executive::labels`]) |
+//! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`cotrate_runtime::executive::labels`]) |
 //! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set |
 //!
 //! The online methods make `vision.head_epochs` passes over each increment's frames, one
@@ -31,7 +31,7 @@ use cotrate_core::vision::{
 
 use super::fidelity::{Fidelity, LabelStats};
 use super::test_set::TestSet;
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Epochs of the joint upper bound (the paper's 30; never fewer than the online methods'
 /// `vision.head_epochs`). It is trained once, on every increment's frames: it has no

@@ -7,7 +7,7 @@ use cotrate_core::vision::{miou_2d, HeadPredictor, HeadShape, Miou2d, IGNORE_LAB
 use cotrate_sim::terrain::TERRAINS;
 
 use super::fidelity::{label_band_miou, LabelStats};
-use crate::RuntimeError;
+use cotrate_runtime::RuntimeError;
 
 /// Test features and labels.
 #[derive(Debug, Clone)]
