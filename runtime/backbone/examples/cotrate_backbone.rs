@@ -1,6 +1,6 @@
 //! Temporary stand-in for the `cotrate` binary's `features` and `bench backbone` commands,
 //! until the lead wires [`cotrate_backbone::run_features`] and
-//! [`cotrate_backbone::run_bench_backbone`] into `runtime/src/main.rs`.
+//! [`cotrate_backbone::run_bench_backbone`] into `runtime/cli/src/main.rs`.
 //!
 //! ```text
 //! cargo run -p cotrate-backbone --example cotrate_backbone -- features --model models/tiny_dinov3.onnx \
