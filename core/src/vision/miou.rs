@@ -60,19 +60,14 @@ pub fn miou_2d_in_bands(values: &[f32], labels: &[u8], bands: &[[f64; 2]; 256]) 
     m
 }
 
-/// `mu_k`, `s_k` of the values per label (in a [`Miou2d`] with no IoU yet), the finite
-/// values and the positions per label.
-fn statistics(values: &[f32], labels: &[u8]) -> (Miou2d, [u64; 256], [u64; 256]) {
+/// Per label: mean and population standard deviation of the finite values (NaN where a
+/// label has none) and how many there are; [`IGNORE_LABEL`] positions are skipped.
+pub fn label_moments(values: &[f32], labels: &[u8]) -> ([f64; 256], [f64; 256], [u64; 256]) {
     let mut n = [0u64; 256];
     let mut sum = [0f64; 256];
     let mut sq = [0f64; 256];
-    let mut gt = [0u64; 256];
     for (&v, &k) in values.iter().zip(labels) {
-        if k == IGNORE_LABEL {
-            continue;
-        }
-        gt[k as usize] += 1;
-        if v.is_finite() {
+        if k != IGNORE_LABEL && v.is_finite() {
             let v = f64::from(v);
             n[k as usize] += 1;
             sum[k as usize] += v;
@@ -85,6 +80,19 @@ fn statistics(values: &[f32], labels: &[u8]) -> (Miou2d, [u64; 256], [u64; 256])
             let mu = sum[k] / n[k] as f64;
             mean[k] = mu;
             std[k] = (sq[k] / n[k] as f64 - mu * mu).max(0.0).sqrt();
+        }
+    }
+    (mean, std, n)
+}
+
+/// `mu_k`, `s_k` of the values per label (in a [`Miou2d`] with no IoU yet), the finite
+/// values and the positions per label.
+fn statistics(values: &[f32], labels: &[u8]) -> (Miou2d, [u64; 256], [u64; 256]) {
+    let (mean, std, n) = label_moments(values, labels);
+    let mut gt = [0u64; 256];
+    for &k in labels.iter().take(values.len()) {
+        if k != IGNORE_LABEL {
+            gt[k as usize] += 1;
         }
     }
     let m = Miou2d {

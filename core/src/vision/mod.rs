@@ -75,7 +75,7 @@ pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
 pub use labeller::{FrameLabeller, LabelledFrame};
 pub use learner::{HeadLearner, HeadPredictor, ReplayMode, IMAGE_BANK};
 pub use masks::{mask_quality, MaskQuality, MaskStats, TerrainMasks, UNLABELLED};
-pub use miou::{miou_2d, miou_2d_in_bands, Miou2d, IGNORE_LABEL};
+pub use miou::{label_moments, miou_2d, miou_2d_in_bands, Miou2d, IGNORE_LABEL};
 
 #[cfg(test)]
 pub(crate) mod tests;

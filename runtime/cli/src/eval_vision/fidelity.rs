@@ -24,7 +24,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use cotrate_core::metrics::spearman;
-use cotrate_core::vision::{miou_2d_in_bands, Miou2d};
+use cotrate_core::vision::{label_moments, miou_2d_in_bands, Miou2d};
 use cotrate_sim::terrain::TERRAINS;
 
 use super::TrainFrame;
@@ -41,30 +41,20 @@ impl LabelStats {
     /// Over the labelled patches of `frames` with a ground-truth grid in `gts` (majority
     /// terrain per patch, keyed by stamp in ms; frames without one are skipped).
     pub fn from_frames(frames: &[TrainFrame], gts: &BTreeMap<i64, Vec<u32>>) -> LabelStats {
-        let mut count = [0u64; 256];
-        let (mut sum, mut sq) = ([0f64; 256], [0f64; 256]);
+        let (mut values, mut terrains) = (Vec::new(), Vec::new());
         for f in frames {
             let ms = (f.frame.stamp * 1000.0).round() as i64;
             let Some((_, gt)) = gts.range(ms - 1..=ms + 1).next() else {
                 continue;
             };
             for (&t, &g) in f.frame.t_v.iter().zip(gt) {
-                if t.is_finite() && (g as usize) < TERRAINS.len() {
-                    let t = f64::from(t);
-                    count[g as usize] += 1;
-                    sum[g as usize] += t;
-                    sq[g as usize] += t * t;
+                if (g as usize) < TERRAINS.len() {
+                    values.push(t);
+                    terrains.push(g as u8);
                 }
             }
         }
-        let (mut mean, mut std) = ([f64::NAN; 256], [f64::NAN; 256]);
-        for k in 0..256 {
-            if count[k] > 0 {
-                let mu = sum[k] / count[k] as f64;
-                mean[k] = mu;
-                std[k] = (sq[k] / count[k] as f64 - mu * mu).max(0.0).sqrt();
-            }
-        }
+        let (mean, std, count) = label_moments(&values, &terrains);
         LabelStats { mean, std, count }
     }
 

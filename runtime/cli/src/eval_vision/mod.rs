@@ -198,8 +198,10 @@ pub fn override_vision(
 }
 
 /// [`EvalReport::labels_per_increment`] of `frames`.
-fn labels_per_increment(robot: Robot, frames: &[TrainFrame]) -> BTreeMap<String, IncrementLabels> {
-    let (_, effort) = cotrate_sim::effort::effort_table(robot);
+fn labels_per_increment(
+    effort: &[f64],
+    frames: &[TrainFrame],
+) -> BTreeMap<String, IncrementLabels> {
     let mut out = BTreeMap::new();
     for (k, t) in TERRAINS.iter().enumerate() {
         let (mut n, mut sum, mut labelled, mut patches) = (0, 0.0, 0usize, 0usize);
@@ -343,11 +345,8 @@ pub fn evaluate(
         }
         None => fidelity::LabelStats::from_frames(&[], &gts),
     };
-    let truth: Vec<f64> = cotrate_sim::effort::effort_table(opts.robot)
-        .1
-        .iter()
-        .map(|u| 1.0 - u)
-        .collect();
+    let (_, effort) = cotrate_sim::effort::effort_table(opts.robot);
+    let truth: Vec<f64> = effort.iter().map(|u| 1.0 - u).collect();
 
     let names: Vec<String> = TERRAINS.iter().map(|t| t.name.to_string()).collect();
     let mut methods = BTreeMap::new();
@@ -396,7 +395,7 @@ pub fn evaluate(
         test_frames: test.frames(),
         seconds: opts.seconds,
         vision: profile.vision.clone(),
-        labels_per_increment: labels_per_increment(opts.robot, &frames),
+        labels_per_increment: labels_per_increment(&effort, &frames),
         probe,
     };
     write_outputs(opts, &report)?;
