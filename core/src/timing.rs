@@ -1,6 +1,6 @@
 //! `[timing]` settings of a robot profile (DESIGN "The realtime shape"): a budget per rate
-//! group, the CPU affinity of the executive and the trainer threads, and their scheduling
-//! priorities. Plain data: the runtime measures and applies it (the core never reads a
+//! group, the CPU affinity of the executive (the proprioceptive lane), the perception and
+//! map lanes and the trainer threads, and their scheduling priorities. Plain data: the runtime measures and applies it (the core never reads a
 //! clock). Every field has a default; unknown keys are rejected.
 
 use serde::{Deserialize, Serialize};
@@ -67,6 +67,14 @@ pub struct TimingSpec {
     /// Needs `CAP_SYS_NICE` (or an `rtprio` limit); refused, the run goes on under the
     /// normal scheduler and says so.
     pub executive_fifo: Option<i32>,
+    /// CPU the perception lane's thread is pinned to; `None`: any.
+    pub perception_cpu: Option<usize>,
+    /// Nice value of the perception lane (below the proprioceptive lane, above the trainers).
+    pub perception_nice: i32,
+    /// CPU the map lane's thread is pinned to; `None`: any.
+    pub map_cpu: Option<usize>,
+    /// Nice value of the map lane.
+    pub map_nice: i32,
 }
 
 impl Default for TimingSpec {
@@ -78,6 +86,10 @@ impl Default for TimingSpec {
             trainer_cpu: None,
             trainer_nice: 10,
             executive_fifo: None,
+            perception_cpu: None,
+            perception_nice: 5,
+            map_cpu: None,
+            map_nice: 5,
         }
     }
 }
@@ -91,8 +103,14 @@ impl TimingSpec {
                 return bad(field, "must be finite and > 0");
             }
         }
-        if !(-20..=19).contains(&self.trainer_nice) {
-            return bad("timing.trainer_nice", "must be in -20..=19");
+        for (field, nice) in [
+            ("timing.trainer_nice", self.trainer_nice),
+            ("timing.perception_nice", self.perception_nice),
+            ("timing.map_nice", self.map_nice),
+        ] {
+            if !(-20..=19).contains(&nice) {
+                return bad(field, "must be in -20..=19");
+            }
         }
         if let Some(p) = self.executive_fifo {
             if !(1..=99).contains(&p) {

@@ -23,6 +23,9 @@ pub enum RuntimeError {
     /// The trainer thread ended on an error that is not one job's data (a learner fault).
     #[error("trainer thread failed: {cause}")]
     TrainerFailed { cause: cotrate_core::CoreError },
+    /// A lane's thread is gone (it panicked, or could not be started).
+    #[error("{lane} lane stopped: {cause}")]
+    LaneGone { lane: &'static str, cause: String },
     #[error("checkpoint {path}: {reason}")]
     Checkpoint { path: PathBuf, reason: String },
     #[error("checkpoint {path} was made for profile `{found}`, not `{expected}`")]

@@ -1,27 +1,42 @@
 //! The cyclic executive (DESIGN "The realtime shape"): rate groups driven by the input's
 //! time, bounded input queues with counted drops, the proprioceptive score path and the
-//! hand-over of training jobs and weights to and from the trainer thread.
+//! hand-over of training jobs and weights to and from the trainer thread; the perception and
+//! map lanes fed and ticked ([`crate::lane`]).
 //!
-//! One cycle is one base period of the profile's sync grid. [`Executive::cycle`] drains the
-//! input queue into the sync stage, then runs the due [`RATE_GROUPS`]: the proprio group
-//! (every cycle) on every grid row that became available (window ring, training-set
-//! collection, VAE scoring, trailing minimum, output), the learning group (10 Hz: weight
-//! adoption at a cycle boundary, then job submission on the schedule). Everything is allocated in [`Executive::new`]; a counting-allocator test proves
-//! `cycle` allocates nothing after warm-up.
+//! One cycle is one base period of the profile's sync grid. [`Executive::cycle`] runs on the
+//! caller's thread, the proprioceptive lane: it drains the input queue into the sync stage,
+//! runs the proprio group (every cycle) on every grid row that became available (window
+//! ring, training-set collection, VAE scoring, trailing minimum, output) and the learning
+//! group (10 Hz: weight adoption at a cycle boundary, then job submission on the schedule),
+//! then issues the ticks of the lanes whose groups are due: the perception lane
+//! ([`crate::perception_lane`], the vision group) and the map lane ([`crate::map_lane`], the
+//! LiDAR and planning groups). Scored windows, camera frames, clouds, poses and goals reach
+//! those lanes as commands in the order they were issued, so a lane's work does not depend
+//! on when its thread runs. Everything is allocated in [`Executive::new`]; counting-allocator
+//! tests prove every lane allocates nothing per cycle after warm-up.
 //!
 //! Determinism: in [`Mode::Deterministic`] a job submitted at cycle `c` is adopted at the
 //! first learning-group cycle at or after `c + adopt_delay_cycles`, the executive waiting if
-//! the trainer is late, so outputs do not depend on thread timing. In [`Mode::Live`] the cycle
-//! never waits: results are adopted at the first learning-group cycle after they arrive.
+//! the trainer is late, so outputs do not depend on thread timing; the map lane takes the
+//! perception lane's maps of cycle `c` at its own tick `c`, waiting for the perception lane
+//! if it is late. In [`Mode::Live`] nothing waits: results are adopted when they arrive, and
+//! a lane that is behind skips ticks (counted).
 //!
 //! Windows are cut by [`StridedFrames`] and scores filtered by
 //! [`TrailingMin::for_profile`], the same path `score-eval` takes. A training job that failed
 //! on its data is counted (`train_jobs_failed`) and its cause kept
 //! ([`Executive::last_train_failure`]); the weights in use stay, the next job goes on.
 
+use std::sync::Arc;
+use std::time::Instant;
+
+use crossbeam_channel::Receiver;
 use heapless::Deque;
 use nalgebra::Isometry3;
+use parking_lot::{Mutex, MutexGuard};
 use serde::{Deserialize, Serialize};
+
+use cotrate_adapters::ros2_msgs::PointCloud2;
 
 use cotrate_core::frames::{Frame, StridedFrames};
 use cotrate_core::learner::{normalize_window, LearnerState, Phase};
@@ -35,8 +50,14 @@ use cotrate_core::window_set::{WindowMeta, WindowSet};
 use cotrate_core::CoreError;
 
 use crate::digest::Digest;
+use crate::lane::{Lane, LaneId, LaneMode, LanePolicy, LaneReport};
 use crate::map_group::{MapGroup, MapSnapshot};
-use crate::timing::{Timing, CYCLE};
+use crate::map_lane::{MapCmd, MapLane, MapTick, MAP_QUEUE};
+use crate::perception_lane::{
+    FrameBuf, Handoff, HandoffSlot, PerceptionCmd, PerceptionLane, PerceptionTick, FRAME_BUFFERS,
+    PERCEPTION_QUEUE,
+};
+use crate::timing::{GroupReport, Timing, WaitReport, CYCLE};
 use crate::trainer::{TrainJob, TrainResult, TrainerOptions, TrainerThread};
 use crate::vision_group::VisionGroup;
 use crate::vision_state::{VisionCounters, VisionSnapshot};
@@ -57,6 +78,8 @@ pub struct ExecutiveConfig {
     pub vision_model: Option<std::path::PathBuf>,
     /// The score published and given to the vision group ([`labels`]; default the VAE's).
     pub labels: LabelSource,
+    /// The perception and map lanes on threads of their own, or stepped on the caller's.
+    pub lanes: LaneMode,
 }
 
 impl Default for ExecutiveConfig {
@@ -67,6 +90,7 @@ impl Default for ExecutiveConfig {
             trainer: TrainerOptions::default(),
             vision_model: None,
             labels: LabelSource::Vae,
+            lanes: LaneMode::Threads,
         }
     }
 }
@@ -181,6 +205,10 @@ pub struct Snapshot {
     pub vision: Option<VisionSnapshot>,
     /// The LiDAR and planning groups' state (profiles with a `[lidar]`).
     pub map: Option<MapSnapshot>,
+    /// The map lane's digest of maps and paths.
+    pub map_digest: Digest,
+    /// Traversability maps made by the perception lane and not yet fused by the map lane.
+    pub handoff: Vec<HandoffSlot>,
 }
 
 /// The cyclic executive.
@@ -210,10 +238,20 @@ pub struct Executive {
     window: Vec<f32>,
     normed: Vec<f32>,
     mu: Vec<f32>,
-    /// The vision rate group (a backbone model and a profile camera given).
-    vision: Option<VisionGroup>,
-    /// The LiDAR and planning rate groups (profiles with a `[lidar]`).
-    map: Option<MapGroup>,
+    /// The perception lane: the vision rate group (a backbone model and a profile camera).
+    perception: Option<Lane<PerceptionLane>>,
+    /// Empty camera-frame buffers coming back from the perception lane.
+    frames_free: Option<Receiver<Box<FrameBuf>>>,
+    /// The vision group's counters, as of its last command (readable without waiting).
+    vision_counters: Arc<Mutex<VisionCounters>>,
+    /// The map lane: the LiDAR and planning rate groups (profiles with a `[lidar]`).
+    map: Option<Lane<MapLane>>,
+    /// Perception's maps on their way to the map lane.
+    handoff: Option<Arc<Handoff>>,
+    /// When the current `advance_to` call began: the due time of the cycles it runs.
+    release: Option<Instant>,
+    /// Proprio cycles that started later than their budget after they were due.
+    proprio_late: u64,
     /// Traction scores in place of the VAE's ([`LabelSource::Traction`]).
     traction: Option<TractionLabels>,
     /// Execution time per rate group ([`crate::timing`]); never read by the groups.
@@ -270,6 +308,8 @@ impl Executive {
             cfg.seed,
             &cfg.trainer,
         )?;
+        let map = MapGroup::for_profile(profile, &profile.map, &profile.plan)?;
+        let lanes = build_lanes(profile, &cfg, vision, map)?;
         Ok(Executive {
             profile: profile.clone(),
             mode: cfg.mode,
@@ -290,8 +330,13 @@ impl Executive {
             window: vec![0.0; wl],
             normed: vec![0.0; wl],
             mu: vec![0.0; shape.latent],
-            map: MapGroup::for_profile(profile, &profile.map, &profile.plan)?,
-            vision,
+            perception: lanes.perception,
+            frames_free: lanes.frames_free,
+            vision_counters: lanes.vision_counters,
+            map: lanes.map,
+            handoff: lanes.handoff,
+            release: None,
+            proprio_late: 0,
             st,
             traction: match cfg.labels {
                 LabelSource::Vae => None,
@@ -320,9 +365,84 @@ impl Executive {
         self.st.sync.drops()
     }
 
-    /// Execution times per rate group so far.
-    pub fn timing(&self) -> &Timing {
-        &self.timing
+    /// Execution time and lateness per rate group so far, every lane's groups together.
+    pub fn timing_report(&self) -> std::collections::BTreeMap<String, GroupReport> {
+        let mut r = self.timing.report();
+        let mut add = |t: &Timing| {
+            for (k, v) in t.report() {
+                r.entry(k).or_insert(v);
+            }
+        };
+        if let Some(l) = &self.perception {
+            add(&l.shared().timing.lock());
+        }
+        if let Some(l) = &self.map {
+            add(&l.shared().timing.lock());
+        }
+        r
+    }
+
+    /// Figures of rate group `g` (index into [`crate::timing::GROUP_NAMES`]) from the lane
+    /// that runs it; allocation-free (`None`: it never ran, or timing is off).
+    pub fn group_timing(&self, g: usize) -> Option<GroupReport> {
+        let lane = match g {
+            2 => self.perception.as_ref().map(Lane::shared),
+            3 | 4 => self.map.as_ref().map(Lane::shared),
+            _ => None,
+        };
+        match lane {
+            Some(l) => l.timing.lock().group(g),
+            None => self.timing.group(g),
+        }
+    }
+
+    /// Deterministic mode's waits for late trainers, every lane's together.
+    pub fn trainer_waits(&self) -> WaitReport {
+        let mut w = self.timing.waits();
+        if let Some(l) = &self.perception {
+            w.add(&l.shared().timing.lock().waits());
+        }
+        w
+    }
+
+    /// Per lane: its thread, priority, CPU, ticks run, late and skipped.
+    pub fn lane_reports(&self) -> std::collections::BTreeMap<String, LaneReport> {
+        let spec = &self.profile.timing;
+        let mut r = std::collections::BTreeMap::new();
+        r.insert(
+            LaneId::Proprio.name().to_string(),
+            LaneReport {
+                thread: "caller".into(),
+                priority: if self.policy_notes.is_empty() {
+                    "the caller's".into()
+                } else {
+                    self.policy_notes.join("; ")
+                },
+                cpu: spec.executive_cpu,
+                cycles: self.st.cycle,
+                late: self.proprio_late,
+                skipped: 0,
+            },
+        );
+        if let Some(l) = &self.perception {
+            r.insert(l.id().name().to_string(), l.report());
+        }
+        if let Some(l) = &self.map {
+            r.insert(l.id().name().to_string(), l.report());
+        }
+        r
+    }
+
+    /// Waits until every lane has applied everything issued to it (a no-op in single mode),
+    /// then reports the first error a lane met.
+    pub fn sync_lanes(&self) -> Result<(), RuntimeError> {
+        if let Some(l) = &self.perception {
+            l.sync()?;
+        }
+        if let Some(l) = &self.map {
+            l.sync()?;
+        }
+        Ok(())
     }
 
     /// One line per `[timing]` thread setting asked for: applied, or refused and why.
@@ -342,6 +462,7 @@ impl Executive {
     /// Run every cycle whose time is before `t` (input time drives the executive: call this
     /// before pushing samples stamped `t`). The first call starts the clock at `t`.
     pub fn advance_to(&mut self, t: f64) -> Result<(), RuntimeError> {
+        self.release = self.timing.start();
         let start = *self.st.t_start.get_or_insert(t);
         let period = self.period();
         loop {
@@ -354,14 +475,20 @@ impl Executive {
     }
 
     /// One more cycle at the end of the input, so queued samples are processed.
+    /// Every lane has applied all of it when this returns.
     pub fn finish(&mut self) -> Result<(), RuntimeError> {
         let start = self.st.t_start.unwrap_or(0.0);
-        self.cycle(start + self.st.cycle as f64 * self.period())
+        self.release = self.timing.start();
+        self.cycle(start + self.st.cycle as f64 * self.period())?;
+        self.sync_lanes()
     }
 
-    /// The vision group's counters (`None` without vision).
+    /// The vision group's counters as of its last command (`None` without vision); exact
+    /// after [`Executive::sync_lanes`].
     pub fn vision_counters(&self) -> Option<VisionCounters> {
-        self.vision.as_ref().map(|v| v.counters())
+        self.perception
+            .as_ref()
+            .map(|_| *self.vision_counters.lock())
     }
 
     /// Time of the first proprio row (`None` before it).
@@ -369,12 +496,29 @@ impl Executive {
         self.st.t0
     }
 
-    /// The vision group, if vision runs.
-    pub fn vision_mut(&mut self) -> Option<&mut VisionGroup> {
-        self.vision.as_mut()
+    /// Whether the vision group runs (a backbone model and a profile camera).
+    pub fn has_vision(&self) -> bool {
+        self.perception.is_some()
     }
 
-    /// Queue a decoded rgb8 camera frame for the vision group (ignored without vision).
+    /// The vision group, once the perception lane has applied everything issued to it.
+    pub fn vision(&self) -> Result<Option<MappedGuard<'_, VisionGroup>>, RuntimeError> {
+        let Some(l) = &self.perception else {
+            return Ok(None);
+        };
+        l.sync()?;
+        Ok(Some(MutexGuard::map(l.lock(), PerceptionLane::vision)))
+    }
+
+    /// The vision group if the perception lane is idle right now (live readers never wait).
+    pub fn try_vision(&self) -> Option<MappedGuard<'_, VisionGroup>> {
+        let g = self.perception.as_ref()?.try_lock()?;
+        Some(MutexGuard::map(g, PerceptionLane::vision))
+    }
+
+    /// Queue a decoded rgb8 camera frame for the perception lane (ignored without vision).
+    /// Deterministic mode waits for a free frame buffer; live mode drops the frame when the
+    /// lane holds them all (counted in the lane's `skipped`). False when not queued.
     pub fn push_image(
         &mut self,
         stamp_ns: u64,
@@ -382,16 +526,41 @@ impl Executive {
         width: usize,
         height: usize,
         rgb: &[u8],
-    ) {
-        if let Some(v) = self.vision.as_mut() {
-            v.push_frame(stamp_ns, frame_id, width, height, rgb);
+    ) -> Result<bool, RuntimeError> {
+        let (Some(lane), Some(free)) = (self.perception.as_mut(), &self.frames_free) else {
+            return Ok(false);
+        };
+        let buf = match self.mode {
+            Mode::Deterministic => free.recv().ok(),
+            Mode::Live => free.try_recv().ok(),
+        };
+        let Some(mut buf) = buf else {
+            lane.shared().count_tick(false, false);
+            return Ok(false);
+        };
+        buf.fill(stamp_ns, frame_id, width, height, rgb);
+        lane.send(PerceptionCmd::Frame(buf))
+    }
+
+    /// Counts a camera message that did not decode (the vision group's `frames_dropped`).
+    pub fn count_undecodable_frame(&mut self) -> Result<(), RuntimeError> {
+        if let Some(l) = self.perception.as_mut() {
+            l.send(PerceptionCmd::Undecodable)?;
         }
+        Ok(())
     }
 
     /// Running output digest (hex), counters folded in.
+    /// Waits for every lane to have applied everything issued to it.
     pub fn digest_hex(&self) -> String {
+        let _ = self.sync_lanes();
         let mut d = self.st.digest;
-        if let Some(v) = &self.vision {
+        if let Some(m) = &self.map {
+            d.u64(m.lock().digest.value());
+        }
+        if let Some(l) = &self.perception {
+            let v = l.lock();
+            let v = &v.vision;
             let c = v.counters();
             d.u64(v.digest().value());
             for x in [
@@ -428,7 +597,7 @@ impl Executive {
     /// Record the odometry pose `odom <- base_link` at stamp `t` (s). Poses go straight into
     /// the bounded pose buffer (they are read by stamp, not by cycle); a refused pose is
     /// counted (`poses_dropped`) and the buffer keeps what it had.
-    pub fn push_pose(&mut self, t: f64, pose: &Isometry3<f64>) -> bool {
+    pub fn push_pose(&mut self, t: f64, pose: &Isometry3<f64>) -> Result<bool, RuntimeError> {
         let c = &mut self.st.counters;
         c.poses_in += 1;
         let ok = self
@@ -438,8 +607,16 @@ impl Executive {
             .is_some_and(|b| b.push(t, pose).is_ok());
         if !ok {
             c.poses_dropped += 1;
+            return Ok(false);
         }
-        ok
+        // Each lane keeps its own copy of the buffer, fed in the same order.
+        if let Some(l) = self.perception.as_mut() {
+            l.send(PerceptionCmd::Pose(t, *pose))?;
+        }
+        if let Some(l) = self.map.as_mut() {
+            l.send(MapCmd::Pose(t, *pose))?;
+        }
+        Ok(true)
     }
 
     /// The odometry pose at stamp `t` (interpolated), if the buffer spans it.
@@ -464,6 +641,11 @@ impl Executive {
         let cycle = self.st.cycle;
         let t_cycle = self.timing.start();
         let t_group = t_cycle;
+        let due = self.release;
+        if self.timing.record_late(0, t_cycle, due) {
+            self.proprio_late += 1;
+        }
+        self.timing.record_late(CYCLE, t_cycle, due);
         // Input: drain the bounded queue into the sync stage (timed with the proprio group).
         while let Some(s) = self.input.pop_front() {
             if self.st.sync.push(s.channel as usize, s.t, s.value).is_err() {
@@ -483,7 +665,7 @@ impl Executive {
                 let Some(meta) = self.st.sync.pop_row(&mut self.row) else {
                     break;
                 };
-                self.proprio_row(meta.t, meta.valid);
+                self.proprio_row(meta.t, meta.valid)?;
                 n += 1;
             }
             self.timing.stop(0, t_group, cycle);
@@ -500,81 +682,114 @@ impl Executive {
             let waited = self.trainer.take_waited_ns();
             self.timing.stop_waited(1, t_group, cycle, waited);
         }
-        // Vision rate group: after the proprio outputs of this cycle are out.
-        if self
-            .st
-            .cycle
-            .is_multiple_of(RATE_GROUPS[2].period_cycles(self.profile.window.base_rate_hz))
-        {
-            if let Some(v) = self.vision.as_mut() {
-                let t_group = self.timing.start();
-                let poses = &self.st.poses;
-                let pose_at = |t: f64| poses.as_ref()?.at(t);
-                let maps = v.counters().maps;
-                v.run(self.st.cycle, now, self.st.t0, self.mode, &pose_at)?;
-                if v.counters().maps > maps {
-                    hand_to_map(v, self.map.as_mut());
-                }
-                let waited = v.take_trainer_wait_ns();
-                self.timing.stop_waited(2, t_group, cycle, waited);
-            }
-        }
-        self.map_groups(now);
+        // The perception and map lanes' ticks, after the proprio outputs of this cycle.
+        self.issue_ticks(now)?;
         self.timing.stop(CYCLE, t_cycle, cycle);
         self.st.cycle += 1;
         self.st.counters.cycles += 1;
         Ok(())
     }
 
-    /// The LiDAR group (clouds into the voxel map) and the planning group (2.5-D map cut, A*
-    /// to the goal, map and path folded into the digest), when the profile has a `[lidar]`.
-    fn map_groups(&mut self, now: f64) {
-        let Some(map) = self.map.as_mut() else {
-            return;
-        };
-        let rate = self.profile.window.base_rate_hz;
-        let poses = &self.st.poses;
-        let pose_at = |t: f64| poses.as_ref()?.at(t);
-        if self
-            .st
-            .cycle
-            .is_multiple_of(RATE_GROUPS[3].period_cycles(rate))
-        {
-            let t_group = self.timing.start();
-            map.lidar_cycle(&pose_at);
-            self.timing.stop(3, t_group, self.st.cycle);
+    /// Ticks for the perception lane (vision group due) and the map lane (LiDAR or planning
+    /// group due), stamped with this cycle's due time.
+    fn issue_ticks(&mut self, now: f64) -> Result<(), RuntimeError> {
+        let (cycle, rate) = (self.st.cycle, self.profile.window.base_rate_hz);
+        let due = |g: usize| cycle.is_multiple_of(RATE_GROUPS[g].period_cycles(rate));
+        let issued = self.release;
+        if let (Some(l), true) = (self.perception.as_mut(), due(2)) {
+            l.note_tick(cycle);
+            let tick = PerceptionTick {
+                cycle,
+                now,
+                t0: self.st.t0,
+                due: issued,
+            };
+            l.send(PerceptionCmd::Tick(tick))?;
         }
-        if self
-            .st
-            .cycle
-            .is_multiple_of(RATE_GROUPS[4].period_cycles(rate))
-        {
-            let robot = pose_at(now).or_else(|| poses.as_ref()?.latest().map(|(_, p)| p));
-            let t_group = self.timing.start();
-            map.planning_cycle(now, robot);
-            map.fold_digest(&mut self.st.digest);
-            self.timing.stop(4, t_group, self.st.cycle);
+        let (lidar, planning) = (due(3), due(4));
+        if let (Some(l), true) = (self.map.as_mut(), lidar || planning) {
+            l.note_tick(cycle);
+            let tick = MapTick {
+                cycle,
+                now,
+                lidar,
+                planning,
+                perception: self.perception.as_ref().map(Lane::issued),
+                due: issued,
+            };
+            l.send(MapCmd::Tick(tick))?;
         }
+        if let Some(l) = &self.perception {
+            l.take_error()?;
+        }
+        Ok(())
     }
 
-    /// Queue a decoded `sensor_msgs/PointCloud2` stamped `t` (s) for the LiDAR group; a bad
-    /// layout or a full queue is counted ([`MapGroup::counters`]). False without a `[lidar]`.
-    pub fn push_cloud(&mut self, t: f64, cloud: &cotrate_adapters::ros2_msgs::PointCloud2) -> bool {
-        self.map.as_mut().is_some_and(|m| m.push_cloud(t, cloud))
+    /// Queue a decoded `sensor_msgs/PointCloud2` stamped `t` (s) for the map lane; a bad
+    /// layout or a full queue is counted there ([`MapGroup::counters`]). False without a
+    /// `[lidar]` or when live mode dropped it on a full lane queue.
+    pub fn push_cloud(&mut self, t: f64, cloud: PointCloud2) -> Result<bool, RuntimeError> {
+        match self.map.as_mut() {
+            Some(l) => l.send(MapCmd::Cloud(t, cloud)),
+            None => Ok(false),
+        }
     }
 
     /// Set (or clear) the planning goal (m, `odom`). False without a `[lidar]` or for a
-    /// non-finite goal (counted).
-    pub fn set_goal(&mut self, goal: Option<[f64; 2]>) -> bool {
-        self.map.as_mut().is_some_and(|m| m.set_goal(goal))
+    /// non-finite goal (counted by the map lane).
+    pub fn set_goal(&mut self, goal: Option<[f64; 2]>) -> Result<bool, RuntimeError> {
+        let Some(l) = self.map.as_mut() else {
+            return Ok(false);
+        };
+        let finite = goal.is_none_or(|g| g.iter().all(|v| v.is_finite()));
+        Ok(l.send(MapCmd::Goal(goal))? && finite)
     }
 
-    /// The LiDAR and planning groups (map, path, counters), if the profile has a `[lidar]`.
-    pub fn map(&self) -> Option<&MapGroup> {
-        self.map.as_ref()
+    /// The map groups for an output writer: deterministic mode waits for the map lane (so
+    /// what is written does not depend on thread timing); live mode takes them only if the
+    /// lane is idle right now (`None` otherwise: try again later).
+    pub fn map_view(&self) -> Result<Option<MappedGuard<'_, MapGroup>>, RuntimeError> {
+        match self.mode {
+            Mode::Deterministic => self.map(),
+            Mode::Live => Ok(self.try_map()),
+        }
     }
 
-    fn proprio_row(&mut self, t: f64, valid: bool) {
+    /// The vision group for an output writer, as [`Executive::map_view`].
+    pub fn vision_view(&self) -> Result<Option<MappedGuard<'_, VisionGroup>>, RuntimeError> {
+        match self.mode {
+            Mode::Deterministic => self.vision(),
+            Mode::Live => Ok(self.try_vision()),
+        }
+    }
+
+    /// Deterministic or live adoption.
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+
+    /// Whether the LiDAR and planning groups run (a profile with a `[lidar]`).
+    pub fn has_map(&self) -> bool {
+        self.map.is_some()
+    }
+
+    /// The LiDAR and planning groups (map, path, counters), once the map lane has applied
+    /// everything issued to it.
+    pub fn map(&self) -> Result<Option<MappedGuard<'_, MapGroup>>, RuntimeError> {
+        let Some(l) = &self.map else {
+            return Ok(None);
+        };
+        l.sync()?;
+        Ok(Some(MutexGuard::map(l.lock(), MapLane::group_mut)))
+    }
+
+    /// The map groups if the map lane is idle right now (live readers never wait).
+    pub fn try_map(&self) -> Option<MappedGuard<'_, MapGroup>> {
+        let g = self.map.as_ref()?.try_lock()?;
+        Some(MutexGuard::map(g, MapLane::group_mut))
+    }
+
+    fn proprio_row(&mut self, t: f64, valid: bool) -> Result<(), RuntimeError> {
         for (dst, &i) in self.vae_row.iter_mut().zip(&self.vae_idx) {
             *dst = self.row[i];
         }
@@ -595,11 +810,11 @@ impl Executive {
             st.segment = st.segment.wrapping_add(1);
         }
         match frame {
-            Frame::NotDue => return,
+            Frame::NotDue => return Ok(()),
             Frame::Invalid => {
                 st.counters.windows += 1;
                 st.counters.windows_invalid += 1;
-                return;
+                return Ok(());
             }
             Frame::Ready => st.counters.windows += 1,
         }
@@ -624,7 +839,7 @@ impl Executive {
             {
                 // Shapes are fixed at `new`; an error here means corrupted state: count it.
                 st.counters.windows_invalid += 1;
-                return;
+                return Ok(());
             }
             // Scoring is on only once a reference was adopted; NaN otherwise.
             let raw = match self.traction.as_mut() {
@@ -635,8 +850,8 @@ impl Executive {
                     .unwrap_or(f32::NAN),
             };
             let score = st.tmin.push(t, raw);
-            if let Some(v) = self.vision.as_mut() {
-                v.push_window(t, score);
+            if let Some(v) = self.perception.as_mut() {
+                v.send(PerceptionCmd::Window(t, score))?;
             }
             st.counters.windows_scored += 1;
             st.digest.f64(t);
@@ -646,12 +861,13 @@ impl Executive {
                 st.counters.outputs_overrun += 1;
             }
             let _ = self.outputs.push_back((t, score));
-        } else if let Some(v) = self.vision.as_mut() {
+        } else if let Some(v) = self.perception.as_mut() {
             // No score before the VAE's reference exists, but the footprint still marks
             // which keyframe patches the robot walked on: the terrain regions `F_A` is
             // sampled from (the reference interval usually ends before base training).
-            v.push_window(t, f32::NAN);
+            v.send(PerceptionCmd::Window(t, f32::NAN))?;
         }
+        Ok(())
     }
 
     fn schedule(&mut self, now: f64) -> Result<(), RuntimeError> {
@@ -787,6 +1003,7 @@ impl Executive {
     /// Wait for the trainer to finish everything and capture all state (checkpoint). The
     /// run may go on afterwards exactly as if no snapshot had been taken.
     pub fn snapshot(&mut self) -> Result<Snapshot, RuntimeError> {
+        self.sync_lanes()?;
         if let (Some(job), None, None) = (self.st.in_flight, &self.ready, &self.restored_ready) {
             self.ready = Some(self.trainer.wait_result(job.id)?);
         }
@@ -808,30 +1025,49 @@ impl Executive {
             input_position: 0,
             learner: *self.trainer.snapshot()?,
             vision: self
-                .vision
-                .as_mut()
-                .map(VisionGroup::snapshot)
+                .perception
+                .as_ref()
+                .map(|l| l.lock().vision.snapshot())
                 .transpose()?,
-            map: self.map.as_ref().map(MapGroup::snapshot),
+            map: self.map.as_ref().map(|l| l.lock().map.snapshot()),
+            map_digest: self
+                .map
+                .as_ref()
+                .map_or_else(Digest::default, |l| l.lock().digest),
+            handoff: self.handoff.as_ref().map_or_else(Vec::new, |h| h.pending()),
         })
     }
 
     /// Resume from a snapshot taken by [`Executive::snapshot`] with the same profile.
     pub fn restore(&mut self, snap: Snapshot) -> Result<(), RuntimeError> {
+        self.sync_lanes()?;
         let what = |v: bool| if v { "vision state" } else { "no vision state" }.to_string();
-        let map_ok = match (self.map.as_mut(), snap.map) {
-            (Some(m), Some(s)) => m.restore(s),
+        let map_ok = match (self.map.as_ref(), snap.map) {
+            (Some(l), Some(s)) => {
+                let mut m = l.lock();
+                m.digest = snap.map_digest;
+                m.poses.clone_from(&snap.exec.poses);
+                m.map.restore(s)
+            }
             (m, s) => m.is_none() && s.is_none(),
         };
         if !map_ok {
             return Err(RuntimeError::CheckpointMap);
         }
-        match (self.vision.as_mut(), snap.vision) {
-            (Some(v), Some(s)) => v.restore(s)?,
+        if let Some(h) = &self.handoff {
+            h.restore(&snap.handoff);
+        }
+        match (self.perception.as_ref(), snap.vision) {
+            (Some(l), Some(s)) => {
+                let mut p = l.lock();
+                p.poses.clone_from(&snap.exec.poses);
+                p.vision.restore(s)?;
+                *self.vision_counters.lock() = p.vision.counters();
+            }
             (None, None) => {}
-            (v, s) => {
+            (l, s) => {
                 return Err(RuntimeError::CheckpointVision {
-                    expected: what(v.is_some()),
+                    expected: what(l.is_some()),
                     found: what(s.is_some()),
                 })
             }
@@ -850,13 +1086,92 @@ impl Executive {
     }
 }
 
-/// The vision group's new traversability map into the LiDAR group's predictions (paper:
-/// points take the traversability of the camera prediction they project into).
-fn hand_to_map(v: &VisionGroup, map: Option<&mut MapGroup>) {
-    let (Some(m), Some(map)) = (v.last_map(), map) else {
-        return;
+/// A lane's group borrowed from the executive ([`Executive::vision`], [`Executive::map`]).
+pub type MappedGuard<'a, T> = parking_lot::MappedMutexGuard<'a, T>;
+
+/// The lanes of a new executive.
+struct Lanes {
+    perception: Option<Lane<PerceptionLane>>,
+    frames_free: Option<Receiver<Box<FrameBuf>>>,
+    vision_counters: Arc<Mutex<VisionCounters>>,
+    map: Option<Lane<MapLane>>,
+    handoff: Option<Arc<Handoff>>,
+}
+
+/// The perception lane around `vision` and the map lane around `map`, each with its own pose
+/// buffer and timing, placed as the profile's `[timing]` says.
+// Without `vision` the perception lane is uninhabited: its half is unreachable.
+#[cfg_attr(
+    not(feature = "vision"),
+    allow(unreachable_code, unused_variables, unused_mut)
+)]
+fn build_lanes(
+    profile: &Profile,
+    cfg: &ExecutiveConfig,
+    vision: Option<VisionGroup>,
+    map: Option<MapGroup>,
+) -> Result<Lanes, RuntimeError> {
+    let spec = &profile.timing;
+    let poses = || profile.pose.as_ref().map(|p| p.buffer());
+    let vision_counters = Arc::new(Mutex::new(VisionCounters::default()));
+    let handoff = match (&vision, &map) {
+        (Some(v), Some(_)) => Some(Handoff::new(v.map_size()[0] * v.map_size()[1])),
+        _ => None,
     };
-    if let Ok(img) = cotrate_core::map::TravImage::new(&m.values, m.size[1], m.size[0]) {
-        map.push_prediction(m.stamp_ns as f64 * 1e-9, &img);
+    let (mut perception, mut frames_free) = (None, None);
+    if let Some(v) = vision {
+        let pixels = profile
+            .camera
+            .as_ref()
+            .map_or(0, |c| c.width as usize * c.height as usize);
+        let (back, free) = crossbeam_channel::bounded(FRAME_BUFFERS);
+        for _ in 0..FRAME_BUFFERS {
+            let _ = back.send(FrameBuf::with_capacity(pixels));
+        }
+        let group = PerceptionLane::new(v, poses(), handoff.clone(), back, vision_counters.clone());
+        let policy = LanePolicy {
+            nice: spec.perception_nice,
+            cpu: spec.perception_cpu,
+        };
+        let timing = Timing::for_profile(profile);
+        perception = Some(Lane::spawn(
+            LaneId::Perception,
+            group,
+            cfg.lanes,
+            cfg.mode,
+            timing,
+            PERCEPTION_QUEUE,
+            policy,
+        )?);
+        frames_free = Some(free);
     }
+    let map = match map {
+        Some(m) => {
+            let wait_on = match (&handoff, &perception) {
+                (Some(h), Some(p)) => Some((h.clone(), p.shared().clone())),
+                _ => None,
+            };
+            let policy = LanePolicy {
+                nice: spec.map_nice,
+                cpu: spec.map_cpu,
+            };
+            Some(Lane::spawn(
+                LaneId::Map,
+                MapLane::new(m, poses(), wait_on),
+                cfg.lanes,
+                cfg.mode,
+                Timing::for_profile(profile),
+                MAP_QUEUE,
+                policy,
+            )?)
+        }
+        None => None,
+    };
+    Ok(Lanes {
+        perception,
+        frames_free,
+        vision_counters,
+        map,
+        handoff,
+    })
 }

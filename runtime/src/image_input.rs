@@ -8,6 +8,7 @@ use cotrate_adapters::image_decode::{decode_compressed, decode_image, drop_reaso
 use cotrate_adapters::ros2_msgs::sensor_msgs::{CompressedImage, Image};
 
 use crate::executive::Executive;
+use crate::RuntimeError;
 
 /// Camera messages of a log into the vision group: raw and compressed images decoded into
 /// one reused rgb8 buffer; an undecodable frame is counted (`frames_dropped`) under its
@@ -20,8 +21,10 @@ pub struct ImageInput {
 
 impl ImageInput {
     /// Decodes `m` (an Image or CompressedImage) and queues it; nothing without vision.
-    pub fn feed(&mut self, exec: &mut Executive, m: &BulkMessage<'_>) {
-        let Some(v) = exec.vision_mut() else { return };
+    pub fn feed(&mut self, exec: &mut Executive, m: &BulkMessage<'_>) -> Result<(), RuntimeError> {
+        if !exec.has_vision() {
+            return Ok(());
+        }
         let decoded = if m.kind == BulkKind::CompressedImage {
             cdr::decode::<CompressedImage>(m.payload, "sensor_msgs/msg/CompressedImage")
                 .and_then(|msg| decode_compressed(&msg, &mut self.frame).map(|_| msg.header))
@@ -36,13 +39,14 @@ impl ImageInput {
                     + u64::from(stamp.nanosec);
                 let ns = if ns == 0 { m.log_time_ns } else { ns };
                 let f = &self.frame;
-                v.push_frame(ns, &header.frame_id, f.width, f.height, &f.rgb);
+                exec.push_image(ns, &header.frame_id, f.width, f.height, &f.rgb)?;
             }
             Err(e) => {
-                v.count_undecodable();
+                exec.count_undecodable_frame()?;
                 *self.drops.entry(drop_reason(&e)).or_insert(0) += 1;
             }
         }
+        Ok(())
     }
 
     /// `(reason, count)` of the frames that did not decode.

@@ -8,7 +8,10 @@
 //!
 //! | module | owns |
 //! |---|---|
-//! | [`executive`] | the cyclic executive: rate groups, bounded queues, weight hand-over |
+//! | [`executive`] | the cyclic executive: rate groups, bounded queues, weight hand-over; the proprioceptive lane |
+//! | [`lane`] | rate-monotonic lanes: a command queue, a thread, ticks, waits and counts per lane |
+//! | [`perception_lane`] | the vision group on its lane; the traversability maps handed to the map lane |
+//! | [`map_lane`] | the LiDAR and planning groups on their lane |
 //! | [`rate_group`] | the rate groups and [`rate_group::Mode`] (deterministic or live adoption) |
 //! | [`trainer`] | the score-VAE trainer on its own lower-priority thread |
 //! | [`vision_group`] | the vision rate group: backbone, keyframes, footprints, masks, head inference, head jobs (feature `vision`; without it a group that never exists) |
@@ -25,8 +28,9 @@
 //! | [`error`] | [`RuntimeError`], the crate's one error enum |
 //!
 //! Module graph (no cycles): `rate_group`, `digest`, `error` at the bottom; `trainer`,
-//! `head_trainer`, `vision_state`, `map_group`, `timing` above them; `vision_group` on
-//! those; `executive` on all of them; `image_input`, `checkpoint`, `out_*` and `replay` on
+//! `head_trainer`, `vision_state`, `map_group`, `timing` above them; `lane` on `timing`;
+//! `vision_group` on those; `perception_lane` and `map_lane` on `lane` and their groups;
+//! `executive` on all of them; `image_input`, `checkpoint`, `out_*` and `replay` on
 //! the executive.
 //!
 //! Features: `vision` (on by default) builds the vision rate group and its backbone
@@ -38,9 +42,12 @@ pub mod error;
 pub mod executive;
 pub mod head_trainer;
 pub mod image_input;
+pub mod lane;
 pub mod map_group;
+pub mod map_lane;
 pub mod out_mcap;
 pub mod out_vision;
+pub mod perception_lane;
 pub mod rate_group;
 pub mod replay;
 pub mod timing;

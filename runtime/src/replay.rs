@@ -80,6 +80,8 @@ pub struct RunReport {
     /// Execution time per rate group (`{GROUP: {cycles, p50_us, p99_us, max_us, budget_us,
     /// overruns, worst_cycle}}`, [`crate::timing`]); empty with `[timing] enabled = false`.
     pub timing: std::collections::BTreeMap<String, crate::timing::GroupReport>,
+    /// Per lane: `{thread, priority, cpu, cycles, late, skipped}` ([`crate::lane`]).
+    pub lanes: std::collections::BTreeMap<String, crate::lane::LaneReport>,
     /// Deterministic mode's waits for late trainers, taken out of the groups' times.
     pub trainer_wait: crate::timing::WaitReport,
     /// The profile's `[timing]` thread placement: what was applied or refused.
@@ -111,7 +113,7 @@ pub fn run_log(
     let mut bulk = BulkInput::open(log, profile)?;
     let mut exec = Executive::new(profile, opts.exec.clone())?;
     if opts.goal.is_some() {
-        exec.set_goal(opts.goal);
+        exec.set_goal(opts.goal)?;
     }
     let mut images = ImageInput::default();
     let mut out = match &opts.out_mcap {
@@ -119,8 +121,10 @@ pub fn run_log(
         None => None,
     };
     let mut written = (0u64, 0u64);
-    if let (true, Some(v)) = (opts.record_frames, exec.vision_mut()) {
-        v.record_finished();
+    if opts.record_frames {
+        if let Some(mut v) = exec.vision()? {
+            v.record_finished();
+        }
     }
     let mut skip = 0u64;
     if let Some(ck) = &opts.checkpoint_in {
@@ -182,7 +186,8 @@ pub fn run_log(
     if let Some(out) = out {
         out.finish()?;
     }
-    let final_map = match exec.map() {
+    exec.sync_lanes()?;
+    let final_map = match exec.map()? {
         Some(map) if opts.keep_map => {
             let grid = map.elevation().grid();
             Some(FinalMap {
@@ -193,8 +198,8 @@ pub fn run_log(
         _ => None,
     };
     let t0 = exec.start_time();
-    let frames = match exec.vision_mut() {
-        Some(v) if opts.record_frames => {
+    let frames = match exec.vision()? {
+        Some(mut v) if opts.record_frames => {
             v.finish_recording(t0)?;
             v.take_recorded()
         }
@@ -302,10 +307,11 @@ pub fn run_report(
         last_train_failure: exec.last_train_failure().map(|e| e.to_string()),
         digest: exec.digest_hex(),
         drops,
-        map: exec.map().map(|m| m.counters()),
-        plan: exec.map().and_then(|m| m.plan_status()),
-        timing: exec.timing().report(),
-        trainer_wait: exec.timing().waits(),
+        map: exec.map().ok().flatten().map(|m| m.counters()),
+        plan: exec.map().ok().flatten().and_then(|m| m.plan_status()),
+        timing: exec.timing_report(),
+        lanes: exec.lane_reports(),
+        trainer_wait: exec.trainer_waits(),
         thread_policy: exec.policy_notes().to_vec(),
         frames,
         final_map: None,
@@ -323,9 +329,11 @@ pub fn write_vision_outputs(
             out.write_score(s[0], s[1] as f32)?;
         }
     }
-    if let Some(map) = exec.vision_mut().and_then(|v| v.take_map()) {
-        for out in outs.iter_mut() {
-            out.write_traversability(map)?;
+    if let Some(mut v) = exec.vision_view()? {
+        if let Some(map) = v.take_map() {
+            for out in outs.iter_mut() {
+                out.write_traversability(map)?;
+            }
         }
     }
     Ok(())
@@ -411,18 +419,19 @@ pub fn feed_bulk(
     match m.kind {
         BulkKind::Odometry => {
             let (t, pose) = bulk_reader::decode_odometry_pose(m.payload, m.log_time_ns)?;
-            exec.push_pose(t, &pose);
+            exec.push_pose(t, &pose)?;
         }
         BulkKind::PointCloud => {
             let cloud = PointCloud2::decode(m.payload)?;
-            exec.push_cloud(bulk_reader::stamp_s(&cloud.header, m.log_time_ns), &cloud);
+            let t = bulk_reader::stamp_s(&cloud.header, m.log_time_ns);
+            exec.push_cloud(t, cloud)?;
         }
         BulkKind::GoalPose => {
             let (_, goal) = bulk_reader::decode_goal_pose(m.payload, m.log_time_ns)?;
-            exec.set_goal(Some(goal));
+            exec.set_goal(Some(goal))?;
         }
         // Camera frames: decoded (counted drops with the reason) into the vision group.
-        BulkKind::Image | BulkKind::CompressedImage => images.feed(exec, m),
+        BulkKind::Image | BulkKind::CompressedImage => images.feed(exec, m)?,
         // The profile's intrinsics are used (rescaled to the backbone input).
         BulkKind::CameraInfo => {}
     }
@@ -437,7 +446,7 @@ pub fn write_map_outputs(
     t_ns: u64,
     written: &mut (u64, u64),
 ) -> Result<(), RuntimeError> {
-    let Some(map) = exec.map() else {
+    let Some(map) = exec.map_view()? else {
         return Ok(());
     };
     let c = map.counters();

@@ -117,6 +117,8 @@ impl LogHistogram {
 #[derive(Clone, Default)]
 struct GroupStats {
     hist: LogHistogram,
+    /// How long after its due time each run started.
+    late: LogHistogram,
     budget_ns: u64,
     overruns: u64,
     worst_cycle: u64,
@@ -133,6 +135,10 @@ pub struct GroupReport {
     pub overruns: u64,
     /// Executive cycle index of the slowest execution.
     pub worst_cycle: u64,
+    /// How long after its due time each run started (the host's call or the tick's issue).
+    pub late_p50_us: f64,
+    pub late_p99_us: f64,
+    pub late_max_us: f64,
 }
 
 /// Deterministic mode's waits for a late trainer (the JSON's `trainer_wait`).
@@ -141,6 +147,15 @@ pub struct WaitReport {
     pub waits: u64,
     pub total_ms: f64,
     pub max_ms: f64,
+}
+
+impl WaitReport {
+    /// Adds another lane's waits.
+    pub fn add(&mut self, o: &WaitReport) {
+        self.waits += o.waits;
+        self.total_ms += o.total_ms;
+        self.max_ms = self.max_ms.max(o.max_ms);
+    }
 }
 
 /// Per-group timing of one executive, allocated once.
@@ -220,6 +235,18 @@ impl Timing {
         }
     }
 
+    /// Records that group `g`'s run due at `due` started at `start`; true if that is later
+    /// than the group's budget.
+    pub fn record_late(&mut self, g: usize, start: Option<Instant>, due: Option<Instant>) -> bool {
+        let (Some(start), Some(due)) = (start, due) else {
+            return false;
+        };
+        let ns = u64::try_from(start.saturating_duration_since(due).as_nanos()).unwrap_or(u64::MAX);
+        let s = &mut self.groups[g];
+        s.late.record(ns);
+        ns > s.budget_ns
+    }
+
     /// Figures of group `g` (`None`: it never ran or timing is off).
     pub fn group(&self, g: usize) -> Option<GroupReport> {
         let s = self.groups.get(g)?;
@@ -232,6 +259,9 @@ impl Timing {
             budget_us: s.budget_ns as f64 * 1e-3,
             overruns: s.overruns,
             worst_cycle: s.worst_cycle,
+            late_p50_us: s.late.quantile(0.5) as f64 * 1e-3,
+            late_p99_us: s.late.quantile(0.99) as f64 * 1e-3,
+            late_max_us: s.late.max() as f64 * 1e-3,
         })
     }
 
@@ -251,13 +281,22 @@ impl Timing {
 /// A printable table of a timing report.
 pub fn table(report: &BTreeMap<String, GroupReport>) -> String {
     let mut s = format!(
-        "{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>11}\n",
-        "group", "cycles", "p50_us", "p99_us", "max_us", "budget_us", "overruns", "worst_cycle"
+        "{:<10} {:>9} {:>10} {:>10} {:>10} {:>10} {:>9} {:>11} {:>10} {:>10}\n",
+        "group",
+        "cycles",
+        "p50_us",
+        "p99_us",
+        "max_us",
+        "budget_us",
+        "overruns",
+        "worst_cycle",
+        "late_p99",
+        "late_max"
     );
     for name in GROUP_NAMES {
         if let Some(r) = report.get(name) {
             s += &format!(
-                "{:<10} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>10.0} {:>9} {:>11}\n",
+                "{:<10} {:>9} {:>10.1} {:>10.1} {:>10.1} {:>10.0} {:>9} {:>11} {:>10.1} {:>10.1}\n",
                 name,
                 r.cycles,
                 r.p50_us,
@@ -265,7 +304,9 @@ pub fn table(report: &BTreeMap<String, GroupReport>) -> String {
                 r.max_us,
                 r.budget_us,
                 r.overruns,
-                r.worst_cycle
+                r.worst_cycle,
+                r.late_p99_us,
+                r.late_max_us
             );
         }
     }
@@ -309,6 +350,16 @@ fn rt_throttling_note() -> Option<String> {
             (period - runtime) / 1000
         )
     })
+}
+
+/// Apply a lane's placement to the calling thread (nice value, affinity); says what
+/// happened.
+pub fn apply_lane_policy(nice: i32, cpu: Option<usize>) -> String {
+    set_nice(nice);
+    match cpu {
+        Some(c) => format!("nice {nice}; cpu {c}: {}", pin_to(c)),
+        None => format!("nice {nice}"),
+    }
 }
 
 /// Apply `[timing]`'s trainer placement to the calling thread (nice value, affinity).

@@ -1,7 +1,8 @@
 //! The vision rate group (paper, "Visual Traversability Estimation Model" and "Continual
 //! Terrain Learning"; DESIGN "The realtime shape": vision at 10 Hz, off the proprio path).
 //!
-//! Owned by the executive as `Option<VisionGroup>` (a model and a profile camera given).
+//! Run by the perception lane ([`crate::perception_lane`]) when a model and a profile camera
+//! are given.
 //! Per run of the group ([`VisionGroup::run`]), in this order:
 //!
 //! 1. **adoption**: the head job due at this cycle is swapped in (deterministic mode waits
@@ -18,8 +19,9 @@
 //!    ([`crate::head_trainer`]), submitted when none is in flight.
 //!
 //! Everything is allocated in `new`. The backbone's tract run allocates inside tract per
-//! inference (BENCHMARKS.md "Visual backbone": ~1 allocation per plan node); everything else
-//! of this group allocates nothing per run (`tests/tests/vision_alloc_group.rs`).
+//! inference (BENCHMARKS.md "Visual backbone": ~1 allocation per plan node), marked by
+//! [`crate::lane::backbone_call`]; everything else of this group allocates nothing per run
+//! (`tests/tests/lanes_alloc.rs`).
 
 use heapless::Deque;
 use nalgebra::Isometry3;
@@ -215,6 +217,11 @@ impl VisionGroup {
         self.digest
     }
 
+    /// `[H, W]` of the traversability map (the label grid).
+    pub fn map_size(&self) -> [usize; 2] {
+        self.map.size
+    }
+
     /// The last map, fresh or not (`None` before the first).
     pub fn last_map(&self) -> Option<&TraversabilityMap> {
         (self.counters().maps > 0).then_some(&self.map)
@@ -329,8 +336,8 @@ impl VisionGroup {
             return Ok(());
         };
         let [w, h] = self.rgb_size;
-        self.backbone
-            .features_rgb8(w, h, &self.rgb, &mut self.features)?;
+        let (backbone, rgb, features) = (&mut self.backbone, &self.rgb, &mut self.features);
+        crate::lane::backbone_call(|| backbone.features_rgb8(w, h, rgb, features))?;
         let pose = base * self.base_from_camera;
         if self.labeller.push_frame(stamp, &pose, &self.features)? == PushOutcome::Stored {
             self.counters.keyframes += 1;

@@ -57,6 +57,10 @@ impl VisionGroup {
         match *self {}
     }
 
+    pub fn map_size(&self) -> [usize; 2] {
+        match *self {}
+    }
+
     pub fn last_map(&self) -> Option<&TraversabilityMap> {
         match *self {}
     }

@@ -30,6 +30,13 @@ pub struct CycleRun {
     pub head_train_steps: u64,
     pub frames_read: u64,
     pub timing: BTreeMap<String, GroupReport>,
+    /// Per lane: `{thread, priority, cpu, cycles, late, skipped}`.
+    pub lanes: BTreeMap<String, cotrate_runtime::lane::LaneReport>,
+    /// Camera frames dropped or skipped (replaced before the perception lane took them,
+    /// undecodable, without a pose).
+    pub frames_skipped: u64,
+    /// Perception-lane frames per wall second.
+    pub frames_per_s: f64,
     /// Deterministic mode's waits for the trainers (not in `timing`).
     pub trainer_wait: cotrate_runtime::timing::WaitReport,
 }
@@ -46,6 +53,8 @@ pub struct BenchCycleReport {
     pub pace: Option<f64>,
     /// The busy run's timing (the object `run` writes).
     pub timing: BTreeMap<String, GroupReport>,
+    /// The busy run's lanes.
+    pub lanes: BTreeMap<String, cotrate_runtime::lane::LaneReport>,
     pub busy: CycleRun,
     pub idle: CycleRun,
     /// `[timing]` thread placement: what was applied or refused.
@@ -83,7 +92,11 @@ pub fn bench_cycle(
             train_steps: r.counters.train_steps,
             head_train_steps: r.counters.head_train_steps,
             frames_read: r.counters.frames_read,
+            frames_skipped: r.counters.frames_dropped,
+            frames_per_s: (r.counters.frames_read - r.counters.frames_dropped) as f64
+                / wall_s.max(1e-9),
             timing: r.timing,
+            lanes: r.lanes,
             trainer_wait: r.trainer_wait,
         });
     }
@@ -96,6 +109,7 @@ pub fn bench_cycle(
         mode: exec.mode,
         pace,
         timing: busy.timing.clone(),
+        lanes: busy.lanes.clone(),
         busy,
         idle,
         thread_policy: policy,

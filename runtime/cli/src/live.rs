@@ -197,8 +197,7 @@ pub fn run_live(
     if let Some(ck) = &opts.checkpoint_in {
         exec.restore(checkpoint::load(ck, &profile.name)?)?;
     }
-    let (out_topics, outputs) =
-        LiveOutputs::topics(exec.vision_mut().is_some(), exec.map().is_some());
+    let (out_topics, outputs) = LiveOutputs::topics(exec.has_vision(), exec.has_map());
     let mut node = LiveNode::open(opts.domain_id, &topics, &out_topics)?;
     let mcap = match &opts.out_mcap {
         Some(p) => Some(OutMcap::create(p)?),
@@ -248,7 +247,7 @@ pub fn run_live(
         if last_diag.elapsed() >= DIAGNOSTICS_PERIOD {
             last_diag = Instant::now();
             if let Some(now) = d.now {
-                let msg = diag.array((now * 1e9) as u64, &d.exec.timing().report());
+                let msg = diag.array((now * 1e9) as u64, &d.exec.timing_report());
                 d.outputs.diagnostics(&mut node, &msg);
             }
         }
@@ -297,8 +296,7 @@ fn finish(
     let dropped = d.input.drops.values().sum::<u64>() + wrong_type + read_errors;
     let mut bulk_drops = vec![("bulk_undecodable".to_string(), d.input.bulk_undecodable)];
     bulk_drops.extend(d.input.images.drops());
-    let (out_topics, _) =
-        LiveOutputs::topics(d.exec.vision_mut().is_some(), d.exec.map().is_some());
+    let (out_topics, _) = LiveOutputs::topics(d.exec.has_vision(), d.exec.has_map());
     let published = out_topics
         .iter()
         .zip(&st.published)

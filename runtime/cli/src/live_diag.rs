@@ -89,6 +89,9 @@ mod tests {
             budget_us: 20_000.0,
             overruns,
             worst_cycle: 7,
+            late_p50_us: 1.0,
+            late_p99_us: 5.0,
+            late_max_us: 9.0,
         }
     }
 

@@ -203,6 +203,10 @@ struct RunArgs {
     /// deterministic replay must give the same digest whatever the trainers' speed.
     #[arg(long, default_value_t = 0)]
     slow_trainers_ms: u64,
+    /// Perception and map lanes on threads of their own (`threads`) or stepped in turn on
+    /// the caller's thread (`single`); both give the same digest in deterministic mode.
+    #[arg(long, default_value = "threads")]
+    lanes: cotrate_runtime::lane::LaneMode,
 }
 
 #[cfg(feature = "ros2")]
@@ -310,6 +314,10 @@ struct BenchCycleArgs {
     /// instead of as fast as possible.
     #[arg(long)]
     pace: Option<f64>,
+    /// Perception and map lanes on threads of their own (`threads`) or stepped in turn on
+    /// the caller's thread (`single`); both give the same digest in deterministic mode.
+    #[arg(long, default_value = "threads")]
+    lanes: cotrate_runtime::lane::LaneMode,
 }
 
 #[derive(Args)]
@@ -496,6 +504,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
                 artificial_delay: std::time::Duration::from_millis(a.slow_trainers_ms),
                 ..Default::default()
             },
+            lanes: a.lanes,
             ..ExecutiveConfig::default()
         },
         checkpoint_in: a.checkpoint.clone(),
@@ -528,6 +537,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         c.messages_read, c.messages_dropped, c.windows_scored, c.train_steps, c.weight_adoptions, report.digest
     );
     print!("{}", cotrate_runtime::timing::table(&report.timing));
+    print!("{}", cotrate_runtime::lane::table(&report.lanes));
     if let Some(m) = report.map {
         println!(
             "map: clouds fused {} (bad layout {}, no pose {}, queue full {}) | points {} | 2.5-D updates {} | plans {} (goal outside map {}, unreachable {}) | last plan {:?}",
@@ -877,6 +887,7 @@ fn bench_cycle_cmd(a: &BenchCycleArgs) -> Result<()> {
         } else {
             Mode::Deterministic
         },
+        lanes: a.lanes,
         ..ExecutiveConfig::default()
     };
     let pb = bar(2000, "replay busy, then idle");
@@ -894,6 +905,7 @@ fn bench_cycle_cmd(a: &BenchCycleArgs) -> Result<()> {
             run.trainer_wait.waits, run.trainer_wait.total_ms, run.trainer_wait.max_ms
         );
         print!("{}", cotrate_runtime::timing::table(&run.timing));
+        print!("{}", cotrate_runtime::lane::table(&run.lanes));
     }
     write_json(&a.json, &r)
 }

@@ -420,7 +420,7 @@ pub unsafe extern "C" fn cotrate_timing(
                 count: COTRATE_TIMING_GROUPS,
             });
         }
-        let r = c.exec.timing().group(group as usize);
+        let r = c.exec.group_timing(group as usize);
         let t = r.map_or(CotrateTiming::default(), |r| CotrateTiming {
             cycles: r.cycles,
             p50_us: r.p50_us,

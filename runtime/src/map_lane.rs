@@ -1,0 +1,141 @@
+//! The map lane (paper, "Traversability-Aware Navigation"; DESIGN "The realtime shape"): the
+//! LiDAR rate group (clouds into the voxel map) and the planning rate group (2.5-D cut and
+//! A*) of [`crate::map_group::MapGroup`] on a lane of their own ([`crate::lane`]).
+//!
+//! Commands arrive in the order the executive issued them: clouds, goals, odometry poses (the
+//! lane keeps its own pose buffer) and ticks. Before each tick's LiDAR run the lane takes the
+//! perception lane's traversability maps from the [`Handoff`]: in deterministic mode it first
+//! waits until the perception lane has applied everything issued up to the same cycle and
+//! takes the maps made at or before it, so it fuses exactly what a single-thread run fuses;
+//! live mode never waits and takes what has arrived. Map and path go into the lane's own
+//! digest.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use nalgebra::Isometry3;
+
+use cotrate_adapters::ros2_msgs::PointCloud2;
+use cotrate_core::map::TravImage;
+use cotrate_core::pose::PoseBuffer;
+
+use crate::digest::Digest;
+use crate::lane::{LaneGroup, LaneShared, TickTimer};
+use crate::map_group::MapGroup;
+use crate::perception_lane::Handoff;
+use crate::rate_group::Mode;
+use crate::RuntimeError;
+
+/// Commands queued for the map lane (clouds, poses, goals, ticks).
+pub const MAP_QUEUE: usize = 2048;
+
+/// A map tick: the groups due at `cycle` / time `now`.
+#[derive(Debug, Clone, Copy)]
+pub struct MapTick {
+    pub cycle: u64,
+    pub now: f64,
+    pub lidar: bool,
+    pub planning: bool,
+    /// Commands the perception lane must have applied first (deterministic mode).
+    pub perception: Option<u64>,
+    pub due: Option<Instant>,
+}
+
+/// What the map lane is told, in order.
+pub enum MapCmd {
+    Cloud(f64, PointCloud2),
+    Goal(Option<[f64; 2]>),
+    Pose(f64, Isometry3<f64>),
+    Tick(MapTick),
+}
+
+/// The map lane's work.
+pub struct MapLane {
+    pub(crate) map: MapGroup,
+    pub(crate) poses: Option<PoseBuffer>,
+    /// The perception lane's maps and the perception lane itself (to wait on).
+    handoff: Option<(Arc<Handoff>, Arc<LaneShared>)>,
+    pub(crate) digest: Digest,
+}
+
+impl MapLane {
+    pub fn new(
+        map: MapGroup,
+        poses: Option<PoseBuffer>,
+        handoff: Option<(Arc<Handoff>, Arc<LaneShared>)>,
+    ) -> Self {
+        MapLane {
+            map,
+            poses,
+            handoff,
+            digest: Digest::default(),
+        }
+    }
+
+    pub fn group(&self) -> &MapGroup {
+        &self.map
+    }
+
+    pub fn group_mut(&mut self) -> &mut MapGroup {
+        &mut self.map
+    }
+
+    fn tick(&mut self, t: MapTick, shared: &LaneShared) {
+        let live = shared.mode() == Mode::Live;
+        if live && shared.behind(t.cycle) {
+            shared.count_tick(false, false);
+            return;
+        }
+        if let Some((handoff, perception)) = &self.handoff {
+            if !live {
+                if let Some(n) = t.perception {
+                    perception.wait_done(n);
+                }
+            }
+            let map = &mut self.map;
+            handoff.take((!live).then_some(t.cycle), &mut |s| {
+                if let Ok(img) = TravImage::new(&s.values, s.size[1], s.size[0]) {
+                    map.push_prediction(s.stamp_ns as f64 * 1e-9, &img);
+                }
+            });
+        }
+        let poses = &self.poses;
+        let pose_at = |s: f64| poses.as_ref()?.at(s);
+        let mut late = false;
+        if t.lidar {
+            let timer = TickTimer::begin(shared, t.due);
+            self.map.lidar_cycle(&pose_at);
+            late |= timer.end(shared, 3, t.cycle, 0);
+        }
+        if t.planning {
+            let robot = pose_at(t.now).or_else(|| poses.as_ref()?.latest().map(|(_, p)| p));
+            let timer = TickTimer::begin(shared, t.due);
+            self.map.planning_cycle(t.now, robot);
+            self.map.fold_digest(&mut self.digest);
+            late |= timer.end(shared, 4, t.cycle, 0);
+        }
+        shared.count_tick(true, late);
+    }
+}
+
+impl LaneGroup for MapLane {
+    type Cmd = MapCmd;
+
+    fn handle(&mut self, cmd: MapCmd, shared: &LaneShared) -> Result<(), RuntimeError> {
+        match cmd {
+            MapCmd::Cloud(t, cloud) => {
+                self.map.push_cloud(t, &cloud);
+            }
+            MapCmd::Goal(goal) => {
+                self.map.set_goal(goal);
+            }
+            MapCmd::Pose(t, pose) => {
+                if let Some(p) = self.poses.as_mut() {
+                    let _ = p.push(t, &pose);
+                }
+            }
+            MapCmd::Tick(t) => self.tick(t, shared),
+        }
+        Ok(())
+    }
+}
