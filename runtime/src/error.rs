@@ -26,6 +26,10 @@ pub enum RuntimeError {
     /// A lane's thread is gone (it panicked, or could not be started).
     #[error("{lane} lane stopped: {cause}")]
     LaneGone { lane: &'static str, cause: String },
+    /// An externally stepped lane's queue is full, or it waits on another lane that was not
+    /// stepped: the host must step its lanes.
+    #[error("{lane} lane cannot go on: step it (and the perception lane before the map lane)")]
+    LaneFull { lane: &'static str },
     #[error("checkpoint {path}: {reason}")]
     Checkpoint { path: PathBuf, reason: String },
     #[error("checkpoint {path} was made for profile `{found}`, not `{expected}`")]

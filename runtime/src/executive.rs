@@ -50,7 +50,7 @@ use cotrate_core::window_set::{WindowMeta, WindowSet};
 use cotrate_core::CoreError;
 
 use crate::digest::Digest;
-use crate::lane::{Lane, LaneId, LaneMode, LanePolicy, LaneReport};
+use crate::lane::{Lane, LaneId, LaneMode, LanePolicy, LaneReport, LaneStepper};
 use crate::map_group::{MapGroup, MapSnapshot};
 use crate::map_lane::{MapCmd, MapLane, MapTick, MAP_QUEUE};
 use crate::perception_lane::{
@@ -433,6 +433,35 @@ impl Executive {
         r
     }
 
+    /// External lane mode: apply what is queued for `lane` on the calling thread (the
+    /// perception lane before the map lane, which waits for it). Returns the commands
+    /// applied; the proprioceptive lane is the caller of [`Executive::cycle`] itself.
+    pub fn step_lane(&self, lane: LaneId) -> Result<usize, RuntimeError> {
+        match lane {
+            LaneId::Proprio => Ok(0),
+            LaneId::Perception => self
+                .perception
+                .as_ref()
+                .and_then(Lane::stepper)
+                .map_or(Ok(0), |s| s.step()),
+            LaneId::Map => self
+                .map
+                .as_ref()
+                .and_then(Lane::stepper)
+                .map_or(Ok(0), |s| s.step()),
+        }
+    }
+
+    /// Handles for a host's tasks to step the perception and map lanes from their own
+    /// threads ([`LaneMode::External`]; `None` for a lane that does not exist or runs
+    /// otherwise).
+    pub fn lane_steppers(&self) -> LaneSteppers {
+        LaneSteppers {
+            perception: self.perception.as_ref().and_then(Lane::stepper),
+            map: self.map.as_ref().and_then(Lane::stepper),
+        }
+    }
+
     /// Waits until every lane has applied everything issued to it (a no-op in single mode),
     /// then reports the first error a lane met.
     pub fn sync_lanes(&self) -> Result<(), RuntimeError> {
@@ -530,9 +559,16 @@ impl Executive {
         let (Some(lane), Some(free)) = (self.perception.as_mut(), &self.frames_free) else {
             return Ok(false);
         };
-        let buf = match self.mode {
-            Mode::Deterministic => free.recv().ok(),
-            Mode::Live => free.try_recv().ok(),
+        let buf = match (self.mode, lane.stepper()) {
+            (Mode::Live, _) => free.try_recv().ok(),
+            (Mode::Deterministic, None) => free.recv().ok(),
+            // External lanes: a host that has not stepped the lane yet gets it stepped here.
+            (Mode::Deterministic, Some(stepper)) => loop {
+                if let Ok(b) = free.try_recv() {
+                    break Some(b);
+                }
+                stepper.step_or_wait(lane.id())?;
+            },
         };
         let Some(mut buf) = buf else {
             lane.shared().count_tick(false, false);
@@ -1088,6 +1124,24 @@ impl Executive {
 
 /// A lane's group borrowed from the executive ([`Executive::vision`], [`Executive::map`]).
 pub type MappedGuard<'a, T> = parking_lot::MappedMutexGuard<'a, T>;
+
+/// The stepping handles of the external lanes ([`Executive::lane_steppers`]).
+#[derive(Clone)]
+pub struct LaneSteppers {
+    pub perception: Option<LaneStepper<PerceptionLane>>,
+    pub map: Option<LaneStepper<MapLane>>,
+}
+
+impl LaneSteppers {
+    /// Applies what is queued for `lane` on the calling thread.
+    pub fn step(&self, lane: LaneId) -> Result<usize, RuntimeError> {
+        match lane {
+            LaneId::Proprio => Ok(0),
+            LaneId::Perception => self.perception.as_ref().map_or(Ok(0), LaneStepper::step),
+            LaneId::Map => self.map.as_ref().map_or(Ok(0), LaneStepper::step),
+        }
+    }
+}
 
 /// The lanes of a new executive.
 struct Lanes {

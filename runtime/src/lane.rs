@@ -38,6 +38,8 @@ pub enum LaneMode {
     Threads,
     /// Every lane stepped in turn on the caller's thread (hosts without threads).
     Single,
+    /// Commands are queued; the host's own tasks apply them ([`LaneStepper::step`]).
+    External,
 }
 
 impl std::str::FromStr for LaneMode {
@@ -46,7 +48,10 @@ impl std::str::FromStr for LaneMode {
         match s {
             "threads" => Ok(LaneMode::Threads),
             "single" => Ok(LaneMode::Single),
-            other => Err(format!("unknown lane mode `{other}` (threads | single)")),
+            "external" => Ok(LaneMode::External),
+            other => Err(format!(
+                "unknown lane mode `{other}` (threads | single | external)"
+            )),
         }
     }
 }
@@ -183,7 +188,77 @@ impl LaneShared {
 pub trait LaneGroup: Send + 'static {
     type Cmd: Send + 'static;
     fn handle(&mut self, cmd: Self::Cmd, shared: &LaneShared) -> Result<(), RuntimeError>;
+    /// Whether `cmd` can be applied without waiting for another lane (a stepped lane holds
+    /// it back until then instead of blocking the host's task).
+    fn ready(&self, _cmd: &Self::Cmd, _shared: &LaneShared) -> bool {
+        true
+    }
 }
+
+/// The handle a host's task steps an external lane with ([`LaneMode::External`]).
+pub struct LaneStepper<G: LaneGroup> {
+    group: Arc<Mutex<G>>,
+    shared: Arc<LaneShared>,
+    rx: Receiver<G::Cmd>,
+    held: Arc<Mutex<Option<G::Cmd>>>,
+}
+
+impl<G: LaneGroup> Clone for LaneStepper<G> {
+    fn clone(&self) -> Self {
+        LaneStepper {
+            group: self.group.clone(),
+            shared: self.shared.clone(),
+            rx: self.rx.clone(),
+            held: self.held.clone(),
+        }
+    }
+}
+
+impl<G: LaneGroup> LaneStepper<G> {
+    /// Applies every queued command, stopping early at one that needs another lane to be
+    /// stepped first (kept for the next call). Returns how many were applied; an error a
+    /// command met stays with the lane and is reported by the executive's next call.
+    pub fn step(&self) -> Result<usize, RuntimeError> {
+        let mut held = self.held.lock();
+        let mut n = 0;
+        loop {
+            let Some(cmd) = held.take().or_else(|| self.rx.try_recv().ok()) else {
+                break;
+            };
+            let mut g = self.group.lock();
+            if !g.ready(&cmd, &self.shared) {
+                *held = Some(cmd);
+                break;
+            }
+            let r = g.handle(cmd, &self.shared);
+            drop(g);
+            self.shared.applied();
+            n += 1;
+            if let Err(e) = r {
+                self.shared.fail(e);
+            }
+        }
+        Ok(n)
+    }
+
+    /// Steps the lane on the calling thread, or, when nothing could be applied here, waits
+    /// for another task stepping it (or the lane it waits on) to make progress. A lane that
+    /// makes none for [`STALL`] is stuck: its host never steps what it waits for.
+    pub fn step_or_wait(&self, lane: LaneId) -> Result<(), RuntimeError> {
+        let start = Instant::now();
+        let before = self.shared.done();
+        while self.step()? == 0 && self.shared.done() == before {
+            if start.elapsed() > STALL {
+                return Err(RuntimeError::LaneFull { lane: lane.name() });
+            }
+            std::thread::sleep(std::time::Duration::from_micros(100));
+        }
+        Ok(())
+    }
+}
+
+/// How long a caller waits for an external lane that makes no progress.
+pub const STALL: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// Thread placement of a lane.
 #[derive(Debug, Clone, Copy, Default)]
@@ -200,6 +275,7 @@ pub struct Lane<G: LaneGroup> {
     tx: Option<Sender<G::Cmd>>,
     issued: u64,
     thread: Option<JoinHandle<()>>,
+    stepper: Option<LaneStepper<G>>,
     policy: LanePolicy,
     priority_note: String,
 }
@@ -232,9 +308,21 @@ impl<G: LaneGroup> Lane<G> {
             tx: None,
             issued: 0,
             thread: None,
+            stepper: None,
             policy,
             priority_note: "caller's thread".into(),
         };
+        if mode == LaneMode::External {
+            let (tx, rx) = bounded::<G::Cmd>(capacity.max(1));
+            lane.stepper = Some(LaneStepper {
+                group: lane.group.clone(),
+                shared: lane.shared.clone(),
+                rx,
+                held: Arc::new(Mutex::new(None)),
+            });
+            lane.tx = Some(tx);
+            lane.priority_note = "the host's task".into();
+        }
         if mode == LaneMode::Threads {
             let (tx, rx) = bounded::<G::Cmd>(capacity.max(1));
             let (g, s) = (lane.group.clone(), lane.shared.clone());
@@ -262,6 +350,11 @@ impl<G: LaneGroup> Lane<G> {
         self.id
     }
 
+    /// The stepping handle of an external lane (`None` in the other modes).
+    pub fn stepper(&self) -> Option<LaneStepper<G>> {
+        self.stepper.clone()
+    }
+
     /// Hands `cmd` to the lane. Deterministic mode waits on a full queue; live mode drops the
     /// command instead (counted in `skipped`) and returns false.
     pub fn send(&mut self, cmd: G::Cmd) -> Result<bool, RuntimeError> {
@@ -272,9 +365,23 @@ impl<G: LaneGroup> Lane<G> {
             r?;
             return Ok(true);
         };
-        let sent = match self.shared.mode {
-            Mode::Deterministic => tx.send(cmd).map(|_| true).map_err(|_| ()),
-            Mode::Live => match tx.try_send(cmd) {
+        let sent = match (self.shared.mode, &self.stepper) {
+            // A full external queue in deterministic mode: the caller applies the backlog.
+            (Mode::Deterministic, Some(stepper)) => {
+                let mut cmd = cmd;
+                loop {
+                    match tx.try_send(cmd) {
+                        Ok(()) => break Ok(true),
+                        Err(TrySendError::Full(c)) => {
+                            stepper.step_or_wait(self.id)?;
+                            cmd = c;
+                        }
+                        Err(TrySendError::Disconnected(_)) => break Err(()),
+                    }
+                }
+            }
+            (Mode::Deterministic, None) => tx.send(cmd).map(|_| true).map_err(|_| ()),
+            (Mode::Live, _) => match tx.try_send(cmd) {
                 Ok(()) => Ok(true),
                 Err(TrySendError::Full(_)) => Ok(false),
                 Err(TrySendError::Disconnected(_)) => Err(()),
@@ -309,7 +416,13 @@ impl<G: LaneGroup> Lane<G> {
     }
 
     /// Waits until the lane has applied every command issued, then reports its error, if any.
+    /// An external lane is stepped here, on the caller's thread.
     pub fn sync(&self) -> Result<(), RuntimeError> {
+        if let Some(stepper) = &self.stepper {
+            while self.shared.done() < self.issued {
+                stepper.step_or_wait(self.id)?;
+            }
+        }
         if let Some(t) = &self.thread {
             if t.is_finished() && self.shared.done() < self.issued {
                 return Err(self.gone());
@@ -340,9 +453,10 @@ impl<G: LaneGroup> Lane<G> {
     pub fn report(&self) -> LaneReport {
         let c = *self.shared.counts.lock();
         LaneReport {
-            thread: match &self.thread {
-                Some(t) => t.thread().name().unwrap_or("lane").to_string(),
-                None => "caller".into(),
+            thread: match (&self.thread, &self.stepper) {
+                (Some(t), _) => t.thread().name().unwrap_or("lane").to_string(),
+                (None, Some(_)) => "host".into(),
+                (None, None) => "caller".into(),
             },
             priority: self.priority_note.clone(),
             cpu: self.policy.cpu,

@@ -121,6 +121,16 @@ impl MapLane {
 impl LaneGroup for MapLane {
     type Cmd = MapCmd;
 
+    /// A deterministic tick waits for the perception lane's work up to the same cycle.
+    fn ready(&self, cmd: &MapCmd, shared: &LaneShared) -> bool {
+        match (cmd, &self.handoff) {
+            (MapCmd::Tick(t), Some((_, perception))) if shared.mode() == Mode::Deterministic => {
+                t.perception.is_none_or(|n| perception.done() >= n)
+            }
+            _ => true,
+        }
+    }
+
     fn handle(&mut self, cmd: MapCmd, shared: &LaneShared) -> Result<(), RuntimeError> {
         match cmd {
             MapCmd::Cloud(t, cloud) => {

@@ -112,6 +112,8 @@ pub fn run_log(
     let mut reader = McapLog::open(log, profile)?;
     let mut bulk = BulkInput::open(log, profile)?;
     let mut exec = Executive::new(profile, opts.exec.clone())?;
+    // External lanes: the replay is the host, with one task per lane stepping it.
+    let _tasks = HostTasks::start(&exec);
     if opts.goal.is_some() {
         exec.set_goal(opts.goal)?;
     }
@@ -226,6 +228,50 @@ pub fn run_log(
     let mut report = run_report(&exec, scores, messages, [drops, bulk_drops], frames);
     report.final_map = final_map;
     Ok(report)
+}
+
+/// A host's own tasks for [`crate::lane::LaneMode::External`]: one thread per lane that
+/// steps it whenever commands are queued, stopped when dropped.
+struct HostTasks {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    threads: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl HostTasks {
+    fn start(exec: &Executive) -> HostTasks {
+        use crate::lane::LaneId;
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        let steppers = exec.lane_steppers();
+        let mut threads = Vec::new();
+        for (lane, present) in [
+            (LaneId::Perception, steppers.perception.is_some()),
+            (LaneId::Map, steppers.map.is_some()),
+        ] {
+            if !present {
+                continue;
+            }
+            let (steppers, stop) = (steppers.clone(), stop.clone());
+            threads.push(std::thread::spawn(move || {
+                while !stop.load(Ordering::Acquire) {
+                    // An error stays with the lane's executive, which reports it.
+                    if steppers.step(lane).unwrap_or(0) == 0 {
+                        std::thread::sleep(std::time::Duration::from_micros(500));
+                    }
+                }
+            }));
+        }
+        HostTasks { stop, threads }
+    }
+}
+
+impl Drop for HostTasks {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Release);
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
 }
 
 /// Sleeps so that log time `t` is reached no earlier than `(t - t_first) / rate` wall

@@ -1,6 +1,7 @@
 //! The lanes keep replay deterministic: a simulated Spot drive with camera, LiDAR, poses and a
 //! goal, run with every lane on its own thread, with every lane stepped on the caller's
-//! thread, with both trainers slowed on purpose, and with a spinning thread on every core,
+//! thread, with the lanes stepped by the host's own tasks, with both trainers slowed on
+//! purpose, and with a spinning thread on every core,
 //! gives one digest and the same scores; and the digest covers what each lane makes (the
 //! traversability maps of the perception lane, the map and path of the map lane).
 
@@ -124,9 +125,17 @@ fn one_digest_whatever_the_lanes_threads_and_load() {
 
     let single = run(&log, LaneMode::Single, 0);
     assert_eq!(single.lanes["perception"].thread, "caller");
+    // The replay as a host whose own tasks step the lanes.
+    let external = run(&log, LaneMode::External, 0);
+    assert_eq!(external.lanes["map"].thread, "host");
     let slow = run(&log, LaneMode::Threads, 40);
     let loaded = under_load(|| run(&log, LaneMode::Threads, 0));
-    for (name, r) in [("single", &single), ("slow", &slow), ("loaded", &loaded)] {
+    for (name, r) in [
+        ("single", &single),
+        ("external", &external),
+        ("slow", &slow),
+        ("loaded", &loaded),
+    ] {
         assert_eq!(r.digest, threads.digest, "{name}");
         assert_eq!(r.scores, threads.scores, "{name}");
         assert_eq!(r.counters, threads.counters, "{name}");
