@@ -848,6 +848,21 @@ impl Executive {
         self.trainer.restore(Box::new(snap.learner))?;
         Ok(())
     }
+
+    // Accessors for hosts that drive the executive by hand (the C ABI).
+
+    /// Time of cycle `k` (s), as [`Executive::advance_to`] runs it; `None` before the first
+    /// input started the clock.
+    pub fn cycle_time(&self, k: u64) -> Option<f64> {
+        Some(self.st.t_start? + k as f64 * self.period())
+    }
+
+    /// Queue a cloud of `points` (x y z in the LiDAR frame) stamped `t` (s) for the LiDAR
+    /// group, as [`Executive::push_cloud`] does with a decoded one. False without a `[lidar]`
+    /// or when it was not queued (counted, [`MapGroup::push_points`]).
+    pub fn push_points(&mut self, t: f64, points: &[[f32; 3]]) -> bool {
+        self.map.as_mut().is_some_and(|m| m.push_points(t, points))
+    }
 }
 
 /// The vision group's new traversability map into the LiDAR group's predictions (paper:

@@ -429,6 +429,42 @@ impl MapGroup {
             d.u64(x);
         }
     }
+
+    // Input without a PointCloud2 (the C ABI's `cotrate_push_cloud`).
+
+    /// Queues the cloud `points` stamped `t` (s) as [`MapGroup::push_cloud`] queues a decoded
+    /// one: its finite points in order, at most `[map] max_points_per_cloud`, the rest
+    /// counted. Returns whether it was queued.
+    pub fn push_points(&mut self, t: f64, points: &[[f32; 3]]) -> bool {
+        let c = &mut self.st.counters;
+        c.clouds_in += 1;
+        if !t.is_finite() {
+            c.clouds_no_pose += 1;
+            return false;
+        }
+        if self.st.queued == PENDING_CLOUDS {
+            c.clouds_queue_full += 1;
+            return false;
+        }
+        let slot = &mut self.st.pending[self.st.queued];
+        let (mut len, mut over, mut non_finite) = (0, 0, 0u64);
+        for p in points {
+            if !p.iter().all(|v| v.is_finite()) {
+                non_finite += 1;
+            } else if len == slot.points.len() {
+                over += 1;
+            } else {
+                slot.points[len] = *p;
+                len += 1;
+            }
+        }
+        slot.stamp = t;
+        slot.len = len;
+        slot.over_budget = over;
+        c.points_non_finite += non_finite;
+        self.st.queued += 1;
+        true
+    }
 }
 
 /// The prediction closest to `t` bound to its camera pose, or geometry only.

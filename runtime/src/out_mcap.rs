@@ -110,27 +110,9 @@ pub fn costmap(
     plan: &PlanConfig,
 ) -> Result<OccupancyGrid, RuntimeError> {
     let mut cost = CostModel::new(plan)?;
-    let grid = map.grid();
-    cost.prepare(&grid);
     let (n, r) = (map.cells(), map.resolution());
     let [ox, oy] = map.origin_m();
-    let data = (0..n * n)
-        .map(|i| {
-            if map.elevation()[i].is_nan() {
-                -1
-            } else if cost.is_blocked(&grid, i) {
-                100
-            } else {
-                let t = map.traversability()[i];
-                let t = if t.is_nan() {
-                    cost.unknown_traversability()
-                } else {
-                    f64::from(t).clamp(0.0, 1.0)
-                };
-                (99.0 * (1.0 - t)).round() as i8
-            }
-        })
-        .collect();
+    let data = costmap_cells(map, &mut cost).collect();
     Ok(OccupancyGrid {
         header: Header::new(t_ns, FRAME),
         info: MapMetaData {
@@ -141,6 +123,32 @@ pub fn costmap(
             origin: pose_at([ox, oy, 0.0], 0.0),
         },
         data,
+    })
+}
+
+/// The cells of `/cotrate/costmap` (row-major from the minimum corner, see the module docs),
+/// with `cost` prepared on `map` first. Allocates nothing (the C ABI's costmap poll).
+pub fn costmap_cells<'a>(
+    map: &'a ElevationMap,
+    cost: &'a mut CostModel,
+) -> impl Iterator<Item = i8> + 'a {
+    let grid = map.grid();
+    cost.prepare(&grid);
+    let cost = &*cost;
+    (0..map.cells() * map.cells()).map(move |i| {
+        if map.elevation()[i].is_nan() {
+            -1
+        } else if cost.is_blocked(&grid, i) {
+            100
+        } else {
+            let t = map.traversability()[i];
+            let t = if t.is_nan() {
+                cost.unknown_traversability()
+            } else {
+                f64::from(t).clamp(0.0, 1.0)
+            };
+            (99.0 * (1.0 - t)).round() as i8
+        }
     })
 }
 
