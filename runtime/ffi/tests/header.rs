@@ -1,4 +1,4 @@
-//! `include/cotrate.h` is what cbindgen makes of `src/lib.rs` today (regenerate with
+//! `include/cotrate.h` is what cbindgen makes of `src/` today (regenerate with
 //! `COTRATE_BLESS=1 cargo test -p cotrate-ffi --test header`).
 
 use std::path::PathBuf;
@@ -34,6 +34,17 @@ fn committed_header_is_current() {
         "cotrate_save",
         "cotrate_close",
         "cotrate_last_error",
+        "cotrate_open_with",
+        "cotrate_push_ns",
+        "cotrate_advance_ns",
+        "cotrate_push_image",
+        "cotrate_push_cloud",
+        "cotrate_push_pose",
+        "cotrate_set_goal",
+        "cotrate_poll_traversability",
+        "cotrate_poll_costmap",
+        "cotrate_poll_path",
+        "cotrate_digest",
     ] {
         assert!(
             generated.contains(&format!("{f}(")),

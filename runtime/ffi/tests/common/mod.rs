@@ -10,6 +10,8 @@ use cotrate_adapters::mcap_reader::McapLog;
 use cotrate_adapters::profile::load_profile;
 use cotrate_ffi::*;
 
+pub mod spot;
+
 #[path = "../../../../core/tests/common/alloc.rs"]
 #[macro_use]
 pub mod alloc;
