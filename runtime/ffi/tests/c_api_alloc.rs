@@ -164,12 +164,15 @@ fn images_clouds_poses_goal_and_polls_allocate_nothing_after_warmup() {
     assert!(!core.is_null(), "{:?}", unsafe {
         std::ffi::CStr::from_ptr(err.as_ptr())
     });
+    let camera = profile.camera.as_ref().unwrap();
+    let camera_pixels = camera.width as usize * camera.height as usize;
     let cells = {
         let n = profile.map.cells_xy();
         n * n
     };
     let mut buf = PollBuffers {
-        trav: vec![0.0; 64 * 64],
+        // The label grid is at most the camera's pixels.
+        trav: vec![0.0; camera_pixels],
         cells: vec![0; cells],
         xy: vec![0.0; 2 * cells],
     };
