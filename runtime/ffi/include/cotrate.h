@@ -195,7 +195,8 @@ typedef struct CotrateOptions {
  */
 typedef struct CotrateGrid {
   /*
-   Time of the planning cycle that cut the map (ns).
+   Time of the latest planning cycle (ns): the map as of it (a re-cut that found no
+   ground keeps the previous layers).
    */
   int64_t stamp_ns;
   /*

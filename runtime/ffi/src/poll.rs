@@ -49,7 +49,8 @@ fn to_ns(t: f64) -> i64 {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CotrateGrid {
-    /// Time of the planning cycle that cut the map (ns).
+    /// Time of the latest planning cycle (ns): the map as of it (a re-cut that found no
+    /// ground keeps the previous layers).
     pub stamp_ns: i64,
     /// Cells along x (columns) and y (rows).
     pub width: u32,

@@ -11,7 +11,6 @@
 mod common;
 
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
@@ -21,39 +20,6 @@ use cotrate_runtime::out_mcap::costmap_cells;
 use cotrate_runtime::replay::{run_log, RunOptions, RunReport};
 
 use common::spot::{self, Dump};
-
-/// Compiles `examples/<name>` with the static library beside this test binary.
-pub fn compile_host(name: &str, out: &Path) {
-    let exe = std::env::current_exe().unwrap();
-    let dir_of = exe.parent().unwrap().parent().unwrap().to_path_buf();
-    // `cargo test` leaves the static library beside the test binaries (deps/); `cargo build`
-    // puts it in the profile directory.
-    let lib = [
-        dir_of.join("deps/libcotrate_ffi.a"),
-        dir_of.join("libcotrate_ffi.a"),
-    ]
-    .into_iter()
-    .filter_map(|p| Some((p.metadata().ok()?.modified().ok()?, p)))
-    .max()
-    .map(|(_, p)| p)
-    .unwrap_or_else(|| panic!("libcotrate_ffi.a not built under {}", dir_of.display()));
-    let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let built = Command::new(&cc)
-        .args(["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
-        .arg(crate_dir.join("include"))
-        .arg(crate_dir.join("examples").join(name))
-        .arg(&lib)
-        .args(["-Wl,--gc-sections", "-lpthread", "-ldl", "-lm", "-o"])
-        .arg(out)
-        .output()
-        .expect("a C compiler (cc)");
-    assert!(
-        built.status.success(),
-        "{}",
-        String::from_utf8_lossy(&built.stderr)
-    );
-}
 
 /// What the host printed.
 #[derive(Debug, Default)]
@@ -119,7 +85,7 @@ fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> String {
 fn host_equals_run(seconds: f64, base_train_s: f64, camera: (u32, u32)) -> (HostOutput, RunReport) {
     let dir = tempfile::tempdir().unwrap();
     let host = dir.path().join("host_full");
-    compile_host("host_full.c", &host);
+    common::compile_host("host_full.c", &host);
     let log = spot::spot_log(dir.path(), seconds, camera);
     let (profile, profile_path) = spot::spot_profile(dir.path(), base_train_s);
     let goal = spot::goal_behind_the_end(&profile, &log, 8.0);

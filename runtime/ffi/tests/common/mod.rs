@@ -1,10 +1,12 @@
-//! Shared helpers of the C ABI tests: the Jackal log as messages of `(stamp, samples)`, fed
-//! through the C entry points exactly as the header documents.
+//! Shared helpers of the C ABI tests: the example hosts compiled with the system C compiler,
+//! the Jackal log as messages of `(stamp, samples)` fed through the C entry points exactly
+//! as the header documents, and a simulated Spot drive ([`spot`]).
 
 #![allow(dead_code)] // each test binary uses a part
 
 use std::ffi::CString;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 use cotrate_adapters::mcap_reader::McapLog;
 use cotrate_adapters::profile::load_profile;
@@ -17,6 +19,41 @@ pub mod spot;
 pub mod alloc;
 
 pub use cotrate_tests::jackal_log;
+
+/// Compiles `examples/<name>` against `include/cotrate.h` with the static library beside
+/// this test binary, and nothing else but `-lpthread -ldl -lm`, into `out`.
+pub fn compile_host(name: &str, out: &Path) {
+    let exe = std::env::current_exe().unwrap();
+    let dir_of = exe.parent().unwrap().parent().unwrap().to_path_buf();
+    // `cargo test` leaves the static library beside the test binaries (deps/); `cargo build`
+    // puts it in the profile directory.
+    let lib = [
+        dir_of.join("deps/libcotrate_ffi.a"),
+        dir_of.join("libcotrate_ffi.a"),
+    ]
+    .into_iter()
+    .filter_map(|p| Some((p.metadata().ok()?.modified().ok()?, p)))
+    .max()
+    .map(|(_, p)| p)
+    .unwrap_or_else(|| panic!("libcotrate_ffi.a not built under {}", dir_of.display()));
+    let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let built = Command::new(&cc)
+        .args(["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(crate_dir.join("include"))
+        .arg(crate_dir.join("examples").join(name))
+        .arg(&lib)
+        // Code the host does not call drops out.
+        .args(["-Wl,--gc-sections", "-lpthread", "-ldl", "-lm", "-o"])
+        .arg(out)
+        .output()
+        .expect("a C compiler (cc)");
+    assert!(
+        built.status.success(),
+        "{}",
+        String::from_utf8_lossy(&built.stderr)
+    );
+}
 
 /// The bundled Jackal profile as a TOML file (the C API opens profiles by path).
 pub fn jackal_profile_path() -> PathBuf {
