@@ -99,9 +99,12 @@ struct Tally {
 }
 
 impl Tally {
-    fn add(&mut self, allocations: usize) {
-        self.calls += 1;
-        self.allocations += allocations;
+    /// One call's allocations (`None`: in the warm-up, not measured).
+    fn add(&mut self, allocations: Option<usize>) {
+        if let Some(a) = allocations {
+            self.calls += 1;
+            self.allocations += a;
+        }
     }
 }
 
@@ -187,15 +190,16 @@ fn images_clouds_poses_goal_and_polls_allocate_nothing_after_warmup() {
         Tally::default(),
         Tally::default(),
     );
+    let (mut goals, mut messages) = (Tally::default(), 0u64);
     let mut now = t0;
     for input in &inputs {
         let warm = (now - t0) as f64 * 1e-9 > warmup_s;
         let count = |f: &mut dyn FnMut()| {
             if warm {
-                common::alloc::allocations_in(f)
+                Some(common::alloc::allocations_in(f))
             } else {
                 f();
-                0
+                None
             }
         };
         // SAFETY: a live core; every pointer below is valid for the call.
@@ -253,6 +257,14 @@ fn images_clouds_poses_goal_and_polls_allocate_nothing_after_warmup() {
                 } else {
                     quiet.add(step);
                 }
+                // The goal again now and then (the same: the plans do not change).
+                messages += 1;
+                if messages % 250 == 0 {
+                    goals.add(count(&mut || {
+                        let r = unsafe { cotrate_set_goal(core, goal[0], goal[1]) };
+                        assert_eq!(r, COTRATE_OK);
+                    }));
+                }
             }
             Input::End => rc = unsafe { cotrate_finish(core) },
         }
@@ -260,14 +272,19 @@ fn images_clouds_poses_goal_and_polls_allocate_nothing_after_warmup() {
     }
     unsafe { cotrate_close(core) };
     eprintln!(
-        "after {warmup_s} s: bulk {bulk:?}, polls {polls:?}, scalar messages without a backbone \
+        "after {warmup_s} s: bulk {bulk:?}, goals {goals:?}, polls {polls:?}, scalar messages without a backbone \
          run {quiet:?}, with one {inference:?}"
     );
     assert!(
         bulk.calls > 500 && polls.calls > 1000 && inference.calls > 20,
         "{bulk:?} {polls:?} {inference:?}"
     );
-    assert_eq!(bulk.allocations, 0, "images, clouds, poses, goal");
+    assert!(goals.calls > 10, "{goals:?}");
+    assert_eq!(
+        bulk.allocations + goals.allocations,
+        0,
+        "images, clouds, poses, goal"
+    );
     assert_eq!(polls.allocations, 0, "polls");
     assert_eq!(
         quiet.allocations, 0,
