@@ -30,7 +30,6 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use crossbeam_channel::Receiver;
 use heapless::Deque;
 use nalgebra::Isometry3;
 use parking_lot::{Mutex, MutexGuard};
@@ -50,9 +49,9 @@ use cotrate_core::window_set::{WindowMeta, WindowSet};
 use cotrate_core::CoreError;
 
 use crate::digest::Digest;
-use crate::lane::{Lane, LaneId, LaneMode, LanePolicy, LaneReport, LaneStepper};
+use crate::lane::{BufferPool, Lane, LaneId, LaneMode, LanePolicy, LaneReport, LaneStepper};
 use crate::map_group::{MapGroup, MapSnapshot};
-use crate::map_lane::{MapCmd, MapLane, MapTick, MAP_QUEUE};
+use crate::map_lane::{MapCmd, MapLane, MapTick, PointsBuf, CLOUD_BUFFERS, MAP_QUEUE};
 use crate::perception_lane::{
     FrameBuf, Handoff, HandoffSlot, PerceptionCmd, PerceptionLane, PerceptionTick, FRAME_BUFFERS,
     PERCEPTION_QUEUE,
@@ -240,8 +239,10 @@ pub struct Executive {
     mu: Vec<f32>,
     /// The perception lane: the vision rate group (a backbone model and a profile camera).
     perception: Option<Lane<PerceptionLane>>,
-    /// Empty camera-frame buffers coming back from the perception lane.
-    frames_free: Option<Receiver<Box<FrameBuf>>>,
+    /// Camera-frame buffers for the perception lane.
+    frames: Option<BufferPool<FrameBuf>>,
+    /// Point-cloud buffers for the map lane ([`Executive::push_points`]).
+    clouds: Option<BufferPool<PointsBuf>>,
     /// The vision group's counters, as of its last command (readable without waiting).
     vision_counters: Arc<Mutex<VisionCounters>>,
     /// The map lane: the LiDAR and planning rate groups (profiles with a `[lidar]`).
@@ -331,7 +332,8 @@ impl Executive {
             normed: vec![0.0; wl],
             mu: vec![0.0; shape.latent],
             perception: lanes.perception,
-            frames_free: lanes.frames_free,
+            frames: lanes.frames,
+            clouds: lanes.clouds,
             vision_counters: lanes.vision_counters,
             map: lanes.map,
             handoff: lanes.handoff,
@@ -556,22 +558,10 @@ impl Executive {
         height: usize,
         rgb: &[u8],
     ) -> Result<bool, RuntimeError> {
-        let (Some(lane), Some(free)) = (self.perception.as_mut(), &self.frames_free) else {
+        let (Some(lane), Some(pool)) = (self.perception.as_mut(), &self.frames) else {
             return Ok(false);
         };
-        let buf = match (self.mode, lane.stepper()) {
-            (Mode::Live, _) => free.try_recv().ok(),
-            (Mode::Deterministic, None) => free.recv().ok(),
-            // External lanes: a host that has not stepped the lane yet gets it stepped here.
-            (Mode::Deterministic, Some(stepper)) => loop {
-                if let Ok(b) = free.try_recv() {
-                    break Some(b);
-                }
-                stepper.step_or_wait(lane.id())?;
-            },
-        };
-        let Some(mut buf) = buf else {
-            lane.shared().count_tick(false, false);
+        let Some(mut buf) = pool.take(lane)? else {
             return Ok(false);
         };
         buf.fill(stamp_ns, frame_id, width, height, rgb);
@@ -731,7 +721,9 @@ impl Executive {
     fn issue_ticks(&mut self, now: f64) -> Result<(), RuntimeError> {
         let (cycle, rate) = (self.st.cycle, self.profile.window.base_rate_hz);
         let due = |g: usize| cycle.is_multiple_of(RATE_GROUPS[g].period_cycles(rate));
-        let issued = self.release;
+        // A lane's tick is due when it is issued: its lateness is the lane's own queueing,
+        // not the proprioceptive lane's work (or deterministic trainer waits) before it.
+        let issued = self.timing.start();
         if let (Some(l), true) = (self.perception.as_mut(), due(2)) {
             l.note_tick(cycle);
             let tick = PerceptionTick {
@@ -1129,11 +1121,19 @@ impl Executive {
         Some(self.st.t_start? + k as f64 * self.period())
     }
 
-    /// Queue a cloud of `points` (x y z in the LiDAR frame) stamped `t` (s) for the LiDAR
-    /// group, as [`Executive::push_cloud`] does with a decoded one. False without a `[lidar]`
-    /// or when it was not queued (counted, [`MapGroup::push_points`]).
-    pub fn push_points(&mut self, t: f64, points: &[[f32; 3]]) -> bool {
-        self.map.as_mut().is_some_and(|m| m.push_points(t, points))
+    /// Queue a cloud of `points` (x y z in the LiDAR frame) stamped `t` (s) for the map lane,
+    /// as [`Executive::push_cloud`] does with a decoded one (its finite points, at most
+    /// `[map] max_points_per_cloud`, the rest counted there). False without a `[lidar]` or
+    /// when live mode found every cloud buffer in use.
+    pub fn push_points(&mut self, t: f64, points: &[[f32; 3]]) -> Result<bool, RuntimeError> {
+        let (Some(lane), Some(pool)) = (self.map.as_mut(), &self.clouds) else {
+            return Ok(false);
+        };
+        let Some(mut buf) = pool.take(lane)? else {
+            return Ok(false);
+        };
+        buf.fill(t, points);
+        lane.send(MapCmd::Points(buf))
     }
 }
 
@@ -1150,10 +1150,27 @@ pub struct LaneSteppers {
 impl LaneSteppers {
     /// Applies what is queued for `lane` on the calling thread.
     pub fn step(&self, lane: LaneId) -> Result<usize, RuntimeError> {
+        self.step_until(lane, f64::INFINITY)
+    }
+
+    /// Applies what is queued for `lane`, no tick after `until` (s).
+    pub fn step_until(&self, lane: LaneId, until: f64) -> Result<usize, RuntimeError> {
         match lane {
             LaneId::Proprio => Ok(0),
-            LaneId::Perception => self.perception.as_ref().map_or(Ok(0), LaneStepper::step),
-            LaneId::Map => self.map.as_ref().map_or(Ok(0), LaneStepper::step),
+            LaneId::Perception => self
+                .perception
+                .as_ref()
+                .map_or(Ok(0), |s| s.step_until(until)),
+            LaneId::Map => self.map.as_ref().map_or(Ok(0), |s| s.step_until(until)),
+        }
+    }
+
+    /// Whether `lane` is an external lane this handle steps.
+    pub fn has(&self, lane: LaneId) -> bool {
+        match lane {
+            LaneId::Proprio => false,
+            LaneId::Perception => self.perception.is_some(),
+            LaneId::Map => self.map.is_some(),
         }
     }
 }
@@ -1161,7 +1178,8 @@ impl LaneSteppers {
 /// The lanes of a new executive.
 struct Lanes {
     perception: Option<Lane<PerceptionLane>>,
-    frames_free: Option<Receiver<Box<FrameBuf>>>,
+    frames: Option<BufferPool<FrameBuf>>,
+    clouds: Option<BufferPool<PointsBuf>>,
     vision_counters: Arc<Mutex<VisionCounters>>,
     map: Option<Lane<MapLane>>,
     handoff: Option<Arc<Handoff>>,
@@ -1187,16 +1205,14 @@ fn build_lanes(
         (Some(v), Some(_)) => Some(Handoff::new(v.map_size()[0] * v.map_size()[1])),
         _ => None,
     };
-    let (mut perception, mut frames_free) = (None, None);
+    let (mut perception, mut frames) = (None, None);
     if let Some(v) = vision {
         let pixels = profile
             .camera
             .as_ref()
             .map_or(0, |c| c.width as usize * c.height as usize);
-        let (back, free) = crossbeam_channel::bounded(FRAME_BUFFERS);
-        for _ in 0..FRAME_BUFFERS {
-            let _ = back.send(FrameBuf::with_capacity(pixels));
-        }
+        let pool = BufferPool::new(FRAME_BUFFERS, || FrameBuf::with_capacity(pixels));
+        let back = pool.returner();
         let group = PerceptionLane::new(v, poses(), handoff.clone(), back, vision_counters.clone());
         let policy = LanePolicy {
             nice: spec.perception_nice,
@@ -1212,10 +1228,15 @@ fn build_lanes(
             PERCEPTION_QUEUE,
             policy,
         )?);
-        frames_free = Some(free);
+        frames = Some(pool);
     }
+    let mut clouds = None;
     let map = match map {
         Some(m) => {
+            let cap = profile.map.max_points_per_cloud;
+            let pool = BufferPool::new(CLOUD_BUFFERS, || PointsBuf::with_capacity(cap));
+            let back = pool.returner();
+            clouds = Some(pool);
             let wait_on = match (&handoff, &perception) {
                 (Some(h), Some(p)) => Some((h.clone(), p.shared().clone())),
                 _ => None,
@@ -1226,7 +1247,7 @@ fn build_lanes(
             };
             Some(Lane::spawn(
                 LaneId::Map,
-                MapLane::new(m, poses(), wait_on),
+                MapLane::new(m, poses(), wait_on, back),
                 cfg.lanes,
                 cfg.mode,
                 Timing::for_profile(profile),
@@ -1238,7 +1259,8 @@ fn build_lanes(
     };
     Ok(Lanes {
         perception,
-        frames_free,
+        frames,
+        clouds,
         vision_counters,
         map,
         handoff,

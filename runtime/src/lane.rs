@@ -193,6 +193,9 @@ pub trait LaneGroup: Send + 'static {
     fn ready(&self, _cmd: &Self::Cmd, _shared: &LaneShared) -> bool {
         true
     }
+    /// The time (s) a tick runs at (`None` for other commands): a host stepping a lane up to
+    /// a time applies no tick after it.
+    fn tick_time(cmd: &Self::Cmd) -> Option<f64>;
 }
 
 /// The handle a host's task steps an external lane with ([`LaneMode::External`]).
@@ -219,6 +222,11 @@ impl<G: LaneGroup> LaneStepper<G> {
     /// stepped first (kept for the next call). Returns how many were applied; an error a
     /// command met stays with the lane and is reported by the executive's next call.
     pub fn step(&self) -> Result<usize, RuntimeError> {
+        self.step_until(f64::INFINITY)
+    }
+
+    /// As [`LaneStepper::step`], applying no tick that runs after `until` (s, the log's clock).
+    pub fn step_until(&self, until: f64) -> Result<usize, RuntimeError> {
         let mut held = self.held.lock();
         let mut n = 0;
         loop {
@@ -226,7 +234,8 @@ impl<G: LaneGroup> LaneStepper<G> {
                 break;
             };
             let mut g = self.group.lock();
-            if !g.ready(&cmd, &self.shared) {
+            let later = G::tick_time(&cmd).is_some_and(|t| t > until);
+            if later || !g.ready(&cmd, &self.shared) {
                 *held = Some(cmd);
                 break;
             }
@@ -241,13 +250,14 @@ impl<G: LaneGroup> LaneStepper<G> {
         Ok(n)
     }
 
-    /// Steps the lane on the calling thread, or, when nothing could be applied here, waits
-    /// for another task stepping it (or the lane it waits on) to make progress. A lane that
-    /// makes none for [`STALL`] is stuck: its host never steps what it waits for.
-    pub fn step_or_wait(&self, lane: LaneId) -> Result<(), RuntimeError> {
+    /// Until `done()` holds: steps the lane on the calling thread, or, when nothing could be
+    /// applied here, waits for another task stepping it (or the lane it waits on) to make
+    /// progress. A lane that makes none for [`STALL`] is stuck: its host never steps what it
+    /// waits for.
+    pub fn step_or_wait(&self, lane: LaneId, done: &dyn Fn() -> bool) -> Result<(), RuntimeError> {
         let start = Instant::now();
         let before = self.shared.done();
-        while self.step()? == 0 && self.shared.done() == before {
+        while !done() && self.step()? == 0 && self.shared.done() == before {
             if start.elapsed() > STALL {
                 return Err(RuntimeError::LaneFull { lane: lane.name() });
             }
@@ -373,7 +383,7 @@ impl<G: LaneGroup> Lane<G> {
                     match tx.try_send(cmd) {
                         Ok(()) => break Ok(true),
                         Err(TrySendError::Full(c)) => {
-                            stepper.step_or_wait(self.id)?;
+                            stepper.step_or_wait(self.id, &|| !tx.is_full())?;
                             cmd = c;
                         }
                         Err(TrySendError::Disconnected(_)) => break Err(()),
@@ -420,7 +430,8 @@ impl<G: LaneGroup> Lane<G> {
     pub fn sync(&self) -> Result<(), RuntimeError> {
         if let Some(stepper) = &self.stepper {
             while self.shared.done() < self.issued {
-                stepper.step_or_wait(self.id)?;
+                let issued = self.issued;
+                stepper.step_or_wait(self.id, &|| self.shared.done() >= issued)?;
             }
         }
         if let Some(t) = &self.thread {
@@ -529,4 +540,47 @@ pub fn table(lanes: &std::collections::BTreeMap<String, LaneReport>) -> String {
         );
     }
     s
+}
+
+/// Preallocated buffers that travel to a lane inside commands and come back empty, so large
+/// inputs (camera frames, point clouds) cross lanes without allocating.
+pub struct BufferPool<T> {
+    free: Receiver<Box<T>>,
+    back: Sender<Box<T>>,
+}
+
+impl<T: Send + 'static> BufferPool<T> {
+    /// `n` buffers made by `make`.
+    pub fn new(n: usize, make: impl Fn() -> Box<T>) -> Self {
+        let (back, free) = bounded(n.max(1));
+        for _ in 0..n.max(1) {
+            let _ = back.send(make());
+        }
+        BufferPool { free, back }
+    }
+
+    /// Where the lane returns a buffer once it has used it.
+    pub fn returner(&self) -> Sender<Box<T>> {
+        self.back.clone()
+    }
+
+    /// A free buffer for `lane`: deterministic mode waits for one (stepping an external lane
+    /// on the caller's thread when its host has not); live mode returns `None` when the
+    /// lane holds them all (counted in its `skipped`).
+    pub fn take<G: LaneGroup>(&self, lane: &Lane<G>) -> Result<Option<Box<T>>, RuntimeError> {
+        let buf = match (lane.shared.mode, &lane.stepper) {
+            (Mode::Live, _) => self.free.try_recv().ok(),
+            (Mode::Deterministic, None) => self.free.recv().ok(),
+            (Mode::Deterministic, Some(stepper)) => loop {
+                if let Ok(b) = self.free.try_recv() {
+                    break Some(b);
+                }
+                stepper.step_or_wait(lane.id, &|| !self.free.is_empty())?;
+            },
+        };
+        if buf.is_none() {
+            lane.shared.count_tick(false, false);
+        }
+        Ok(buf)
+    }
 }

@@ -436,6 +436,43 @@ impl MapGroup {
     /// one: its finite points in order, at most `[map] max_points_per_cloud`, the rest
     /// counted. Returns whether it was queued.
     pub fn push_points(&mut self, t: f64, points: &[[f32; 3]]) -> bool {
+        let (mut over, mut non_finite) = (0, 0u64);
+        let cap = self.st.cfg.max_points_per_cloud;
+        let mut kept = 0;
+        // The finite points within budget, in order, are a prefix after filtering: count
+        // first, then copy into the slot.
+        for p in points {
+            if !p.iter().all(|v| v.is_finite()) {
+                non_finite += 1;
+            } else if kept == cap {
+                over += 1;
+            } else {
+                kept += 1;
+            }
+        }
+        let finite = points.iter().filter(|p| p.iter().all(|v| v.is_finite()));
+        self.queue_points(t, finite.take(kept), over, non_finite)
+    }
+
+    /// As [`MapGroup::push_points`] for points already filtered by the caller: `finite`
+    /// within budget, `over` and `non_finite` counted.
+    pub fn push_filtered_points(
+        &mut self,
+        t: f64,
+        finite: &[[f32; 3]],
+        over: usize,
+        non_finite: u64,
+    ) -> bool {
+        self.queue_points(t, finite.iter(), over, non_finite)
+    }
+
+    fn queue_points<'a>(
+        &mut self,
+        t: f64,
+        finite: impl Iterator<Item = &'a [f32; 3]>,
+        over: usize,
+        non_finite: u64,
+    ) -> bool {
         let c = &mut self.st.counters;
         c.clouds_in += 1;
         if !t.is_finite() {
@@ -447,16 +484,10 @@ impl MapGroup {
             return false;
         }
         let slot = &mut self.st.pending[self.st.queued];
-        let (mut len, mut over, mut non_finite) = (0, 0, 0u64);
-        for p in points {
-            if !p.iter().all(|v| v.is_finite()) {
-                non_finite += 1;
-            } else if len == slot.points.len() {
-                over += 1;
-            } else {
-                slot.points[len] = *p;
-                len += 1;
-            }
+        let mut len = 0;
+        for (dst, p) in slot.points.iter_mut().zip(finite) {
+            *dst = *p;
+            len += 1;
         }
         slot.stamp = t;
         slot.len = len;

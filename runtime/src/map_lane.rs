@@ -13,6 +13,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use crossbeam_channel::Sender;
 use nalgebra::Isometry3;
 
 use cotrate_adapters::ros2_msgs::PointCloud2;
@@ -28,6 +29,45 @@ use crate::RuntimeError;
 
 /// Commands queued for the map lane (clouds, poses, goals, ticks).
 pub const MAP_QUEUE: usize = 2048;
+/// Clouds of x y z triples in flight between the driver and the map lane.
+pub const CLOUD_BUFFERS: usize = 4;
+
+/// A cloud of x y z triples on its way to the map lane: its finite points (at most the
+/// profile's `max_points_per_cloud`), and how many were not finite or over that budget.
+pub struct PointsBuf {
+    pub t: f64,
+    pub points: Vec<[f32; 3]>,
+    pub over_budget: usize,
+    pub non_finite: u64,
+}
+
+impl PointsBuf {
+    pub fn with_capacity(points: usize) -> Box<PointsBuf> {
+        Box::new(PointsBuf {
+            t: f64::NAN,
+            points: Vec::with_capacity(points),
+            over_budget: 0,
+            non_finite: 0,
+        })
+    }
+
+    /// Copies the finite points of `points` in order, within capacity; counts the rest.
+    pub fn fill(&mut self, t: f64, points: &[[f32; 3]]) {
+        self.t = t;
+        self.points.clear();
+        self.over_budget = 0;
+        self.non_finite = 0;
+        for p in points {
+            if !p.iter().all(|v| v.is_finite()) {
+                self.non_finite += 1;
+            } else if self.points.len() == self.points.capacity() {
+                self.over_budget += 1;
+            } else {
+                self.points.push(*p);
+            }
+        }
+    }
+}
 
 /// A map tick: the groups due at `cycle` / time `now`.
 #[derive(Debug, Clone, Copy)]
@@ -44,6 +84,8 @@ pub struct MapTick {
 /// What the map lane is told, in order.
 pub enum MapCmd {
     Cloud(f64, PointCloud2),
+    /// A cloud of x y z triples (the C ABI's `cotrate_push_cloud`).
+    Points(Box<PointsBuf>),
     Goal(Option<[f64; 2]>),
     Pose(f64, Isometry3<f64>),
     Tick(MapTick),
@@ -56,6 +98,7 @@ pub struct MapLane {
     /// The perception lane's maps and the perception lane itself (to wait on).
     handoff: Option<(Arc<Handoff>, Arc<LaneShared>)>,
     pub(crate) digest: Digest,
+    points_back: Sender<Box<PointsBuf>>,
 }
 
 impl MapLane {
@@ -63,12 +106,14 @@ impl MapLane {
         map: MapGroup,
         poses: Option<PoseBuffer>,
         handoff: Option<(Arc<Handoff>, Arc<LaneShared>)>,
+        points_back: Sender<Box<PointsBuf>>,
     ) -> Self {
         MapLane {
             map,
             poses,
             handoff,
             digest: Digest::default(),
+            points_back,
         }
     }
 
@@ -131,10 +176,24 @@ impl LaneGroup for MapLane {
         }
     }
 
+    fn tick_time(cmd: &MapCmd) -> Option<f64> {
+        match cmd {
+            MapCmd::Tick(t) => Some(t.now),
+            _ => None,
+        }
+    }
+
     fn handle(&mut self, cmd: MapCmd, shared: &LaneShared) -> Result<(), RuntimeError> {
         match cmd {
             MapCmd::Cloud(t, cloud) => {
                 self.map.push_cloud(t, &cloud);
+            }
+            MapCmd::Points(buf) => {
+                let b = &*buf;
+                self.map
+                    .push_filtered_points(b.t, &b.points, b.over_budget, b.non_finite);
+                // The driver holds the other end for as long as the lane exists.
+                let _ = self.points_back.try_send(buf);
             }
             MapCmd::Goal(goal) => {
                 self.map.set_goal(goal);

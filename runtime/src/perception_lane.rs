@@ -72,7 +72,7 @@ pub struct PerceptionTick {
     pub now: f64,
     /// Time of the first proprio row.
     pub t0: Option<f64>,
-    /// When the tick was issued (its lateness is measured from here).
+    /// When the tick was issued (its lateness is measured from here; `None`: timing off).
     pub due: Option<Instant>,
 }
 
@@ -249,6 +249,13 @@ impl PerceptionLane {
 
 impl LaneGroup for PerceptionLane {
     type Cmd = PerceptionCmd;
+
+    fn tick_time(cmd: &PerceptionCmd) -> Option<f64> {
+        match cmd {
+            PerceptionCmd::Tick(t) => Some(t.now),
+            _ => None,
+        }
+    }
 
     fn handle(&mut self, cmd: PerceptionCmd, shared: &LaneShared) -> Result<(), RuntimeError> {
         let r = match cmd {

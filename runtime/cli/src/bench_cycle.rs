@@ -35,7 +35,8 @@ pub struct CycleRun {
     /// Camera frames dropped or skipped (replaced before the perception lane took them,
     /// undecodable, without a pose).
     pub frames_skipped: u64,
-    /// Perception-lane frames per wall second.
+    /// Camera frames the perception lane processed per wall second, deterministic trainer
+    /// waits taken out (at sensor pace: the camera rate when none is skipped).
     pub frames_per_s: f64,
     /// Deterministic mode's waits for the trainers (not in `timing`).
     pub trainer_wait: cotrate_runtime::timing::WaitReport,
@@ -94,7 +95,7 @@ pub fn bench_cycle(
             frames_read: r.counters.frames_read,
             frames_skipped: r.counters.frames_dropped,
             frames_per_s: (r.counters.frames_read - r.counters.frames_dropped) as f64
-                / wall_s.max(1e-9),
+                / (wall_s - r.trainer_wait.total_ms * 1e-3).max(1e-9),
             timing: r.timing,
             lanes: r.lanes,
             trainer_wait: r.trainer_wait,

@@ -2,7 +2,9 @@
  * scalar channels, camera images, LiDAR clouds, odometry poses and a goal in; scores, the
  * traversability map, the 2.5-D cost grid and the path out.
  *
- * Usage: host_full PROFILE.toml BACKBONE.onnx INPUTS.dump
+ * Usage: host_full PROFILE.toml BACKBONE.onnx INPUTS.dump [threads|single|external]
+ * The lane mode (default threads): with `external` the host runs one task (a pthread) per
+ * lane that steps it with cotrate_step_lane, as a firmware host with its own scheduler does.
  * INPUTS.dump is the log as a host receives it, in order (C does not read MCAP; the test
  * `c_host_full` writes it from a simulated log). Little-endian, after the magic "CTRDUMP1":
  *   'G' f64 x, f64 y                                   goal (odom)
@@ -21,18 +23,34 @@
  *   digest HEX                            the run's output digest
  * Exit 0 on success, 1 on any error (with the core's message on stderr). A cloud dropped on
  * a full queue is counted by the core (as `cotrate run` does) and here, not an error. */
+#define _POSIX_C_SOURCE 200809L
+#include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "cotrate.h"
 
 static FILE *in;
 static CotrateCore *core;
 
+/* The host's lane tasks (external lane mode). */
+static atomic_int stop_tasks;
+static pthread_t tasks[2];
+static int n_tasks;
+
+static void stop_lane_tasks(void) {
+    atomic_store(&stop_tasks, 1);
+    for (int i = 0; i < n_tasks; i++) pthread_join(tasks[i], NULL);
+    n_tasks = 0;
+}
+
 static int fail(const char *what, int32_t code) {
     fprintf(stderr, "%s failed (%d): %s\n", what, (int)code,
             core != NULL ? cotrate_last_error(core) : "");
+    stop_lane_tasks(); /* before the core they step goes */
     cotrate_close(core);
     return 1;
 }
@@ -169,22 +187,51 @@ static int feed(int tag, unsigned char **buf, size_t *buf_cap, long *clouds_drop
     return fail("unknown record", tag);
 }
 
+/* The host's task for one lane: step it whenever work is queued, until told to stop. */
+
+static void *lane_task(void *arg) {
+    uint32_t lane = *(const uint32_t *)arg;
+    const struct timespec idle = {0, 200000};
+    while (!atomic_load(&stop_tasks)) {
+        int64_t n = cotrate_step_lane(core, lane, INT64_MAX);
+        if (n < 0 && n != COTRATE_E_LANE) {
+            fprintf(stderr, "cotrate_step_lane(%u): %lld\n", lane, (long long)n);
+        }
+        if (n <= 0) nanosleep(&idle, NULL);
+    }
+    return NULL;
+}
+
 int main(int argc, char **argv) {
-    if (argc != 4) {
-        fprintf(stderr, "usage: %s PROFILE.toml BACKBONE.onnx INPUTS.dump\n", argv[0]);
+    if (argc != 4 && argc != 5) {
+        fprintf(stderr, "usage: %s PROFILE.toml BACKBONE.onnx INPUTS.dump [threads|single|external]\n",
+                argv[0]);
         return 1;
     }
+    const char *mode = argc == 5 ? argv[4] : "threads";
+    uint32_t lanes = strcmp(mode, "single") == 0     ? COTRATE_LANES_SINGLE
+                     : strcmp(mode, "external") == 0 ? COTRATE_LANES_EXTERNAL
+                                                     : COTRATE_LANES_THREADS;
     CotrateOptions opts;
     memset(&opts, 0, sizeof opts);
     opts.struct_size = sizeof opts;
     opts.profile = argv[1];
     opts.backbone_model = argv[2];
     opts.deterministic = 1;
+    opts.lanes = lanes;
     char err[256];
     core = cotrate_open_with(&opts, err, sizeof err);
     if (core == NULL) {
         fprintf(stderr, "cotrate_open_with: %s\n", err);
         return 1;
+    }
+    static const uint32_t task_lanes[2] = {COTRATE_LANE_PERCEPTION, COTRATE_LANE_MAP};
+    if (lanes == COTRATE_LANES_EXTERNAL) {
+        for (; n_tasks < 2; n_tasks++) {
+            if (pthread_create(&tasks[n_tasks], NULL, lane_task, (void *)&task_lanes[n_tasks]) != 0) {
+                return fail("pthread_create", -1);
+            }
+        }
     }
     in = fopen(argv[3], "rb");
     char magic[8];
@@ -203,6 +250,7 @@ int main(int argc, char **argv) {
     fclose(in);
     free(buf);
     int32_t rc = cotrate_finish(core);
+    stop_lane_tasks();
     if (rc != COTRATE_OK) return fail("cotrate_finish", rc);
     if (poll_all() != 0) return 1;
     printf("path %zu\n", path_n);

@@ -45,6 +45,30 @@
 #define COTRATE_ENCODING_MONO8 2
 
 /*
+ The perception and map lanes on threads of their own (the default).
+ */
+#define COTRATE_LANES_THREADS 0
+
+/*
+ Every lane stepped in turn on the thread that calls `cotrate_advance`.
+ */
+#define COTRATE_LANES_SINGLE 1
+
+/*
+ The host's own tasks step the perception and map lanes with `cotrate_step_lane`.
+ */
+#define COTRATE_LANES_EXTERNAL 2
+
+/*
+ Lanes of `cotrate_step_lane`: the proprioceptive lane is the caller of `cotrate_advance`.
+ */
+#define COTRATE_LANE_PROPRIO 0
+
+#define COTRATE_LANE_PERCEPTION 1
+
+#define COTRATE_LANE_MAP 2
+
+/*
  Bytes of `cotrate_digest`'s text with its NUL.
  */
 #define COTRATE_DIGEST_LEN 17
@@ -142,7 +166,14 @@
 #define COTRATE_E_BUFFER_TOO_SMALL -16
 
 /*
- The opaque core behind the C handle.
+ An unknown lane mode in `CotrateOptions`, or a lane `cotrate_step_lane` cannot step (no
+ such lane, or the core was not opened with `COTRATE_LANES_EXTERNAL`).
+ */
+#define COTRATE_E_LANE -17
+
+/*
+ The opaque core behind the C handle: the state the host's calls on it use one at a
+ time, and the lane handles its other tasks step concurrently (`cotrate_step_lane`).
  */
 typedef struct CotrateCore CotrateCore;
 
@@ -188,6 +219,34 @@ typedef struct CotrateOptions {
    0 = live.
    */
   int32_t deterministic;
+  /*
+   `COTRATE_LANES_THREADS` (0, the default: the perception and map lanes on threads of
+   their own), `COTRATE_LANES_SINGLE` (stepped in turn inside `cotrate_advance`) or
+   `COTRATE_LANES_EXTERNAL` (the host's own tasks call `cotrate_step_lane`). Every mode
+   gives the same outputs in deterministic mode.
+   */
+  uint32_t lanes;
+  /*
+   1: the four placement fields below replace the profile's `[timing]` ones; 0 (the
+   zero-initialised default): the profile's.
+   */
+  int32_t lane_placement;
+  /*
+   Nice value (-20..=19) of the perception lane's thread.
+   */
+  int32_t perception_nice;
+  /*
+   CPU the perception lane's thread is pinned to; negative: any.
+   */
+  int32_t perception_cpu;
+  /*
+   Nice value of the map lane's thread.
+   */
+  int32_t map_nice;
+  /*
+   CPU the map lane's thread is pinned to; negative: any.
+   */
+  int32_t map_cpu;
 } CotrateOptions;
 
 /*
@@ -354,9 +413,10 @@ int32_t cotrate_push_image(struct CotrateCore *core,
 /*
  Queue a LiDAR cloud stamped `stamp_ns`: `count` points, `xyz` holding `x y z` triples
  (m, the profile's LiDAR frame). Non-finite points are skipped and points over
- `[map] max_points_per_cloud` dropped, both counted, as `cotrate run` does. 0 or a
- negative error code: `COTRATE_E_NO_STAGE` without a `[lidar]`, `COTRATE_E_QUEUE_FULL`
- (two clouds already wait for the next LiDAR cycle: dropped and counted).
+ `[map] max_points_per_cloud` dropped, both counted, as `cotrate run` does; more clouds
+ than the LiDAR cycle takes are dropped and counted by the map lane. 0 or a negative error
+ code: `COTRATE_E_NO_STAGE` without a `[lidar]`, `COTRATE_E_QUEUE_FULL` (live mode: every
+ cloud buffer is still with the map lane; the cloud is dropped).
 
  # Safety
  As [`cotrate_push_ns`]; `xyz` points to `3 * count` readable floats (may be NULL when
@@ -390,6 +450,23 @@ int32_t cotrate_push_pose(struct CotrateCore *core,
  As [`cotrate_push_ns`].
  */
 int32_t cotrate_set_goal(struct CotrateCore *core, double x, double y);
+
+/*
+ Apply what is queued for `lane` (`COTRATE_LANE_PERCEPTION` or `COTRATE_LANE_MAP`) of a
+ core opened with `COTRATE_LANES_EXTERNAL`, on the calling thread, up to the host's clock
+ `now_ns` (no tick of a later cycle runs). May be called from the host's own task while
+ another thread is inside `cotrate_advance` or another `cotrate_step_lane` on the same core;
+ the perception lane should be stepped before the map lane, which waits for it in
+ deterministic mode (a map tick whose perception work is not done yet stays queued).
+ Returns the number of commands applied (>= 0), or a negative error code:
+ `COTRATE_E_NULL`, `COTRATE_E_LANE` (no such lane, or not an external lane of this core),
+ `COTRATE_E_STAMP` (negative `now_ns`). An error met by a command stays with the lane and
+ is returned by the next `cotrate_advance`. Allocation-free.
+
+ # Safety
+ `core` is NULL or a live pointer from `cotrate_open*`, not closed during the call.
+ */
+int64_t cotrate_step_lane(const struct CotrateCore *core, uint32_t lane, int64_t now_ns);
 
 /*
  Open a core from `opts` (see [`CotrateOptions`]). NULL on error (`COTRATE_E_STRUCT_SIZE`

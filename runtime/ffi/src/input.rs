@@ -111,16 +111,20 @@ pub unsafe extern "C" fn cotrate_push_image(
         };
         let (rgb, frame_id) = frame.convert(&img)?;
         let (w, h) = (width as usize, height as usize);
-        c.exec.push_image(ns, frame_id, w, h, rgb);
+        if !c.exec.push_image(ns, frame_id, w, h, rgb)? {
+            // Live mode: every frame buffer is still with the perception lane.
+            return Err(CallError::QueueFull { what: "image" });
+        }
         Ok(COTRATE_OK)
     })
 }
 
 /// Queue a LiDAR cloud stamped `stamp_ns`: `count` points, `xyz` holding `x y z` triples
 /// (m, the profile's LiDAR frame). Non-finite points are skipped and points over
-/// `[map] max_points_per_cloud` dropped, both counted, as `cotrate run` does. 0 or a
-/// negative error code: `COTRATE_E_NO_STAGE` without a `[lidar]`, `COTRATE_E_QUEUE_FULL`
-/// (two clouds already wait for the next LiDAR cycle: dropped and counted).
+/// `[map] max_points_per_cloud` dropped, both counted, as `cotrate run` does; more clouds
+/// than the LiDAR cycle takes are dropped and counted by the map lane. 0 or a negative error
+/// code: `COTRATE_E_NO_STAGE` without a `[lidar]`, `COTRATE_E_QUEUE_FULL` (live mode: every
+/// cloud buffer is still with the map lane; the cloud is dropped).
 ///
 /// # Safety
 /// As [`cotrate_push_ns`]; `xyz` points to `3 * count` readable floats (may be NULL when
@@ -137,7 +141,11 @@ pub unsafe extern "C" fn cotrate_push_cloud(
             return Err(CallError::Null { arg: "xyz" });
         }
         let t = header_s("cloud", stamp_ns)?;
-        need("LiDAR map", "the profile has no [lidar]", c.exec.map())?;
+        need(
+            "LiDAR map",
+            "the profile has no [lidar]",
+            c.exec.has_map().then_some(()),
+        )?;
         let points: &[[f32; 3]] = if count == 0 {
             &[]
         } else {
@@ -145,7 +153,7 @@ pub unsafe extern "C" fn cotrate_push_cloud(
             // has the alignment of `f32`.
             unsafe { std::slice::from_raw_parts(xyz.cast::<[f32; 3]>(), count) }
         };
-        if !c.exec.push_points(t, points) {
+        if !c.exec.push_points(t, points)? {
             return Err(CallError::QueueFull { what: "cloud" });
         }
         Ok(COTRATE_OK)
@@ -196,7 +204,7 @@ pub unsafe extern "C" fn cotrate_push_pose(
         if !finite(pose.translation.vector.as_slice()) || !finite(pose.rotation.coords.as_slice()) {
             return Err(CallError::NotFinite { what: "pose" });
         }
-        if !c.exec.push_pose(t, &pose) {
+        if !c.exec.push_pose(t, &pose)? {
             return Err(CallError::PoseBackwards { t });
         }
         Ok(COTRATE_OK)
@@ -215,8 +223,12 @@ pub unsafe extern "C" fn cotrate_set_goal(core: *mut CotrateCore, x: f64, y: f64
         if !(x.is_finite() && y.is_finite()) {
             return Err(CallError::NotFinite { what: "goal" });
         }
-        need("planner", "the profile has no [lidar]", c.exec.map())?;
-        c.exec.set_goal(Some([x, y]));
+        need(
+            "planner",
+            "the profile has no [lidar]",
+            c.exec.has_map().then_some(()),
+        )?;
+        c.exec.set_goal(Some([x, y]))?;
         Ok(COTRATE_OK)
     })
 }

@@ -36,22 +36,26 @@
 //! not thread-safe: one core per thread, or a lock in the host); different cores are
 //! independent.
 
+use std::cell::UnsafeCell;
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 use cotrate_core::plan::CostModel;
 use cotrate_runtime::checkpoint;
-use cotrate_runtime::executive::{Executive, ExecutiveConfig, Mode, Sample};
+use cotrate_runtime::executive::{Executive, ExecutiveConfig, LaneSteppers, Mode, Sample};
+use cotrate_runtime::lane::LaneMode;
 
 mod image;
 pub mod input;
+pub mod lanes;
 mod options;
 pub mod poll;
 mod status;
 
 pub use image::{COTRATE_ENCODING_BGR8, COTRATE_ENCODING_MONO8, COTRATE_ENCODING_RGB8};
 pub use input::*;
+pub use lanes::*;
 pub use options::*;
 pub use poll::*;
 pub use status::*;
@@ -85,8 +89,16 @@ pub struct CotrateTiming {
     pub worst_cycle: u64,
 }
 
-/// The opaque core behind the C handle.
+/// The opaque core behind the C handle: the state the host's calls on it use one at a
+/// time, and the lane handles its other tasks step concurrently (`cotrate_step_lane`).
 pub struct CotrateCore {
+    state: UnsafeCell<CoreState>,
+    /// Immutable after open; every handle inside is thread-safe.
+    pub(crate) steppers: LaneSteppers,
+}
+
+/// Everything a call on the core (other than `cotrate_step_lane`) uses.
+pub struct CoreState {
     pub(crate) exec: Executive,
     /// Last stamp pushed per channel (allocated at open).
     last_t: Vec<f64>,
@@ -100,7 +112,7 @@ pub struct CotrateCore {
     pub(crate) polled: poll::Polled,
 }
 
-impl CotrateCore {
+impl CoreState {
     fn set_error(&mut self, e: &CallError) -> i32 {
         write_message(&mut self.error, e);
         e.code()
@@ -139,13 +151,16 @@ impl CotrateCore {
 /// Run `f` on the core behind `core`: NULL, errors and panics become status codes.
 pub(crate) fn with_core(
     core: *mut CotrateCore,
-    f: impl FnOnce(&mut CotrateCore) -> Result<i32, CallError>,
+    f: impl FnOnce(&mut CoreState) -> Result<i32, CallError>,
 ) -> i32 {
     // SAFETY: the caller passes a pointer from `cotrate_open` (or NULL), not yet closed, and
-    // does not call into the same core from two threads at once (see the module docs).
-    let Some(core) = (unsafe { core.as_mut() }) else {
+    // does not make two of these calls on the same core at once (see the module docs);
+    // `cotrate_step_lane` touches only `steppers`, outside the cell.
+    let Some(core) = (unsafe { core.as_ref() }) else {
         return COTRATE_E_NULL;
     };
+    // SAFETY: as above: no other reference into the cell exists during this call.
+    let core = unsafe { &mut *core.state.get() };
     match catch_unwind(AssertUnwindSafe(|| f(core))) {
         Ok(Ok(code)) => code,
         Ok(Err(e)) => core.set_error(&e),
@@ -175,11 +190,18 @@ pub(crate) struct OpenArgs<'a> {
     pub(crate) checkpoint: Option<&'a str>,
     pub(crate) model: Option<&'a str>,
     pub(crate) deterministic: bool,
+    pub(crate) lanes: LaneMode,
+    /// Per-lane nice and CPU (`None`: the profile's `[timing]`).
+    pub(crate) placement: Option<lanes::Placement>,
 }
 
 pub(crate) fn open(args: &OpenArgs) -> Result<Box<CotrateCore>, CallError> {
     let profile = args.profile.ok_or(CallError::Null { arg: "profile" })?;
-    let profile = cotrate_adapters::profile::load_profile(profile)?;
+    let mut profile = cotrate_adapters::profile::load_profile(profile)?;
+    if let Some(p) = &args.placement {
+        p.apply(&mut profile.timing);
+        profile.validate()?;
+    }
     let cfg = ExecutiveConfig {
         mode: if args.deterministic {
             Mode::Deterministic
@@ -187,6 +209,7 @@ pub(crate) fn open(args: &OpenArgs) -> Result<Box<CotrateCore>, CallError> {
             Mode::Live
         },
         vision_model: args.model.map(std::path::PathBuf::from),
+        lanes: args.lanes,
         ..ExecutiveConfig::default()
     };
     let mut exec = Executive::new(&profile, cfg)?;
@@ -197,18 +220,23 @@ pub(crate) fn open(args: &OpenArgs) -> Result<Box<CotrateCore>, CallError> {
         (Some(camera), Some(_)) => Some(image::FrameBuffer::new(camera)),
         _ => None,
     };
-    let cost = match exec.map() {
-        Some(_) => Some(CostModel::new(&profile.plan)?),
-        None => None,
+    let cost = match exec.has_map() {
+        true => Some(CostModel::new(&profile.plan)?),
+        false => None,
     };
     let polled = poll::Polled::at_open(&exec);
-    Ok(Box::new(CotrateCore {
+    let steppers = exec.lane_steppers();
+    let state = CoreState {
         exec,
         last_t: vec![f64::NEG_INFINITY; profile.s()],
         error: [0; ERR_CAP + 1],
         frame,
         cost,
         polled,
+    };
+    Ok(Box::new(CotrateCore {
+        state: UnsafeCell::new(state),
+        steppers,
     }))
 }
 
@@ -261,6 +289,8 @@ pub unsafe extern "C" fn cotrate_open(
                     checkpoint: arg_str(checkpoint, "checkpoint")?,
                     model: None,
                     deterministic: deterministic != 0,
+                    lanes: LaneMode::Threads,
+                    placement: None,
                 };
                 open(&args)
             },
@@ -278,7 +308,8 @@ pub unsafe extern "C" fn cotrate_open(
 pub unsafe extern "C" fn cotrate_channel_count(core: *const CotrateCore) -> i32 {
     // SAFETY: the caller's contract.
     match unsafe { core.as_ref() } {
-        Some(c) => c.last_t.len() as i32,
+        // SAFETY: not during another call on the core (the caller's contract).
+        Some(c) => unsafe { (*c.state.get()).last_t.len() as i32 },
         None => COTRATE_E_NULL,
     }
 }
@@ -434,7 +465,8 @@ pub unsafe extern "C" fn cotrate_close(core: *mut CotrateCore) {
 pub unsafe extern "C" fn cotrate_last_error(core: *const CotrateCore) -> *const c_char {
     // SAFETY: the caller's contract.
     match unsafe { core.as_ref() } {
-        Some(c) => c.error.as_ptr().cast(),
+        // SAFETY: not during another call on the core (the caller's contract).
+        Some(c) => unsafe { (*c.state.get()).error.as_ptr().cast() },
         None => c"core is NULL".as_ptr(),
     }
 }

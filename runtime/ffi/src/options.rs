@@ -29,6 +29,22 @@ pub struct CotrateOptions {
     /// 1 = replay semantics (adoption at fixed cycles, bit-identical to `cotrate run`),
     /// 0 = live.
     pub deterministic: i32,
+    /// `COTRATE_LANES_THREADS` (0, the default: the perception and map lanes on threads of
+    /// their own), `COTRATE_LANES_SINGLE` (stepped in turn inside `cotrate_advance`) or
+    /// `COTRATE_LANES_EXTERNAL` (the host's own tasks call `cotrate_step_lane`). Every mode
+    /// gives the same outputs in deterministic mode.
+    pub lanes: u32,
+    /// 1: the four placement fields below replace the profile's `[timing]` ones; 0 (the
+    /// zero-initialised default): the profile's.
+    pub lane_placement: i32,
+    /// Nice value (-20..=19) of the perception lane's thread.
+    pub perception_nice: i32,
+    /// CPU the perception lane's thread is pinned to; negative: any.
+    pub perception_cpu: i32,
+    /// Nice value of the map lane's thread.
+    pub map_nice: i32,
+    /// CPU the map lane's thread is pinned to; negative: any.
+    pub map_cpu: i32,
 }
 
 /// Bytes of the first version of [`CotrateOptions`] (up to `deterministic`).
@@ -42,6 +58,12 @@ impl Default for CotrateOptions {
             checkpoint: std::ptr::null(),
             backbone_model: std::ptr::null(),
             deterministic: 1,
+            lanes: crate::COTRATE_LANES_THREADS,
+            lane_placement: 0,
+            perception_nice: 5,
+            perception_cpu: -1,
+            map_nice: 5,
+            map_cpu: -1,
         }
     }
 }
@@ -104,6 +126,13 @@ pub unsafe extern "C" fn cotrate_open_with(
                     checkpoint: arg_str(o.checkpoint, "checkpoint")?,
                     model: arg_str(o.backbone_model, "backbone_model")?,
                     deterministic: o.deterministic != 0,
+                    lanes: crate::lanes::lane_mode(o.lanes)?,
+                    placement: (o.lane_placement != 0).then(|| crate::lanes::Placement {
+                        perception_nice: o.perception_nice,
+                        perception_cpu: o.perception_cpu,
+                        map_nice: o.map_nice,
+                        map_cpu: o.map_cpu,
+                    }),
                 };
                 open(&args)
             },

@@ -31,7 +31,12 @@ pub(crate) struct Polled {
 impl Polled {
     /// Nothing restored from a checkpoint counts as new.
     pub fn at_open(exec: &Executive) -> Polled {
-        let map = exec.map().map(|m| m.counters()).unwrap_or_default();
+        let map = exec
+            .map()
+            .ok()
+            .flatten()
+            .map(|m| m.counters())
+            .unwrap_or_default();
         Polled {
             maps: exec.vision_counters().map_or(0, |c| c.maps),
             map_updates: map.map_updates,
@@ -120,16 +125,22 @@ pub unsafe extern "C" fn cotrate_poll_traversability(
     with_core(core, |c| {
         let maps = c.exec.vision_counters().map(|v| v.maps);
         let why = "open with a backbone_model and a profile [camera]";
-        let maps = maps.ok_or(CallError::NoStage {
+        maps.ok_or(CallError::NoStage {
             stage: "vision",
             why,
         })?;
-        let Some(map) = c.exec.vision_mut().and_then(|v| v.last_map()) else {
+        // Deterministic mode waits for the perception lane; live mode answers "nothing new"
+        // while it is busy.
+        let Some(v) = c.exec.vision_view()? else {
             return Ok(0);
         };
+        let maps = v.counters().maps;
         if maps == c.polled.maps {
             return Ok(0);
         }
+        let Some(map) = v.last_map() else {
+            return Ok(0);
+        };
         let [h, w] = map.size;
         // SAFETY: the caller's contract on every pointer.
         unsafe {
@@ -158,11 +169,14 @@ pub unsafe extern "C" fn cotrate_poll_costmap(
     cap: usize,
 ) -> i32 {
     with_core(core, |c| {
-        let (Some(map), Some(cost)) = (c.exec.map(), c.cost.as_mut()) else {
+        let (true, Some(cost)) = (c.exec.has_map(), c.cost.as_mut()) else {
             return Err(CallError::NoStage {
                 stage: "LiDAR map",
                 why: "the profile has no [lidar]",
             });
+        };
+        let Some(map) = c.exec.map_view()? else {
+            return Ok(0);
         };
         let updates = map.counters().map_updates;
         if updates == c.polled.map_updates {
@@ -214,11 +228,14 @@ pub unsafe extern "C" fn cotrate_poll_path(
     n_points: *mut usize,
 ) -> i32 {
     with_core(core, |c| {
-        let Some(map) = c.exec.map() else {
+        if !c.exec.has_map() {
             return Err(CallError::NoStage {
                 stage: "planner",
                 why: "the profile has no [lidar]",
             });
+        }
+        let Some(map) = c.exec.map_view()? else {
+            return Ok(0);
         };
         let plans = map.counters().plans;
         if plans == c.polled.plans {

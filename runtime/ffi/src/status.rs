@@ -46,6 +46,9 @@ pub const COTRATE_E_STAMP: i32 = -15;
 /// The caller's buffer is too small: the size needed was written to the size outputs
 /// (`width` and `height`, `n_points`, `CotrateGrid`) and the data stays new for the next poll.
 pub const COTRATE_E_BUFFER_TOO_SMALL: i32 = -16;
+/// An unknown lane mode in `CotrateOptions`, or a lane `cotrate_step_lane` cannot step (no
+/// such lane, or the core was not opened with `COTRATE_LANES_EXTERNAL`).
+pub const COTRATE_E_LANE: i32 = -17;
 
 /// Longest error message kept (bytes, without the terminating NUL).
 pub(crate) const ERR_CAP: usize = 255;
@@ -102,6 +105,8 @@ pub(crate) enum CallError {
         cap: usize,
         needed: usize,
     },
+    #[error("lane {lane}: not a lane mode (COTRATE_LANES_*) or not an external lane of this core")]
+    Lane { lane: u32 },
     #[error(transparent)]
     Runtime(#[from] RuntimeError),
     #[error(transparent)]
@@ -130,6 +135,7 @@ impl CallError {
             CallError::ImageLayout { .. } => COTRATE_E_IMAGE_LAYOUT,
             CallError::Stamp { .. } => COTRATE_E_STAMP,
             CallError::BufferTooSmall { .. } => COTRATE_E_BUFFER_TOO_SMALL,
+            CallError::Lane { .. } => COTRATE_E_LANE,
             CallError::Runtime(_) | CallError::Adapter(_) | CallError::Core(_) => COTRATE_E_RUNTIME,
         }
     }

@@ -160,6 +160,7 @@ fn images_clouds_poses_goal_and_polls_allocate_nothing_after_warmup() {
         checkpoint: std::ptr::null(),
         backbone_model: model.as_ptr(),
         deterministic: 1,
+        ..CotrateOptions::default()
     };
     let mut err = [0 as std::ffi::c_char; 256];
     // SAFETY: valid options and error buffer.

@@ -17,6 +17,7 @@ fn options(profile: &CStr, model: Option<&CStr>) -> CotrateOptions {
         checkpoint: null(),
         backbone_model: model.map_or(null(), CStr::as_ptr),
         deterministic: 1,
+        ..CotrateOptions::default()
     }
 }
 
@@ -230,10 +231,9 @@ fn a_full_core_refuses_bad_images_poses_clouds_goals_and_small_buffers() {
         let xyz = [1.0f32, 0.0, 0.0, f32::NAN, 0.0, 0.0];
         assert_eq!(cotrate_push_cloud(core, 2_000, xyz.as_ptr(), 2), COTRATE_OK);
         assert_eq!(cotrate_push_cloud(core, 2_000, null(), 0), COTRATE_OK);
-        assert_eq!(
-            cotrate_push_cloud(core, 2_000, xyz.as_ptr(), 2),
-            COTRATE_E_QUEUE_FULL
-        );
+        // A third cloud before a LiDAR cycle: queued to the map lane, which drops and counts
+        // it (`clouds_queue_full`), as `cotrate run` does.
+        assert_eq!(cotrate_push_cloud(core, 2_000, xyz.as_ptr(), 2), COTRATE_OK);
         assert_eq!(cotrate_push_cloud(core, 2_000, null(), 2), COTRATE_E_NULL);
 
         assert_eq!(cotrate_set_goal(core, f64::NAN, 1.0), COTRATE_E_NOT_FINITE);
@@ -308,5 +308,40 @@ fn a_full_core_refuses_bad_images_poses_clouds_goals_and_small_buffers() {
         assert_eq!(ns, 2_000_000_000, "planned at 2 s");
         assert_eq!(cotrate_poll_path(core, &mut ns, null_mut(), 0, &mut n), 0);
         cotrate_close(core);
+    }
+}
+
+#[test]
+fn lanes_are_checked_and_only_external_lanes_are_stepped() {
+    let p = CString::new(common::jackal_profile_path().to_str().unwrap()).unwrap();
+    let mut opts = options(&p, None);
+    opts.lanes = 7;
+    let e = open(&opts).unwrap_err();
+    assert!(e.contains("lane 7"), "{e}");
+    // A bad nice value through the placement fields is the profile's typed error.
+    opts.lanes = COTRATE_LANES_THREADS;
+    opts.lane_placement = 1;
+    opts.perception_nice = 40;
+    let e = open(&opts).unwrap_err();
+    assert!(e.contains("timing.perception_nice"), "{e}");
+    opts.perception_nice = 5;
+    // SAFETY: NULL is refused.
+    assert_eq!(
+        unsafe { cotrate_step_lane(null(), COTRATE_LANE_MAP, 0) },
+        COTRATE_E_NULL as i64
+    );
+    for (mode, want) in [
+        (COTRATE_LANES_THREADS, COTRATE_E_LANE as i64),
+        // Jackal has neither camera nor LiDAR: no external lane to step either.
+        (COTRATE_LANES_EXTERNAL, COTRATE_E_LANE as i64),
+    ] {
+        opts.lanes = mode;
+        let core = open(&opts).unwrap();
+        // SAFETY: a live core.
+        unsafe {
+            assert_eq!(cotrate_step_lane(core, COTRATE_LANE_PERCEPTION, 0), want);
+            assert_eq!(cotrate_step_lane(core, 9, 0), COTRATE_E_LANE as i64);
+            cotrate_close(core);
+        }
     }
 }

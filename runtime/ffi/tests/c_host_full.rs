@@ -11,10 +11,12 @@
 mod common;
 
 use std::io::BufWriter;
+use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
 use cotrate_core::plan::CostModel;
+use cotrate_core::profile::Profile;
 use cotrate_runtime::executive::ExecutiveConfig;
 use cotrate_runtime::out_mcap::costmap_cells;
 use cotrate_runtime::replay::{run_log, RunOptions, RunReport};
@@ -81,6 +83,40 @@ fn fnv1a(bytes: impl IntoIterator<Item = u8>) -> String {
     format!("{h:016x}")
 }
 
+/// Runs the compiled host on the dump with lane mode `mode`.
+fn run_host(host: &Path, profile: &Path, dump: &Path, mode: &str) -> HostOutput {
+    let started = Instant::now();
+    let done = Command::new(host)
+        .arg(profile)
+        .arg(spot::tiny_model())
+        .arg(dump)
+        .arg(mode)
+        .output()
+        .unwrap();
+    eprintln!(
+        "host_full ({mode}): {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    let stderr = String::from_utf8_lossy(&done.stderr);
+    eprintln!("host: {stderr}");
+    assert!(done.status.success(), "{stderr}");
+    parse(&String::from_utf8(done.stdout).unwrap())
+}
+
+/// The host's scores, digest, last path and last cost grid are `cotrate run`'s.
+fn check_against_run(out: &HostOutput, run: &RunReport, profile: &Profile) {
+    common::same_scores(&out.scores, &run.scores);
+    assert_eq!(out.digest, run.digest, "output digest");
+    let last = run
+        .final_map
+        .as_ref()
+        .expect("keep_map on a [lidar] profile");
+    assert_eq!(out.path, last.path, "the last path");
+    let mut cost = CostModel::new(&profile.plan).unwrap();
+    let cells = costmap_cells(&last.elevation, &mut cost).map(|c| c as u8);
+    assert_eq!(out.last_costmap, Some(fnv1a(cells)), "the last cost grid");
+}
+
 /// The host and `run_log` on a `seconds` drive; both outputs, checked equal.
 fn host_equals_run(seconds: f64, base_train_s: f64, camera: (u32, u32)) -> (HostOutput, RunReport) {
     let dir = tempfile::tempdir().unwrap();
@@ -107,39 +143,24 @@ fn host_equals_run(seconds: f64, base_train_s: f64, camera: (u32, u32)) -> (Host
     let run = run_log(&profile, &log, &opts, &mut |_| {}).unwrap();
     eprintln!("run_log: {:.1} s", started.elapsed().as_secs_f64());
 
-    let started = Instant::now();
-    let done = Command::new(&host)
-        .arg(&profile_path)
-        .arg(spot::tiny_model())
-        .arg(&dump_path)
-        .output()
-        .unwrap();
-    eprintln!("host_full: {:.1} s", started.elapsed().as_secs_f64());
-    let stderr = String::from_utf8_lossy(&done.stderr);
-    eprintln!("host: {stderr}");
-    assert!(done.status.success(), "{stderr}");
-    let out = parse(&String::from_utf8(done.stdout).unwrap());
-
-    common::same_scores(&out.scores, &run.scores);
-    assert_eq!(out.digest, run.digest, "output digest");
-    let last = run
-        .final_map
-        .as_ref()
-        .expect("keep_map on a [lidar] profile");
-    assert_eq!(out.path, last.path, "the last path");
-    let mut cost = CostModel::new(&profile.plan).unwrap();
-    let cells = costmap_cells(&last.elevation, &mut cost).map(|c| c as u8);
-    assert_eq!(out.last_costmap, Some(fnv1a(cells)), "the last cost grid");
-    eprintln!("goal {goal:?}, last plan {:?}", run.plan);
-    eprintln!(
-        "{} scores, {} traversability maps, {} cost grids, {} plans, path of {} points, digest {}",
-        out.scores.len(),
-        out.traversability.len(),
-        out.costmaps,
-        out.plans,
-        out.path.len(),
-        out.digest
-    );
+    // The host's lanes on the library's threads, and stepped by the host's own tasks.
+    let mut first = None;
+    for mode in ["threads", "external"] {
+        let out = run_host(&host, &profile_path, &dump_path, mode);
+        check_against_run(&out, &run, &profile);
+        eprintln!("goal {goal:?}, last plan {:?}", run.plan);
+        eprintln!(
+            "{mode}: {} scores, {} traversability maps, {} cost grids, {} plans, path of {} points, digest {}",
+            out.scores.len(),
+            out.traversability.len(),
+            out.costmaps,
+            out.plans,
+            out.path.len(),
+            out.digest
+        );
+        first.get_or_insert(out);
+    }
+    let out = first.expect("two modes ran");
     (out, run)
 }
 

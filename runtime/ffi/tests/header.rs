@@ -35,6 +35,7 @@ fn committed_header_is_current() {
         "cotrate_close",
         "cotrate_last_error",
         "cotrate_open_with",
+        "cotrate_step_lane",
         "cotrate_push_ns",
         "cotrate_advance_ns",
         "cotrate_push_image",

@@ -39,7 +39,7 @@ pub fn compile_host(name: &str, out: &Path) {
     let crate_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
     let built = Command::new(&cc)
-        .args(["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
+        .args(["-std=c11", "-O2", "-Wall", "-Wextra", "-Werror", "-I"])
         .arg(crate_dir.join("include"))
         .arg(crate_dir.join("examples").join(name))
         .arg(&lib)
