@@ -187,8 +187,8 @@ struct RunArgs {
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Planning goal X,Y (m, odom); without it the log's /goal_pose, if any.
-    #[arg(long, value_delimiter = ',', num_args = 2)]
-    goal: Option<Vec<f64>>,
+    #[arg(long, value_parser = parse_xy, allow_hyphen_values = true)]
+    goal: Option<[f64; 2]>,
     /// Backbone ONNX: with a profile camera, the vision rate group runs.
     #[arg(long)]
     model: Option<PathBuf>,
@@ -489,6 +489,14 @@ fn score_eval_cmd(a: &ScoreEvalArgs) -> Result<EvalReport> {
     Ok(report)
 }
 
+/// `X,Y` (two finite numbers) as a point.
+fn parse_xy(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("`{s}`: expected X,Y (two numbers, e.g. 3.2,4.1)");
+    let (x, y) = s.split_once(',').ok_or_else(bad)?;
+    let num = |v: &str| v.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+    Ok([num(x).ok_or_else(bad)?, num(y).ok_or_else(bad)?])
+}
+
 fn run_cmd(a: &RunArgs) -> Result<()> {
     let profile = load_profile(&a.profile)?;
     let opts = RunOptions {
@@ -510,7 +518,7 @@ fn run_cmd(a: &RunArgs) -> Result<()> {
         checkpoint_in: a.checkpoint.clone(),
         save: a.save.clone(),
         until_s: a.until,
-        goal: a.goal.as_ref().map(|g| [g[0], g[1]]),
+        goal: a.goal,
         out_mcap: a.out_mcap.clone(),
         keep_map: a.map_png.is_some(),
         ..RunOptions::default()
@@ -997,4 +1005,23 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
         report.timing.wall_s
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn goal_parses_as_written_in_the_help() {
+        assert_eq!(parse_xy("3.2,4.1"), Ok([3.2, 4.1]));
+        assert_eq!(parse_xy("-3, 4"), Ok([-3.0, 4.0]));
+        for bad in ["3.2", "3.2,", "a,1", "1,NaN", "1,inf"] {
+            assert!(parse_xy(bad).is_err(), "{bad}");
+        }
+        let cli = Cli::try_parse_from([
+            "cotrate", "run", "--profile", "jackal", "--log", "x.mcap", "--out-json", "o.json",
+            "--goal", "-3.2,4.1",
+        ]);
+        assert!(cli.is_ok(), "{:?}", cli.err());
+    }
 }
