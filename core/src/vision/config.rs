@@ -37,6 +37,13 @@ pub enum ReplayTargets {
     /// For the whole new `B^R` at every `t_b` (the replay then only holds the head to its
     /// state `t_b` steps ago).
     Refreshed,
+    /// Once, when a feature enters `B^R`, then at every `t_b` replaced by the head's current
+    /// output wherever that one's prediction lies closer to the feature's own label `T_V`:
+    /// a target stored before the head had learned the feature's terrain (it entered during
+    /// the terrain's first steps) moves to what the head learned, and never away from the
+    /// label (a deviation for terrains of tens of steps, where the paper's `t_b` = 100
+    /// stores most targets after the terrain was learned).
+    Closer,
 }
 
 /// How `B^R` is chosen from `B^R u B^T` at every `t_b`.
@@ -157,6 +164,15 @@ pub struct VisionConfig {
     /// of images; a short simulated log gives tens of keyframes per terrain, so the
     /// evaluation profile makes more passes (BENCHMARKS.md, "Vision (issue 9)"). Default 1.
     pub head_epochs: usize,
+    /// Augmented copies of each training keyframe ([`crate::vision::augment`]: its image
+    /// flipped, colour-jittered, greyed or blurred as the paper's training does, then run
+    /// through the backbone again). Pass `e` over a keyframe takes copy `e mod (copies + 1)`,
+    /// copy 0 being the keyframe itself. Default 0 (none).
+    pub augment_copies: usize,
+    /// Scales the augmentation ranges ([`crate::vision::augment::ImageAugment::with_strength`]:
+    /// jitter, hue, the largest blur sigma, the grayscale probability), in (0, 1]. Default 1
+    /// (SimCLR's strengths).
+    pub augment_strength: f32,
     /// Weight of the per-patch colour statistics (mean and standard deviation of the
     /// normalised R, G, B over each 16 x 16 patch) appended to the backbone features;
     /// 0 = none (`D` stays the model's). Default 0.
@@ -216,6 +232,8 @@ impl Default for VisionConfig {
             replay_weight: 20.0,
             temp_features: 2000,
             head_epochs: 1,
+            augment_copies: 0,
+            augment_strength: 1.0,
             colour_stats_weight: 0.0,
             colour_stats: ColourStatistics::Rgb,
             replay_space: ReplaySpace::Features,
@@ -307,6 +325,12 @@ impl VisionConfig {
         }
         if !(self.replay_weight.is_finite() && self.replay_weight >= 0.0) {
             return bad("vision.replay_weight", "must be finite and >= 0");
+        }
+        if !(self.augment_strength > 0.0 && self.augment_strength <= 1.0) {
+            return bad("vision.augment_strength", "must lie in (0, 1]");
+        }
+        if self.augment_copies > 64 {
+            return bad("vision.augment_copies", "must be at most 64");
         }
         if !(1..=1000).contains(&self.head_epochs) {
             return bad("vision.head_epochs", "must lie in 1..=1000");

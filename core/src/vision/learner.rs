@@ -10,13 +10,14 @@
 //!   them cover: [`LabelledFrame::terrain`]); `F_A` is their mean, fixed afterwards. Before
 //!   the first reference frame nothing is trained (there is nothing to align with); frames
 //!   without labels (footprints from before scores existed) only serve `F_A`.
-//! * Batches of `batch` = 2 maps ([`HeadTrainer::step`]): by [`ReplayMode`],
-//!   * `Features` (COTRATE): two consecutive frames; feature cut-mix pastes `B^R` features
+//! * Batches of `batch` maps ([`HeadTrainer::step`]; the paper's 2 online, 16 for its joint
+//!   upper bound; image replay takes 2): by [`ReplayMode`],
+//!   * `Features` (COTRATE): `batch` consecutive frames; feature cut-mix pastes `B^R` features
 //!     into their unlabelled patches with the stored outputs `F^{B_R}` as replay targets
 //!     (loss weight `replay_weight`, every `replay_every` = `t_r` steps); labelled patch
 //!     features go to `B^T`, and every `replay_interval` steps `B^R = FPS(B^R u B^T)` (or
 //!     a reservoir sample: `vision.replay_selection`) and `F^{B_R}` is re-stored;
-//!   * `Off` (no replay): two consecutive frames, nothing else;
+//!   * `Off` (no replay): `batch` consecutive frames, nothing else;
 //!   * `Images` (image replay): a bank of `IMAGE_BANK` past frames (reservoir-sampled
 //!     uniformly over everything seen, seeded). By `vision.image_replay`: two consecutive
 //!     frames plus two distinct bank frames drawn before the pair enters the bank
@@ -32,8 +33,13 @@ use rand_chacha::ChaCha8Rng;
 use crate::replay::reservoir_slot;
 use crate::vision::{
     traversability_map, FeatureReplay, HeadParams, HeadShape, HeadStepReport, HeadTrainer,
-    ImageReplay, LabelledFrame, ReferenceFeature, ReplayStats, VisionConfig, VisualHead,
+    ImageReplay, LabelledFrame, ReferenceFeature, ReplayStats, ReplayTargets, VisionConfig,
+    VisualHead,
 };
+
+fn kept() -> ReplayTargets {
+    ReplayTargets::Kept
+}
 use crate::CoreError;
 
 /// Past frames the image-replay baseline keeps.
@@ -126,13 +132,18 @@ pub struct HeadLearner {
     epochs: usize,
     #[serde(default)]
     image_replay: ImageReplay,
+    #[serde(default = "kept")]
+    replay_targets: ReplayTargets,
     pub predictor: HeadPredictor,
     trainer: HeadTrainer,
     replay: FeatureReplay,
     reference: ReferenceFeature,
     references_used: usize,
-    pending: LabelledFrame,
-    has_pending: bool,
+    /// The frames of the batch being gathered (`batch - 1` slots).
+    pending: Vec<LabelledFrame>,
+    pending_len: usize,
+    /// New frames per step (`vision.batch`).
+    new_maps: usize,
     bank: Vec<LabelledFrame>,
     bank_len: usize,
     seen: u64,
@@ -152,15 +163,19 @@ impl HeadLearner {
         mode: ReplayMode,
         seed: u64,
     ) -> Result<HeadLearner, CoreError> {
-        if cfg.batch != 2 {
-            return CoreError::invalid("vision.batch", "the learner pairs frames: must be 2");
+        if cfg.batch < 2 || (mode == ReplayMode::Images && cfg.batch != 2) {
+            return CoreError::invalid(
+                "vision.batch",
+                "the learner steps on at least 2 frames (image replay: exactly 2)",
+            );
         }
         let (p, d, c) = (shape.patches(), shape.dim, shape.channels);
+        let new_maps = cfg.batch;
         // The trainer's buffers hold the largest step this mode makes.
         let maps = if mode == ReplayMode::Images {
             MAX_MAPS
         } else {
-            2
+            new_maps
         };
         let train_cfg = VisionConfig {
             batch: maps,
@@ -175,20 +190,22 @@ impl HeadLearner {
             replay_every: cfg.replay_every as u64,
             epochs: cfg.head_epochs,
             image_replay: cfg.image_replay,
+            replay_targets: cfg.replay_targets,
             predictor: HeadPredictor::new(shape, seed),
             trainer: HeadTrainer::new(&train_cfg, shape)?,
             replay: FeatureReplay::new(cfg, &shape)?,
             reference: ReferenceFeature::new(c),
             references_used: 0,
-            pending: LabelledFrame::new(p, d),
-            has_pending: false,
+            pending: (1..new_maps).map(|_| LabelledFrame::new(p, d)).collect(),
+            pending_len: 0,
+            new_maps,
             bank: (0..IMAGE_BANK).map(|_| LabelledFrame::new(p, d)).collect(),
             bank_len: 0,
             seen: 0,
             batch: vec![0.0; maps * p * d],
             labels: vec![f32::NAN; maps * shape.label_positions()],
-            targets: vec![f32::NAN; 2 * p * c],
-            replay_labels: vec![f32::NAN; 2 * p],
+            targets: vec![f32::NAN; new_maps * p * c],
+            replay_labels: vec![f32::NAN; new_maps * p],
             patch_labels: vec![f32::NAN; maps * p],
             steps: 0,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0F_A0),
@@ -258,24 +275,30 @@ impl HeadLearner {
         if paired {
             let pick = (self.bank_len > 0).then(|| self.rng.gen_range(0..self.bank_len));
             if let Some(pick) = pick {
-                self.pending.copy_from(&self.bank[pick]);
+                self.pending[0].copy_from(&self.bank[pick]);
+                self.pending_len = 1;
             }
             if let Some(s) = self.bank_slot(self.seen) {
                 self.bank[s].copy_from(frame);
             }
             return match pick {
-                Some(_) => self.step_maps(frame, [None; APPENDED]).map(Some),
+                Some(_) => {
+                    let report = self.step_maps(frame, [None; APPENDED]);
+                    self.pending_len = 0;
+                    report.map(Some)
+                }
                 None => Ok(None),
             };
         }
-        if !self.has_pending {
-            self.pending.copy_from(frame);
-            self.has_pending = true;
+        if self.pending_len + 1 < self.new_maps {
+            self.pending[self.pending_len].copy_from(frame);
+            self.pending_len += 1;
             return Ok(None);
         }
-        self.has_pending = false;
         if self.mode != ReplayMode::Images {
-            return self.step_maps(frame, [None; APPENDED]).map(Some);
+            let report = self.step_maps(frame, [None; APPENDED]);
+            self.pending_len = 0;
+            return report.map(Some);
         }
         // Two distinct bank frames, drawn before the pair enters the bank.
         let n = self.bank_len;
@@ -286,8 +309,9 @@ impl HeadLearner {
         });
         // The pair enters the bank even if its step fails (a non-finite loss).
         let report = self.step_maps(frame, [first, second]);
+        self.pending_len = 0;
         if let Some(s) = self.bank_slot(self.seen - 1) {
-            self.bank[s].copy_from(&self.pending);
+            self.bank[s].copy_from(&self.pending[0]);
         }
         if let Some(s) = self.bank_slot(self.seen) {
             self.bank[s].copy_from(frame);
@@ -305,7 +329,7 @@ impl HeadLearner {
         Some(slot)
     }
 
-    /// One step on `[pending, frame]` and the bank frames `bank` (image replay).
+    /// One step on `[pending.., frame]` and the bank frames `bank` (image replay).
     fn step_maps(
         &mut self,
         frame: &LabelledFrame,
@@ -315,8 +339,10 @@ impl HeadLearner {
         let lp = self.shape.label_positions();
         let replayed = bank.iter().flatten().map(|&i| &self.bank[i]);
         let mut maps = 0;
-        for (k, f) in [&self.pending, frame]
-            .into_iter()
+        let new = self.pending_len + 1;
+        for (k, f) in self.pending[..self.pending_len]
+            .iter()
+            .chain(std::iter::once(frame))
             .chain(replayed)
             .enumerate()
         {
@@ -327,18 +353,18 @@ impl HeadLearner {
         let (mut replay_targets, mut replay_labels) = (None, None);
         if self.mode == ReplayMode::Features && self.steps.is_multiple_of(self.replay_every) {
             let mut pasted = 0;
-            for k in 0..2 {
+            for k in 0..new {
                 pasted += self.replay.cut_mix(
                     &mut self.batch[k * p * d..(k + 1) * p * d],
                     &self.patch_labels[k * p..(k + 1) * p],
                     &mut self.targets[k * p * c..(k + 1) * p * c],
                     &mut self.replay_labels[k * p..(k + 1) * p],
-                    (self.steps as usize * 2 + k) * p,
+                    (self.steps as usize * new + k) * p,
                 );
             }
             if pasted > 0 {
-                replay_targets = Some(&self.targets[..]);
-                replay_labels = Some(&self.replay_labels[..]);
+                replay_targets = Some(&self.targets[..new * p * c]);
+                replay_labels = Some(&self.replay_labels[..new * p]);
             }
         }
         for (q, l) in self.labels[..maps * lp].iter_mut().enumerate() {
@@ -355,7 +381,10 @@ impl HeadLearner {
         )?;
         self.steps += 1;
         if self.mode == ReplayMode::Features {
-            for f in [&self.pending, frame] {
+            for f in self.pending[..self.pending_len]
+                .iter()
+                .chain(std::iter::once(frame))
+            {
                 for (pi, t) in f.t_v.iter().enumerate() {
                     if t.is_finite() {
                         self.replay
@@ -367,6 +396,13 @@ impl HeadLearner {
                 self.replay.update();
                 self.replay
                     .store_targets(&mut self.predictor.head, &mut self.predictor.params)?;
+                if self.replay_targets == ReplayTargets::Closer {
+                    self.replay.improve_targets(
+                        &mut self.predictor.head,
+                        &mut self.predictor.params,
+                        &self.predictor.f_a,
+                    )?;
+                }
             }
         }
         Ok(report)

@@ -9,6 +9,7 @@
 //! | [`footprint`] | visual footprints `T_F` | [`FootprintProjector`] |
 //! | [`masks`] | terrain masks `T_M`, `T_V` = mean `T_F` per segment | [`TerrainMasks`], [`mask_quality`] |
 //! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
+//! | [`augment`] | "Experimental Settings": flip, colour jitter, grayscale, Gaussian blur on a keyframe's image | [`augment::ImageAugment`] |
 //! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, inference `clamp(cos, 0, 1)` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
 //! | [`replay`] | `B^T`, `B^R = FPS(B^R u B^T)` every `t_b`, stored outputs `F^{B_R}`, feature cut-mix, `L_replay` | [`FeatureReplay`], [`replay_loss`] |
 //! | [`balanced`] | `B^R` by class-balanced reservoir over `T_V` (a deviation) | [`balanced::LabelBalance`] |
@@ -42,6 +43,7 @@
 //! ```
 
 pub mod align;
+pub mod augment;
 pub mod balanced;
 pub mod batch_norm;
 pub mod centroid;

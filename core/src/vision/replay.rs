@@ -214,7 +214,7 @@ impl FeatureReplay {
             self.replay[slot * d..(slot + 1) * d]
                 .copy_from_slice(&self.pool[chosen * d..(chosen + 1) * d]);
             self.replay_labels[slot] = self.pool_labels[chosen];
-            let kept = chosen < old && self.mode == ReplayTargets::Kept;
+            let kept = chosen < old && self.mode != ReplayTargets::Refreshed;
             if kept {
                 self.targets[slot * ch..(slot + 1) * ch]
                     .copy_from_slice(&self.pool_targets[chosen * ch..(chosen + 1) * ch]);
@@ -303,6 +303,22 @@ impl FeatureReplay {
     }
 }
 
+/// `cos(a, b)` (0 if either is zero).
+fn cosine(a: &[f32], b: &[f32]) -> f32 {
+    let (mut dot, mut na, mut nb) = (0.0f32, 0.0f32, 0.0f32);
+    for (x, y) in a.iter().zip(b) {
+        dot += x * y;
+        na += x * x;
+        nb += y * y;
+    }
+    let n = (na * nb).sqrt();
+    if n > 0.0 {
+        dot / n
+    } else {
+        0.0
+    }
+}
+
 /// SplitMix64's output function: a well-mixed 64-bit hash of `x`.
 fn splitmix64(x: u64) -> u64 {
     let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -339,6 +355,49 @@ impl FeatureReplay {
             self.targets[j * c..(j + 1) * c].copy_from_slice(out);
         }
         Ok(written)
+    }
+
+    /// [`ReplayTargets::Closer`]: every `B^R` feature's stored output is replaced by the
+    /// head's current one where that one's prediction `cos(F_A, .)` lies closer to the
+    /// feature's label; returns how many were replaced. Call after
+    /// [`FeatureReplay::store_targets`]. With 1x1 kernels a patch's output depends on its
+    /// feature alone, so up to `h*w` features share one forward pass; otherwise each takes a
+    /// uniform map as in [`FeatureReplay::store_targets`].
+    pub fn improve_targets(
+        &mut self,
+        head: &mut VisualHead,
+        params: &mut HeadParams,
+        f_a: &[f32],
+    ) -> Result<usize, CoreError> {
+        let (d, c) = (self.dim, self.channels);
+        let shape = *head.shape();
+        let [h, w] = shape.grid;
+        let per_pass = if shape.kernels == [1, 1] { h * w } else { 1 };
+        let centre = (h / 2) * w + w / 2;
+        let mut replaced = 0;
+        let mut j0 = 0;
+        while j0 < self.replay_len {
+            let n = per_pass.min(self.replay_len - j0);
+            for (k, patch) in self.uniform.chunks_exact_mut(d).enumerate() {
+                let j = if per_pass == 1 { j0 } else { j0 + k.min(n - 1) };
+                patch.copy_from_slice(&self.replay[j * d..(j + 1) * d]);
+            }
+            head.forward(params, &self.uniform, None)?;
+            let out = head.patch_output();
+            for k in 0..n {
+                let j = j0 + k;
+                let at = if per_pass == 1 { centre } else { k };
+                let now = &out[at * c..(at + 1) * c];
+                let label = self.replay_labels[j];
+                let stored = &mut self.targets[j * c..(j + 1) * c];
+                if (cosine(f_a, now) - label).abs() < (cosine(f_a, stored) - label).abs() {
+                    stored.copy_from_slice(now);
+                    replaced += 1;
+                }
+            }
+            j0 += n;
+        }
+        Ok(replaced)
     }
 
     /// Feature cut-mix: the patches of `map` (`[h*w][D]`) whose `patch_labels` entry is NaN
@@ -620,10 +679,51 @@ mod tests {
             match mode {
                 ReplayTargets::Kept => assert_eq!(stored, &first[..]),
                 ReplayTargets::Refreshed => assert_eq!(stored, &now[..]),
+                ReplayTargets::Closer => unreachable!(),
             }
             head.forward(&mut after, &[-1.0, 2.0], None).unwrap();
             assert_eq!(&replay.targets()[C..], &head.patch_output()[..C]);
             assert_eq!(replay.store_targets(&mut head, &mut after).unwrap(), 0);
+        }
+    }
+
+    /// `closer` replaces a stored output only by one whose prediction is nearer the label.
+    #[test]
+    fn vision_replay_targets_move_only_towards_their_labels() {
+        const C: usize = 16;
+        for grid in [[1, 1], [2, 3]] {
+            let shape = shape(grid, 2, C);
+            let mut head = VisualHead::new(shape, 1);
+            let mut params = HeadParams::init(shape, 2);
+            let cfg = VisionConfig {
+                replay_features: 3,
+                replay_targets: ReplayTargets::Closer,
+                ..VisionConfig::default()
+            };
+            let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+            let features = [[2.0, -1.0], [-1.0, 2.0], [0.5, 0.5]];
+            for f in &features {
+                replay.push_temp(f, 1.0).unwrap();
+            }
+            replay.update();
+            assert_eq!(replay.store_targets(&mut head, &mut params).unwrap(), 3);
+            let now = replay.targets().to_vec();
+            let f_a = now[..C].to_vec();
+            // Each label is the current prediction; stored targets opposite to the current
+            // outputs predict its negative.
+            for j in 0..3 {
+                replay.replay_labels[j] = cosine(&f_a, &now[j * C..(j + 1) * C]);
+            }
+            for t in &mut replay.targets[..3 * C] {
+                *t = -*t;
+            }
+            let replaced = replay.improve_targets(&mut head, &mut params, &f_a).unwrap();
+            assert_eq!(replaced, 3, "{grid:?}");
+            for (a, b) in replay.targets().iter().zip(&now) {
+                assert!((a - b).abs() < 1e-5, "{grid:?}");
+            }
+            // Now the stored outputs are the current ones: nothing is nearer.
+            assert_eq!(replay.improve_targets(&mut head, &mut params, &f_a).unwrap(), 0);
         }
     }
 

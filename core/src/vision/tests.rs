@@ -408,3 +408,55 @@ fn vision_image_replay_appends_two_past_frames_or_pairs_one() {
         assert_eq!(learner.steps(), steps.len() as u64);
     }
 }
+
+#[test]
+fn vision_learner_steps_on_batches_of_any_size_without_image_replay() {
+    // Frame i (1-based) has i labelled patches, so a step's labelled count names its frames.
+    let grid = [6, 6];
+    let (features, gt) = two_cluster_features(grid, 8, 0.2, 4);
+    let frames: Vec<LabelledFrame> = (1..=12)
+        .map(|i| {
+            let mut f = LabelledFrame::new(grid[0] * grid[1], 8);
+            f.features.copy_from_slice(&features);
+            let left = (0..gt.len()).filter(|&p| gt[p] == 0);
+            for (n, p) in left.enumerate() {
+                f.terrain[p] = true;
+                f.t_v[p] = if n < i { 0.9 } else { f32::NAN };
+            }
+            f
+        })
+        .collect();
+    for (mode, batch) in [(ReplayMode::Off, 4), (ReplayMode::Features, 3)] {
+        let cfg = VisionConfig {
+            head_channels: 16,
+            label_scale: 2,
+            batch,
+            replay_interval: 1,
+            ..VisionConfig::default()
+        };
+        let shape = HeadShape::new(&cfg, grid, 8).unwrap();
+        let per_patch = cfg.label_scale * cfg.label_scale;
+        let mut learner = HeadLearner::new(&cfg, shape, mode, 5).unwrap();
+        let mut steps = Vec::new();
+        for (i, f) in frames.iter().enumerate() {
+            if let Some(r) = learner.learn(f, true).unwrap() {
+                steps.push((i + 1, r.labelled / per_patch, r.replayed > 0));
+            }
+        }
+        // One step per `batch` consecutive frames, on exactly those frames.
+        let want: Vec<usize> = (1..=12 / batch).map(|j| j * batch).collect();
+        assert_eq!(steps.iter().map(|s| s.0).collect::<Vec<_>>(), want, "{mode:?}");
+        for &(i, labelled, _) in &steps {
+            assert_eq!(labelled, (i + 1 - batch..=i).sum::<usize>(), "{mode:?}");
+        }
+        // Feature replay pastes B^R into the later batches' unlabelled patches.
+        let replayed = steps.iter().filter(|s| s.2).count();
+        assert_eq!(replayed > 0, mode == ReplayMode::Features, "{steps:?}");
+    }
+    let images = VisionConfig {
+        batch: 3,
+        ..VisionConfig::default()
+    };
+    let shape = HeadShape::new(&images, grid, 8).unwrap();
+    assert!(HeadLearner::new(&images, shape, ReplayMode::Images, 5).is_err());
+}

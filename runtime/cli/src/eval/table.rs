@@ -237,6 +237,7 @@ mod tests {
             replay: None,
             miou_2d_label_band_runs: vec![m / 2.0],
             train_fit: [0.1, 0.9],
+            train_spearman_pred_label: 0.9,
             fidelity: Fidelity {
                 label_fidelity: BTreeMap::new(),
                 spearman_pred_label: 0.9,

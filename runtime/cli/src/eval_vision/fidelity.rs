@@ -195,6 +195,7 @@ mod tests {
                 frame: f,
                 reference: i == 0,
                 increment: 0,
+                augmented: Vec::new(),
             });
         }
         let gts: BTreeMap<i64, Vec<u32>> =

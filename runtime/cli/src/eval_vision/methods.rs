@@ -8,7 +8,7 @@
 //! | `cotrate` | [`ReplayMode::Features`]: `B^R`, feature cut-mix, `L_replay` weight 20 |
 //! | `no-replay` | [`ReplayMode::Off`]: the same head, one epoch, nothing against forgetting |
 //! | `image-replay` | [`ReplayMode::Images`]: a bank of 5 past frames; two of them appended to each batch of two new frames (`vision.image_replay`) |
-//! | `joint` | every frame at once, shuffled, [`JOINT_EPOCHS`] epochs (the paper's 30; upper bound), scored once at the end |
+//! | `joint` | every frame at once, shuffled, [`JOINT_EPOCHS`] epochs in batches of [`JOINT_BATCH`] (the paper's 30 and 16; upper bound), scored once at the end |
 //! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`cotrate_runtime::executive::labels`]) |
 //! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set |
 //!
@@ -37,6 +37,10 @@ use cotrate_runtime::RuntimeError;
 /// `vision.head_epochs`). It is trained once, on every increment's frames: it has no
 /// increments to forget, so its forgetting curve is its final point.
 pub const JOINT_EPOCHS: usize = 30;
+
+/// Frames per step of the joint upper bound (the paper's 16; the online methods keep
+/// `vision.batch`, the paper's 2).
+pub const JOINT_BATCH: usize = 16;
 
 /// A method of the evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,6 +114,19 @@ pub struct TrainFrame {
     pub reference: bool,
     /// Index of the continual block (terrain increment) the frame was taken in.
     pub increment: usize,
+    /// Augmented copies (`vision.augment_copies`, [`super::augmented`]).
+    pub augmented: Vec<LabelledFrame>,
+}
+
+impl TrainFrame {
+    /// The version of the frame pass `e` trains on: copy `e mod (copies + 1)`, copy 0 the
+    /// frame itself.
+    pub fn pass(&self, e: usize) -> &LabelledFrame {
+        match e % (self.augmented.len() + 1) {
+            0 => &self.frame,
+            k => &self.augmented[k - 1],
+        }
+    }
 }
 
 /// One point of a forgetting curve.
@@ -149,6 +166,10 @@ pub struct MethodResult {
     /// the test-world figures it tells an underfitting head from features that do not carry
     /// over to another world.
     pub train_fit: [f64; 2],
+    /// Spearman, over the terrains, of the first head's mean prediction on its own training
+    /// keyframes (per ground-truth terrain) against the terrain's label mean: the test-world
+    /// `spearman_pred_label` without the change of world.
+    pub train_spearman_pred_label: f64,
     /// Does the final head reproduce its labels ([`super::fidelity`]; means over the head
     /// seeds): `label_fidelity`, `spearman_pred_label`, `spearman_pred_truth`,
     /// `mae_pred_label`, `miou_2d_label_band`.
@@ -168,6 +189,8 @@ pub struct Training<'a> {
     pub labels: &'a LabelStats,
     /// `1 - u` per terrain id (the simulator's effort table).
     pub truth: &'a [f64],
+    /// Ground-truth majority terrain per patch of the training log's frames, by stamp (ms).
+    pub gts: &'a BTreeMap<i64, Vec<u32>>,
 }
 
 impl Training<'_> {
@@ -251,11 +274,22 @@ impl Training<'_> {
             names,
             labels,
             truth,
+            gts,
         } = self;
         let mode = match method {
             Method::Cotrate | Method::ZeroShot => ReplayMode::Features,
             Method::ImageReplay => ReplayMode::Images,
             Method::NoReplay | Method::Joint | Method::WvnTraction => ReplayMode::Off,
+        };
+        let joint_cfg;
+        let cfg = if method == Method::Joint {
+            joint_cfg = VisionConfig {
+                batch: JOINT_BATCH,
+                ..cfg.clone()
+            };
+            &joint_cfg
+        } else {
+            cfg
         };
         let mut learner = HeadLearner::new(cfg, shape, mode, seed)?;
         let mut forgetting = Vec::new();
@@ -284,10 +318,10 @@ impl Training<'_> {
                 train_joint(&mut learner, frames, seed, &mut losses)?;
                 steps = learner.steps();
             } else {
-                for _ in 0..learner.epochs() {
+                for e in 0..learner.epochs() {
                     for f in &frames[done..end] {
                         // A step that fails on its data is skipped, as the trainer thread does.
-                        if let Ok(Some(r)) = learner.learn(&f.frame, f.reference) {
+                        if let Ok(Some(r)) = learner.learn(f.pass(e), f.reference) {
                             losses.push(r.align_loss);
                         }
                     }
@@ -308,6 +342,7 @@ impl Training<'_> {
         let m = test.score(&mut learner.predictor)?;
         let fidelity = Fidelity::new(&m, &test.score_in_label_bands(labels), labels, truth);
         let fit = train_fit(&mut learner.predictor, frames)?;
+        let train_spearman_pred_label = train_ranking(&mut learner.predictor, frames, gts, labels)?;
         let iou_2d = test
             .terrains()
             .filter(|&(id, _)| m.iou[id as usize].is_finite())
@@ -335,6 +370,7 @@ impl Training<'_> {
             replay: (mode == ReplayMode::Features).then(|| learner.replay_stats()),
             miou_2d_label_band_runs: vec![fidelity.miou_2d_label_band],
             train_fit: fit,
+            train_spearman_pred_label,
             fidelity,
         };
         Ok((result, learner.predictor))
@@ -371,6 +407,72 @@ pub fn train_fit(
     Ok([mae, f64::from(pearson(&pred, &label))])
 }
 
+/// Spearman over the terrains of `predictor`'s mean prediction on the labelled patches of
+/// `frames` whose ground-truth terrain (in `gts`) is `k`, against `labels.mean[k]`.
+pub fn train_ranking(
+    predictor: &mut HeadPredictor,
+    frames: &[TrainFrame],
+    gts: &BTreeMap<i64, Vec<u32>>,
+    labels: &LabelStats,
+) -> Result<f64, RuntimeError> {
+    let shape = *predictor.shape();
+    let mut out = vec![f32::NAN; shape.label_positions()];
+    let (mut sum, mut n) = ([0.0f64; 256], [0u64; 256]);
+    for f in frames {
+        let ms = (f.frame.stamp * 1000.0).round() as i64;
+        let Some((_, gt)) = gts.range(ms - 1..=ms + 1).next() else {
+            continue;
+        };
+        if !predictor.predict(&f.frame.features, &mut out)? {
+            continue;
+        }
+        for (q, &p) in out.iter().enumerate() {
+            let patch = patch_of(&shape, q);
+            let g = gt[patch] as usize;
+            if f.frame.t_v[patch].is_finite() && p.is_finite() && g < 256 && labels.count[g] > 0 {
+                sum[g] += f64::from(p);
+                n[g] += 1;
+            }
+        }
+    }
+    let (pred, lab): (Vec<f64>, Vec<f64>) = (0..256)
+        .filter(|&k| n[k] > 0)
+        .map(|k| (sum[k] / n[k] as f64, labels.mean[k]))
+        .unzip();
+    Ok(cotrate_core::metrics::spearman(&pred, &lab))
+}
+
+/// `[mean |label mean of the patch's terrain - T_V|, Pearson r]` over the labelled patches of
+/// `frames` with a ground truth in `gts`: the fit of a head that knew each patch's terrain
+/// and predicted its label mean, the best any function of the terrain reaches against labels
+/// that vary within a terrain.
+pub fn terrain_mean_fit(
+    frames: &[TrainFrame],
+    gts: &BTreeMap<i64, Vec<u32>>,
+    labels: &LabelStats,
+) -> [f64; 2] {
+    let (mut pred, mut label) = (Vec::new(), Vec::new());
+    for f in frames {
+        let ms = (f.frame.stamp * 1000.0).round() as i64;
+        let Some((_, gt)) = gts.range(ms - 1..=ms + 1).next() else {
+            continue;
+        };
+        for (&t, &g) in f.frame.t_v.iter().zip(gt) {
+            if t.is_finite() && (g as usize) < 256 && labels.count[g as usize] > 0 {
+                pred.push(labels.mean[g as usize] as f32);
+                label.push(t);
+            }
+        }
+    }
+    let mae = pred
+        .iter()
+        .zip(&label)
+        .map(|(p, l)| f64::from((p - l).abs()))
+        .sum::<f64>()
+        / pred.len().max(1) as f64;
+    [mae, f64::from(pearson(&pred, &label))]
+}
+
 /// The head seed of repeat `r` (`seed` itself for the first).
 pub fn head_seed(seed: u64, r: usize) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15u64.wrapping_mul(r as u64)
@@ -389,10 +491,10 @@ fn train_joint(
     }
     let mut order: Vec<usize> = (0..frames.len()).collect();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x101E);
-    for _ in 0..JOINT_EPOCHS.max(learner.epochs()) {
+    for e in 0..JOINT_EPOCHS.max(learner.epochs()) {
         order.shuffle(&mut rng);
         for &i in &order {
-            if let Ok(Some(r)) = learner.learn(&frames[i].frame, false) {
+            if let Ok(Some(r)) = learner.learn(frames[i].pass(e), false) {
                 losses.push(r.align_loss);
             }
         }

@@ -21,6 +21,7 @@
 //! Everything else is the bundled profile's (its `[vision]` section: the settings measured on
 //! the tuning seeds, BENCHMARKS.md "Vision (issue 9)").
 
+pub mod augmented;
 pub mod fidelity;
 pub mod methods;
 pub mod overlay;
@@ -106,6 +107,9 @@ pub struct EvalReport {
     /// Nearest-centroid accuracy and mask precision / recall of the features
     /// ([`probe::probe`]).
     pub probe: probe::ProbeReport,
+    /// [`methods::terrain_mean_fit`] of the VAE-labelled training keyframes: the `train_fit`
+    /// a head reaches that predicts each patch's terrain label mean exactly.
+    pub train_fit_terrain_means: [f64; 2],
 }
 
 /// What [`evaluate`] gives back: the report (also in `eval.json`) and each method's final
@@ -289,12 +293,12 @@ pub fn evaluate(
     timing.insert("simulate_s".into(), start.elapsed().as_secs_f64());
 
     let t = Instant::now();
-    let frames = training_frames(&profile, &logs[0].0, opts, LabelSource::Vae, &mut |f| {
+    let mut frames = training_frames(&profile, &logs[0].0, opts, LabelSource::Vae, &mut |f| {
         progress("train log", f)
     })?;
     timing.insert("train_log_s".into(), t.elapsed().as_secs_f64());
     let t = Instant::now();
-    let traction_frames = if wants(FrameSet::Traction) {
+    let mut traction_frames = if wants(FrameSet::Traction) {
         training_frames(
             &profile,
             &logs[0].0,
@@ -308,7 +312,7 @@ pub fn evaluate(
     timing.insert("train_log_traction_s".into(), t.elapsed().as_secs_f64());
     let t = Instant::now();
     let other_profile = eval_profile(other, opts.seconds)?;
-    let other_frames = match logs.get(2) {
+    let mut other_frames = match logs.get(2) {
         Some((log, _, _)) => {
             training_frames(&other_profile, log, opts, LabelSource::Vae, &mut |f| {
                 progress("train log (other robot)", f)
@@ -336,15 +340,33 @@ pub fn evaluate(
     let gts = probe::gt_patch_grids(&logs[0].0, [gh, gw])?;
     let probe = probe::probe(shape, backbone.model_dim(), &frames, &gts, &test);
     timing.insert("probe_s".into(), t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let copies = profile.vision.augment_copies;
+    let topic = |p: &Profile| p.camera.as_ref().map(|c| c.image_topic.clone());
+    if let Some(cam) = topic(&profile) {
+        let strength = profile.vision.augment_strength;
+        for set in [&mut frames, &mut traction_frames] {
+            let log = &logs[0].0;
+            augmented::augment_frames(log, &cam, &mut backbone, set, copies, strength, opts.seed)?;
+        }
+    }
+    if let (Some((log, _, _)), Some(cam)) = (logs.get(2), topic(&other_profile)) {
+        let (copies, strength) = (
+            other_profile.vision.augment_copies,
+            other_profile.vision.augment_strength,
+        );
+        let set = &mut other_frames;
+        augmented::augment_frames(log, &cam, &mut backbone, set, copies, strength, opts.seed)?;
+    }
+    timing.insert("augment_s".into(), t.elapsed().as_secs_f64());
     // The labels each frame set trains towards, per ground-truth terrain, and the truth.
     let label_stats = fidelity::LabelStats::from_frames(&frames, &gts);
     let traction_stats = fidelity::LabelStats::from_frames(&traction_frames, &gts);
-    let other_stats = match logs.get(2) {
-        Some((log, _, _)) => {
-            fidelity::LabelStats::from_frames(&other_frames, &probe::gt_patch_grids(log, [gh, gw])?)
-        }
-        None => fidelity::LabelStats::from_frames(&[], &gts),
+    let other_gts = match logs.get(2) {
+        Some((log, _, _)) => probe::gt_patch_grids(log, [gh, gw])?,
+        None => BTreeMap::new(),
     };
+    let other_stats = fidelity::LabelStats::from_frames(&other_frames, &other_gts);
     let (_, effort) = cotrate_sim::effort::effort_table(opts.robot);
     let truth: Vec<f64> = effort.iter().map(|u| 1.0 - u).collect();
 
@@ -354,10 +376,15 @@ pub fn evaluate(
     for (i, &m) in opts.methods.iter().enumerate() {
         let t = Instant::now();
         progress(m.name(), i as f64 / opts.methods.len() as f64);
-        let (vision, frames, labels) = match m.frames() {
-            FrameSet::Vae => (&profile.vision, &frames, &label_stats),
-            FrameSet::Traction => (&profile.vision, &traction_frames, &traction_stats),
-            FrameSet::OtherRobot => (&other_profile.vision, &other_frames, &other_stats),
+        let (vision, frames, labels, gts) = match m.frames() {
+            FrameSet::Vae => (&profile.vision, &frames, &label_stats, &gts),
+            FrameSet::Traction => (&profile.vision, &traction_frames, &traction_stats, &gts),
+            FrameSet::OtherRobot => (
+                &other_profile.vision,
+                &other_frames,
+                &other_stats,
+                &other_gts,
+            ),
         };
         if HeadShape::new(vision, [gh, gw], backbone.dim())? != shape {
             return Err(RuntimeError::Eval {
@@ -372,6 +399,7 @@ pub fn evaluate(
             names: &names,
             labels,
             truth: &truth,
+            gts,
         };
         let (r, mut predictor) = training.run(&mut test, opts.seed, opts.head_seeds)?;
         timing.insert(format!("{}_s", m.name()), t.elapsed().as_secs_f64());
@@ -397,6 +425,7 @@ pub fn evaluate(
         vision: profile.vision.clone(),
         labels_per_increment: labels_per_increment(&effort, &frames),
         probe,
+        train_fit_terrain_means: methods::terrain_mean_fit(&frames, &gts, &label_stats),
     };
     write_outputs(opts, &report)?;
     for (path, _, _) in logs.iter().filter(|_| !opts.keep_logs) {
@@ -502,6 +531,7 @@ fn training_frames(
             increment: increment_at(&ids, frame.stamp),
             frame,
             reference,
+            augmented: Vec::new(),
         })
         .collect())
 }
