@@ -132,3 +132,39 @@ fn vision_stages_allocate_nothing_after_new() {
         assert!((0.0..=1.0).contains(m));
     }
 }
+
+#[test]
+fn vision_augmentation_and_closer_targets_allocate_nothing_after_new() {
+    use cotrate_core::vision::augment::ImageAugment;
+    use cotrate_core::vision::ReplayTargets;
+    let (w, h) = (64, 48);
+    let mut aug = ImageAugment::new(w, h).unwrap();
+    let rgb: Vec<u8> = (0..3 * w * h).map(|i| (i % 251) as u8).collect();
+    let mut out = vec![0u8; rgb.len()];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let cfg = VisionConfig {
+        replay_targets: ReplayTargets::Closer,
+        replay_features: 8,
+        ..VisionConfig::default()
+    };
+    let shape = HeadShape::new(&cfg, [4, 4], 6).unwrap();
+    let mut params = HeadParams::init(shape, 1);
+    let mut head = VisualHead::new(shape, 1);
+    let mut replay = FeatureReplay::new(&cfg, &shape).unwrap();
+    for i in 0..8 {
+        let f: Vec<f32> = (0..6).map(|k| ((i * 7 + k) % 5) as f32 - 2.0).collect();
+        replay.push_temp(&f, 0.1 * i as f32).unwrap();
+    }
+    replay.update();
+    replay.store_targets(&mut head, &mut params).unwrap();
+    let f_a = vec![1.0; shape.channels];
+    let n = allocations_in(|| {
+        for _ in 0..8 {
+            aug.apply(&rgb, &mut out, &mut rng).unwrap();
+            replay
+                .improve_targets(&mut head, &mut params, &f_a)
+                .unwrap();
+        }
+    });
+    assert_eq!(n, 0);
+}

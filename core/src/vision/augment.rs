@@ -177,12 +177,15 @@ impl ImageAugment {
         for v in &mut self.pixels {
             *v = (*v * brightness).clamp(0.0, 1.0);
         }
-        let mean = self.pixels.chunks_exact(3).map(luma).sum::<f32>()
-            / (self.width * self.height) as f32;
+        let mean =
+            self.pixels.chunks_exact(3).map(luma).sum::<f32>() / (self.width * self.height) as f32;
         for v in &mut self.pixels {
             *v = ((*v - mean) * contrast + mean).clamp(0.0, 1.0);
         }
-        let (cos, sin) = ((hue * std::f32::consts::TAU).cos(), (hue * std::f32::consts::TAU).sin());
+        let (cos, sin) = (
+            (hue * std::f32::consts::TAU).cos(),
+            (hue * std::f32::consts::TAU).sin(),
+        );
         for p in self.pixels.chunks_exact_mut(3) {
             let g = luma(p);
             for v in p.iter_mut() {
@@ -322,7 +325,10 @@ mod tests {
         };
         aug.apply_draw(&grey, &mut out, &draw);
         // A grey pixel has no chroma: brightness 1.2 and any hue give grey 120.
-        assert!(out.iter().all(|&v| (i32::from(v) - 120).abs() <= 1), "{out:?}");
+        assert!(
+            out.iter().all(|&v| (i32::from(v) - 120).abs() <= 1),
+            "{out:?}"
+        );
         // A hue of a whole turn is the identity on a coloured image.
         let rgb = image(w, h);
         let turn = AugmentDraw {

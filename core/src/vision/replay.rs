@@ -717,13 +717,20 @@ mod tests {
             for t in &mut replay.targets[..3 * C] {
                 *t = -*t;
             }
-            let replaced = replay.improve_targets(&mut head, &mut params, &f_a).unwrap();
+            let replaced = replay
+                .improve_targets(&mut head, &mut params, &f_a)
+                .unwrap();
             assert_eq!(replaced, 3, "{grid:?}");
             for (a, b) in replay.targets().iter().zip(&now) {
                 assert!((a - b).abs() < 1e-5, "{grid:?}");
             }
             // Now the stored outputs are the current ones: nothing is nearer.
-            assert_eq!(replay.improve_targets(&mut head, &mut params, &f_a).unwrap(), 0);
+            assert_eq!(
+                replay
+                    .improve_targets(&mut head, &mut params, &f_a)
+                    .unwrap(),
+                0
+            );
         }
     }
 

@@ -445,7 +445,11 @@ fn vision_learner_steps_on_batches_of_any_size_without_image_replay() {
         }
         // One step per `batch` consecutive frames, on exactly those frames.
         let want: Vec<usize> = (1..=12 / batch).map(|j| j * batch).collect();
-        assert_eq!(steps.iter().map(|s| s.0).collect::<Vec<_>>(), want, "{mode:?}");
+        assert_eq!(
+            steps.iter().map(|s| s.0).collect::<Vec<_>>(),
+            want,
+            "{mode:?}"
+        );
         for &(i, labelled, _) in &steps {
             assert_eq!(labelled, (i + 1 - batch..=i).sum::<usize>(), "{mode:?}");
         }

@@ -55,7 +55,9 @@ pub fn augment_frames(
             .as_ref()
             .is_none_or(|a| a.size() != [rgb.width, rgb.height])
         {
-            aug = Some(ImageAugment::with_strength(rgb.width, rgb.height, strength)?);
+            aug = Some(ImageAugment::with_strength(
+                rgb.width, rgb.height, strength,
+            )?);
             out = vec![0u8; rgb.rgb.len()];
         }
         let a = aug.as_mut().expect("made above");
