@@ -264,8 +264,8 @@ fn map_and_plan_tables_default_and_are_checked() {
         }
     );
     // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
-    // and 2-5 for the reservoir-sampled B^R with kept replay targets and for cut-mix into
-    // half the unlabelled patches.
+    // and 2-5 for the reservoir-sampled B^R and for cut-mix into half the unlabelled patches;
+    // 100-102 for the closer replay targets.
     use cotrate_core::vision::{ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
@@ -274,6 +274,7 @@ fn map_and_plan_tables_default_and_are_checked() {
             head_kernels: [1, 1],
             replay_space: ReplaySpace::Traversability,
             replay_selection: ReplaySelection::Reservoir,
+            replay_targets: ReplayTargets::Closer,
             head_epochs: 3,
             cut_mix_fraction: 0.5,
             ..VisionConfig::default()
@@ -286,7 +287,7 @@ fn map_and_plan_tables_default_and_are_checked() {
             husky.replay_selection,
             husky.cut_mix_fraction
         ),
-        (ReplayTargets::Kept, ReplaySelection::Reservoir, 0.5)
+        (ReplayTargets::Closer, ReplaySelection::Reservoir, 0.5)
     );
     let base = bundled_profile_text("jackal").unwrap();
     let with =
