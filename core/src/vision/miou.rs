@@ -115,8 +115,8 @@ fn band_iou(
 ) {
     let mut present = [0usize; 256];
     let mut terrains = 0;
-    for k in 0..256 {
-        if m.mean[k].is_finite() && bands[k][0].is_finite() && bands[k][1].is_finite() {
+    for (k, band) in bands.iter().enumerate() {
+        if m.mean[k].is_finite() && band[0].is_finite() && band[1].is_finite() {
             present[terrains] = k;
             terrains += 1;
         }

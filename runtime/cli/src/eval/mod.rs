@@ -138,10 +138,10 @@ pub struct EnvResult {
     pub iou_2d: Option<BTreeMap<String, f64>>,
     /// Map and replay counters of the drive.
     pub map: cotrate_runtime::map_group::MapCounters,
-    /// The share of the oracle's saving over euclidean the method gets: `(euclidean effort
-    /// - effort) / (euclidean effort - oracle effort)` (1 = the oracle's saving, 0 = none,
-    /// negative = costlier than euclidean); null without both references in the run or
-    /// when the oracle saves nothing.
+    /// The share of the oracle's saving over euclidean the method gets:
+    /// `(euclidean effort - effort) / (euclidean effort - oracle effort)` (1 = the oracle's
+    /// saving, 0 = none, negative = costlier than euclidean); null without both references
+    /// in the run or when the oracle saves nothing.
     pub capture: Option<f64>,
 }
 
