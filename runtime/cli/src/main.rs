@@ -1019,8 +1019,16 @@ mod tests {
             assert!(parse_xy(bad).is_err(), "{bad}");
         }
         let cli = Cli::try_parse_from([
-            "cotrate", "run", "--profile", "jackal", "--log", "x.mcap", "--out-json", "o.json",
-            "--goal", "-3.2,4.1",
+            "cotrate",
+            "run",
+            "--profile",
+            "jackal",
+            "--log",
+            "x.mcap",
+            "--out-json",
+            "o.json",
+            "--goal",
+            "-3.2,4.1",
         ]);
         assert!(cli.is_ok(), "{:?}", cli.err());
     }

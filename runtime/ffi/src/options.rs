@@ -127,7 +127,7 @@ pub unsafe extern "C" fn cotrate_open_with(
                     model: arg_str(o.backbone_model, "backbone_model")?,
                     deterministic: o.deterministic != 0,
                     lanes: crate::lanes::lane_mode(o.lanes)?,
-                    placement: (o.lane_placement != 0).then(|| crate::lanes::Placement {
+                    placement: (o.lane_placement != 0).then_some(crate::lanes::Placement {
                         perception_nice: o.perception_nice,
                         perception_cpu: o.perception_cpu,
                         map_nice: o.map_nice,
