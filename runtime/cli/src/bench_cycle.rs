@@ -57,7 +57,8 @@ pub struct BenchCycleReport {
     /// The busy run's lanes.
     pub lanes: BTreeMap<String, cotrate_runtime::lane::LaneReport>,
     pub busy: CycleRun,
-    pub idle: CycleRun,
+    /// `null` with `--busy-only`.
+    pub idle: Option<CycleRun>,
     /// `[timing]` thread placement: what was applied or refused.
     pub thread_policy: Vec<String>,
     pub cpus: usize,
@@ -69,11 +70,13 @@ pub fn bench_cycle(
     log: &Path,
     exec: &ExecutiveConfig,
     pace: Option<f64>,
+    busy_only: bool,
     progress: &mut dyn FnMut(usize, f64),
 ) -> Result<BenchCycleReport, RuntimeError> {
     let mut runs = Vec::with_capacity(2);
     let mut policy = Vec::new();
-    for (i, idle) in [false, true].into_iter().enumerate() {
+    let runs_wanted: &[bool] = if busy_only { &[false] } else { &[false, true] };
+    for (i, &idle) in runs_wanted.iter().enumerate() {
         let mut cfg = exec.clone();
         cfg.trainer.idle_after_base = idle;
         let opts = RunOptions {
@@ -101,8 +104,8 @@ pub fn bench_cycle(
             trainer_wait: r.trainer_wait,
         });
     }
-    let idle = runs.pop().expect("two runs");
-    let busy = runs.pop().expect("two runs");
+    let idle = if busy_only { None } else { runs.pop() };
+    let busy = runs.pop().expect("the busy run");
     Ok(BenchCycleReport {
         profile: profile.name.clone(),
         log: log.display().to_string(),

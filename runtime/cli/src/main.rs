@@ -314,6 +314,9 @@ struct BenchCycleArgs {
     /// instead of as fast as possible.
     #[arg(long)]
     pace: Option<f64>,
+    /// Only the run with the trainers busy (no idle comparison run).
+    #[arg(long)]
+    busy_only: bool,
     /// Perception and map lanes on threads of their own (`threads`) or stepped in turn on
     /// the caller's thread (`single`); both give the same digest in deterministic mode.
     #[arg(long, default_value = "threads")]
@@ -899,14 +902,20 @@ fn bench_cycle_cmd(a: &BenchCycleArgs) -> Result<()> {
         ..ExecutiveConfig::default()
     };
     let pb = bar(2000, "replay busy, then idle");
-    let r = cotrate::bench_cycle::bench_cycle(&profile, &a.log, &exec, a.pace, &mut |run, f| {
-        pb.set_position(run as u64 * 1000 + (f * 1000.0) as u64)
-    })?;
+    let r = cotrate::bench_cycle::bench_cycle(
+        &profile,
+        &a.log,
+        &exec,
+        a.pace,
+        a.busy_only,
+        &mut |run, f| pb.set_position(run as u64 * 1000 + (f * 1000.0) as u64),
+    )?;
     pb.finish_and_clear();
     for note in &r.thread_policy {
         println!("thread policy: {note}");
     }
-    for (name, run) in [("busy", &r.busy), ("idle", &r.idle)] {
+    let runs = [("busy", Some(&r.busy)), ("idle", r.idle.as_ref())];
+    for (name, run) in runs.into_iter().filter_map(|(n, r)| Some((n, r?))) {
         println!(
             "trainer {name}: {:.1} log s in {:.1} s wall (realtime factor {:.1}), train steps {}, head steps {}, waited for trainers {} times, {:.0} ms (max {:.0} ms)",
             run.log_s, run.wall_s, run.realtime_factor, run.train_steps, run.head_train_steps,
