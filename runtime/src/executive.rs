@@ -32,7 +32,7 @@ use std::time::Instant;
 
 use heapless::Deque;
 use nalgebra::Isometry3;
-use parking_lot::{Mutex, MutexGuard};
+use parking_lot::Mutex;
 use serde::{Deserialize, Serialize};
 
 use cotrate_adapters::ros2_msgs::PointCloud2;
@@ -439,19 +439,7 @@ impl Executive {
     /// perception lane before the map lane, which waits for it). Returns the commands
     /// applied; the proprioceptive lane is the caller of [`Executive::cycle`] itself.
     pub fn step_lane(&self, lane: LaneId) -> Result<usize, RuntimeError> {
-        match lane {
-            LaneId::Proprio => Ok(0),
-            LaneId::Perception => self
-                .perception
-                .as_ref()
-                .and_then(Lane::stepper)
-                .map_or(Ok(0), |s| s.step()),
-            LaneId::Map => self
-                .map
-                .as_ref()
-                .and_then(Lane::stepper)
-                .map_or(Ok(0), |s| s.step()),
-        }
+        self.lane_steppers().step(lane)
     }
 
     /// Handles for a host's tasks to step the perception and map lanes from their own
@@ -534,17 +522,15 @@ impl Executive {
 
     /// The vision group, once the perception lane has applied everything issued to it.
     pub fn vision(&self) -> Result<Option<MappedGuard<'_, VisionGroup>>, RuntimeError> {
-        let Some(l) = &self.perception else {
-            return Ok(None);
-        };
-        l.sync()?;
-        Ok(Some(MutexGuard::map(l.lock(), PerceptionLane::vision)))
+        self.perception
+            .as_ref()
+            .map(|l| l.synced(PerceptionLane::vision))
+            .transpose()
     }
 
     /// The vision group if the perception lane is idle right now (live readers never wait).
     pub fn try_vision(&self) -> Option<MappedGuard<'_, VisionGroup>> {
-        let g = self.perception.as_ref()?.try_lock()?;
-        Some(MutexGuard::map(g, PerceptionLane::vision))
+        self.perception.as_ref()?.try_view(PerceptionLane::vision)
     }
 
     /// Queue a decoded rgb8 camera frame for the perception lane (ignored without vision).
@@ -804,17 +790,15 @@ impl Executive {
     /// The LiDAR and planning groups (map, path, counters), once the map lane has applied
     /// everything issued to it.
     pub fn map(&self) -> Result<Option<MappedGuard<'_, MapGroup>>, RuntimeError> {
-        let Some(l) = &self.map else {
-            return Ok(None);
-        };
-        l.sync()?;
-        Ok(Some(MutexGuard::map(l.lock(), MapLane::group_mut)))
+        self.map
+            .as_ref()
+            .map(|l| l.synced(MapLane::group_mut))
+            .transpose()
     }
 
     /// The map groups if the map lane is idle right now (live readers never wait).
     pub fn try_map(&self) -> Option<MappedGuard<'_, MapGroup>> {
-        let g = self.map.as_ref()?.try_lock()?;
-        Some(MutexGuard::map(g, MapLane::group_mut))
+        self.map.as_ref()?.try_view(MapLane::group_mut)
     }
 
     fn proprio_row(&mut self, t: f64, valid: bool) -> Result<(), RuntimeError> {

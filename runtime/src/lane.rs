@@ -22,7 +22,7 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use crossbeam_channel::{bounded, Receiver, Sender, TrySendError};
-use parking_lot::{Condvar, Mutex, MutexGuard};
+use parking_lot::{Condvar, MappedMutexGuard, Mutex, MutexGuard};
 use serde::{Deserialize, Serialize};
 
 use crate::rate_group::Mode;
@@ -459,6 +459,20 @@ impl<G: LaneGroup> Lane<G> {
     /// The group if the lane is not inside a command right now (live readers never wait).
     pub fn try_lock(&self) -> Option<MutexGuard<'_, G>> {
         self.group.try_lock()
+    }
+
+    /// The part `part` picks of the group, once the lane has applied everything issued.
+    pub fn synced<U>(
+        &self,
+        part: fn(&mut G) -> &mut U,
+    ) -> Result<MappedMutexGuard<'_, U>, RuntimeError> {
+        self.sync()?;
+        Ok(MutexGuard::map(self.group.lock(), part))
+    }
+
+    /// The part `part` picks of the group, if the lane is idle right now.
+    pub fn try_view<U>(&self, part: fn(&mut G) -> &mut U) -> Option<MappedMutexGuard<'_, U>> {
+        Some(MutexGuard::map(self.group.try_lock()?, part))
     }
 
     pub fn report(&self) -> LaneReport {

@@ -117,10 +117,6 @@ impl MapLane {
         }
     }
 
-    pub fn group(&self) -> &MapGroup {
-        &self.map
-    }
-
     pub fn group_mut(&mut self) -> &mut MapGroup {
         &mut self.map
     }

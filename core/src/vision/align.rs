@@ -145,6 +145,22 @@ pub fn traversability_map(f_a: &[f32], features: &[f32], out: &mut [f32]) {
     cosines(f_a, features, |p, _, _, cos| out[p] = cos.clamp(0.0, 1.0));
 }
 
+/// `cos(a, b)` (0 if either is zero).
+pub(crate) fn cosine(a: &[f32], b: &[f32]) -> f32 {
+    let (mut dot, mut na, mut nb) = (0.0f32, 0.0f32, 0.0f32);
+    for (x, y) in a.iter().zip(b) {
+        dot += x * y;
+        na += x * x;
+        nb += y * y;
+    }
+    let n = (na * nb).sqrt();
+    if n > 0.0 {
+        dot / n
+    } else {
+        0.0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

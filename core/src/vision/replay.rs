@@ -25,6 +25,7 @@
 //! 1), weighted `replay_weight`.
 
 use crate::replay::reservoir_slot;
+use crate::vision::align::cosine;
 use crate::vision::balanced::LabelBalance;
 use crate::vision::{
     HeadParams, HeadShape, ReplaySelection, ReplayTargets, VisionConfig, VisualHead,
@@ -300,22 +301,6 @@ impl FeatureReplay {
             self.fresh[slot] = true;
         }
         self.replay_len = cap + self.recent_written.min(self.recent as u64) as usize;
-    }
-}
-
-/// `cos(a, b)` (0 if either is zero).
-fn cosine(a: &[f32], b: &[f32]) -> f32 {
-    let (mut dot, mut na, mut nb) = (0.0f32, 0.0f32, 0.0f32);
-    for (x, y) in a.iter().zip(b) {
-        dot += x * y;
-        na += x * x;
-        nb += y * y;
-    }
-    let n = (na * nb).sqrt();
-    if n > 0.0 {
-        dot / n
-    } else {
-        0.0
     }
 }
 

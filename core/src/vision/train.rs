@@ -7,28 +7,12 @@
 //! `vision.replay_space`), backward, [`Sgd`] update. All buffers are made in `new`; `step`
 //! allocates nothing. A non-finite loss skips the update (the weights stay as they were).
 
-use crate::vision::align::alignment_loss;
+use crate::vision::align::{alignment_loss, cosine};
 use crate::vision::head::{HeadParams, HeadShape, VisualHead};
 use crate::vision::replay::replay_loss;
 use crate::vision::sgd::Sgd;
 use crate::vision::{BnStatistics, ReplaySpace, VisionConfig};
 use crate::CoreError;
-
-/// `cos(a, b)` (0 if either is zero).
-fn cosine(a: &[f32], b: &[f32]) -> f32 {
-    let (mut dot, mut na, mut nb) = (0.0, 0.0, 0.0);
-    for (x, y) in a.iter().zip(b) {
-        dot += x * y;
-        na += x * x;
-        nb += y * y;
-    }
-    let n = (na * nb).sqrt();
-    if n > 0.0 {
-        dot / n
-    } else {
-        0.0
-    }
-}
 
 /// What one step did.
 #[derive(Debug, Clone, Copy, PartialEq)]

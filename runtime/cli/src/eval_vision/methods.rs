@@ -398,13 +398,7 @@ pub fn train_fit(
             }
         }
     }
-    let mae = pred
-        .iter()
-        .zip(&label)
-        .map(|(p, l)| f64::from((p - l).abs()))
-        .sum::<f64>()
-        / pred.len().max(1) as f64;
-    Ok([mae, f64::from(pearson(&pred, &label))])
+    Ok(mae_and_r(&pred, &label))
 }
 
 /// Spearman over the terrains of `predictor`'s mean prediction on the labelled patches of
@@ -464,13 +458,7 @@ pub fn terrain_mean_fit(
             }
         }
     }
-    let mae = pred
-        .iter()
-        .zip(&label)
-        .map(|(p, l)| f64::from((p - l).abs()))
-        .sum::<f64>()
-        / pred.len().max(1) as f64;
-    [mae, f64::from(pearson(&pred, &label))]
+    mae_and_r(&pred, &label)
 }
 
 /// The head seed of repeat `r` (`seed` itself for the first).
@@ -500,4 +488,15 @@ fn train_joint(
         }
     }
     Ok(())
+}
+
+/// Mean absolute error and Pearson r of `pred` against `label`.
+fn mae_and_r(pred: &[f32], label: &[f32]) -> [f64; 2] {
+    let mae = pred
+        .iter()
+        .zip(label)
+        .map(|(p, l)| f64::from((p - l).abs()))
+        .sum::<f64>()
+        / pred.len().max(1) as f64;
+    [mae, f64::from(pearson(pred, label))]
 }
