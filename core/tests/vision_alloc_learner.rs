@@ -4,7 +4,8 @@
 //! [`HeadLearner`] in every replay mode (steps, `B^T` pushes, FPS, reservoir and balanced updates,
 //! stored outputs, cut-mix, the image bank, I-MOST's memory, the generator's steps and
 //! samples) and [`HeadPredictor::predict`] allocate nothing, frame after frame; nor do WVN's
-//! steps and its masked prediction through [`Predictor`].
+//! steps and its masked prediction through [`Predictor`]; nor does the labeller under the
+//! superpixel masks (SLIC on every stored keyframe's image).
 
 mod common;
 
@@ -13,8 +14,8 @@ use common::scene::camera_overhead;
 use cotrate_core::vision::predictor::{Predictor, TravPredictor, WvnPredictor};
 use cotrate_core::vision::wvn::WvnConfig;
 use cotrate_core::vision::{
-    FrameLabeller, HeadLearner, HeadShape, LabelledFrame, ReplayMode, ReplaySelection, ReplaySpace,
-    ReplayTargets, VisionConfig,
+    FrameLabeller, HeadLearner, HeadShape, LabelledFrame, MaskKind, ReplayMode, ReplaySelection,
+    ReplaySpace, ReplayTargets, VisionConfig,
 };
 use nalgebra::Isometry3;
 
@@ -91,7 +92,7 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
         let mut step = |k: usize| {
             let stamp = k as f64;
             labeller
-                .push_frame(stamp, &odom_from_camera, &features)
+                .push_frame(stamp, &odom_from_camera, &features, None)
                 .unwrap();
             // The robot drives along -x on the left terrain (odom y > 0 is image left).
             let pose = Isometry3::translation(-(k as f64 % 20.0), 10.0, 0.0);
@@ -121,6 +122,61 @@ fn vision_labeller_learner_and_predictor_allocate_nothing_after_warm_up() {
         assert!(map.iter().all(|v| (0.0..=1.0).contains(v)), "{mode:?}");
         assert!(learner.steps() as usize >= stepped);
     }
+}
+
+#[test]
+fn vision_slic_labeller_allocates_nothing_after_warm_up() {
+    let cfg = VisionConfig {
+        keyframe_capacity: 8,
+        keyframe_spacing_s: 0.0,
+        label_horizon_s: 2.0,
+        masks: MaskKind::Slic,
+        ..VisionConfig::default()
+    };
+    let (grid, dim) = ([8, 8], 4);
+    let (camera, odom_from_camera) = camera_overhead();
+    let features = vec![1.0f32; grid[0] * grid[1] * dim];
+    // A 100 x 100 frame, left half green, right half grey.
+    let rgb: Vec<u8> = (0..100 * 100)
+        .flat_map(|i| {
+            if i % 100 < 50 {
+                [40, 140, 40]
+            } else {
+                [150, 150, 150]
+            }
+        })
+        .collect();
+    let mut labeller = FrameLabeller::new(&cfg, &camera, [100, 100], grid, dim).unwrap();
+    let mut frame = LabelledFrame::new(grid[0] * grid[1], dim);
+    assert!(labeller
+        .push_frame(0.0, &odom_from_camera, &features, None)
+        .is_err());
+    let (mut finished, mut labelled) = (0, 0);
+    let mut step = |k: usize| {
+        let stamp = k as f64;
+        labeller
+            .push_frame(stamp, &odom_from_camera, &features, Some((100, 100, &rgb)))
+            .unwrap();
+        let pose = Isometry3::translation(-(k as f64 % 20.0), 10.0, 0.0);
+        labeller.label(stamp + 0.5, &pose, Some(0.8)).unwrap();
+        while labeller.next_finished(stamp, &mut frame).unwrap() {
+            finished += 1;
+            labelled += frame.t_v.iter().filter(|v| v.is_finite()).count();
+        }
+    };
+    for k in 0..8 {
+        step(k);
+    }
+    let counted = allocations_in(|| {
+        for k in 8..24 {
+            step(k);
+        }
+    });
+    assert_eq!(counted, 0, "SLIC masks: allocations after warm-up");
+    assert!(
+        finished > 10 && labelled > 0,
+        "{finished} frames, {labelled} patches"
+    );
 }
 
 #[test]

@@ -34,8 +34,9 @@ const MAGIC: &[u8; 8] = b"COTRATE\0";
 // 6: `FeatureReplay` gained its selection mode and push / update counts. 8: the head
 // learner gained the I-MOST memory and the generative replay, `[vision]` `imost_expansion`.
 // 9: `[vision]` `replay_layout` and `head_loss` (the head's shape carries its loss),
-// `[vae]` `inc`.
-const VERSION: u32 = 9;
+// `[vae]` `inc`. 10: `[vision]` `masks`, `slic_segments`, `slic_compactness`; keyframes carry
+// their superpixel ids, the frame labeller its SLIC segmenter.
+const VERSION: u32 = 10;
 
 fn ck_err(path: &Path, reason: impl Into<String>) -> RuntimeError {
     RuntimeError::Checkpoint {

@@ -389,7 +389,11 @@ impl VisionGroup {
             return Ok(());
         }
         let pose = base * self.base_from_camera;
-        if self.labeller.push_frame(stamp, &pose, &self.features)? == PushOutcome::Stored {
+        if self
+            .labeller
+            .push_frame(stamp, &pose, &self.features, Some((w, h, &self.rgb)))?
+            == PushOutcome::Stored
+        {
             self.counters.keyframes += 1;
         }
         if self

@@ -26,6 +26,18 @@ pub enum ReplaySpace {
     Labels,
 }
 
+/// How footprints grow into the terrain masks `T_M` (paper, the `T_S` and `T_M` table).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MaskKind {
+    /// Footprint patches joined by feature cosine above `mask_threshold` (the paper's).
+    #[default]
+    Cosine,
+    /// SLIC superpixels of the keyframe's image ([`crate::vision::slic`], as WVN segments):
+    /// every patch of a superpixel that a footprint hit takes the superpixel's mean `T_F`.
+    Slic,
+}
+
 /// What the head is trained to output (paper, Table "components": its first row against
 /// `L_align`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -257,6 +269,13 @@ pub struct VisionConfig {
     /// 0.02 / 0.05 / 0.1 / 0.2 within 0.06 Spearman and 0.8 pp label-band mIoU; 0.02 highest
     /// on both).
     pub imost_expansion: f32,
+    /// How footprints grow into `T_M` (see [`MaskKind`]). Default `cosine`.
+    pub masks: MaskKind,
+    /// Superpixels per frame for `masks = "slic"`; 0 = one per 16 patches (WVN's ratio: 200
+    /// superpixels over the 56 x 56 patches of DINO ViT-S/8 at 448 px). Default 0.
+    pub slic_segments: usize,
+    /// SLIC compactness `m` (SLIC's and WVN's 10). Default 10.
+    pub slic_compactness: f32,
 }
 
 impl Default for VisionConfig {
@@ -303,6 +322,9 @@ impl Default for VisionConfig {
             image_replay: ImageReplay::Appended,
             bn_statistics: BnStatistics::Batch,
             imost_expansion: 0.02,
+            masks: MaskKind::Cosine,
+            slic_segments: 0,
+            slic_compactness: 10.0,
         }
     }
 }
@@ -327,6 +349,9 @@ impl VisionConfig {
                 "vision.imost_expansion",
                 "must be in (0, 2] (a cosine distance)",
             );
+        }
+        if !(self.slic_compactness.is_finite() && self.slic_compactness > 0.0) {
+            return bad("vision.slic_compactness", "must be finite and > 0");
         }
         if !(1..=64).contains(&self.footprint_samples) {
             return bad("vision.footprint_samples", "must lie in 1..=64");

@@ -13,7 +13,7 @@
 use nalgebra::Isometry3;
 
 use crate::camera::CameraSpec;
-use crate::vision::VisionConfig;
+use crate::vision::{MaskKind, VisionConfig};
 use crate::CoreError;
 
 /// What [`KeyframeStore::push`] did with a frame.
@@ -43,6 +43,9 @@ pub struct Keyframe<'a> {
     /// Per patch: footprint area of every window, scored or not (m^2): where the robot
     /// walked, also before scores exist (the reference interval's terrain for `F_A`).
     pub coverage: &'a [f32],
+    /// Per patch: its superpixel id (`masks = "slic"`, written by
+    /// [`crate::vision::FrameLabeller`]); empty under the cosine masks.
+    pub segments: &'a [u32],
 }
 
 /// `(stamp, odom <- optical, patch-unit camera, [score sums, weights, coverage])` of one
@@ -64,6 +67,8 @@ pub struct KeyframeStore {
     score_sum: Vec<f32>,
     weight: Vec<f32>,
     coverage: Vec<f32>,
+    /// Per slot and patch the superpixel id (`masks = "slic"` only, else empty).
+    segments: Vec<u32>,
     /// Slot of the oldest keyframe.
     head: usize,
     len: usize,
@@ -112,6 +117,10 @@ impl KeyframeStore {
             score_sum: vec![0.0; cap * patches],
             weight: vec![0.0; cap * patches],
             coverage: vec![0.0; cap * patches],
+            segments: match cfg.masks {
+                MaskKind::Slic => vec![0; cap * patches],
+                MaskKind::Cosine => Vec::new(),
+            },
             head: 0,
             len: 0,
             dropped: 0,
@@ -234,8 +243,16 @@ impl KeyframeStore {
                 score_sum: &self.score_sum[s * p..(s + 1) * p],
                 weight: &self.weight[s * p..(s + 1) * p],
                 coverage: &self.coverage[s * p..(s + 1) * p],
+                segments: self.segments.get(s * p..(s + 1) * p).unwrap_or(&[]),
             }
         })
+    }
+
+    /// The newest keyframe's superpixel ids, to be written after a [`PushOutcome::Stored`]
+    /// (`None` when empty or under the cosine masks).
+    pub fn newest_segments_mut(&mut self) -> Option<&mut [u32]> {
+        let (s, p) = (self.slot(self.len.checked_sub(1)?), self.patches());
+        self.segments.get_mut(s * p..(s + 1) * p)
     }
 
     /// Stamp, pose, patch-unit camera and the label accumulators of keyframe `i` (for the

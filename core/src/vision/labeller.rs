@@ -18,9 +18,10 @@
 use nalgebra::Isometry3;
 
 use crate::camera::CameraSpec;
+use crate::vision::MaskKind;
 use crate::vision::{
-    FootprintProjector, KeyframeStore, MaskStats, ProjectionStats, PushOutcome, TerrainMasks,
-    VisionConfig,
+    FootprintProjector, Keyframe, KeyframeStore, MaskStats, ProjectionStats, PushOutcome, Slic,
+    TerrainMasks, VisionConfig,
 };
 use crate::CoreError;
 
@@ -71,6 +72,8 @@ pub struct FrameLabeller {
     store: KeyframeStore,
     projector: FootprintProjector,
     masks: TerrainMasks,
+    /// The superpixel segmenter under `masks = "slic"`.
+    slic: Option<Slic>,
     threshold: f32,
     horizon_s: f64,
     /// Stamp of the last finished keyframe.
@@ -89,10 +92,22 @@ impl FrameLabeller {
         dim: usize,
     ) -> Result<FrameLabeller, CoreError> {
         let store = KeyframeStore::new(cfg, camera, input, grid, dim)?;
+        let patches = grid[0] * grid[1];
+        let slic = match cfg.masks {
+            MaskKind::Cosine => None,
+            MaskKind::Slic => {
+                let k = match cfg.slic_segments {
+                    0 => (patches / 16).max(2),
+                    k => k,
+                };
+                Some(Slic::new(grid, k, cfg.slic_compactness)?)
+            }
+        };
         Ok(FrameLabeller {
             store,
             projector: FootprintProjector::new(cfg)?,
-            masks: TerrainMasks::new(grid[0] * grid[1], dim),
+            masks: TerrainMasks::new(patches, dim),
+            slic,
             threshold: cfg.mask_threshold,
             horizon_s: cfg.label_horizon_s,
             last_finished: f64::NEG_INFINITY,
@@ -114,14 +129,47 @@ impl FrameLabeller {
         self.unlabelled
     }
 
-    /// Offers a frame (`odom <- optical` at `stamp`) to the keyframe store.
+    /// Offers a frame (`odom <- optical` at `stamp`) to the keyframe store; `image` is the
+    /// frame itself (`(width, height, rgb8)`), which the superpixel masks segment when it
+    /// becomes a keyframe (required under `masks = "slic"`, unused otherwise).
     pub fn push_frame(
         &mut self,
         stamp: f64,
         odom_from_camera: &Isometry3<f64>,
         features: &[f32],
+        image: Option<(usize, usize, &[u8])>,
     ) -> Result<PushOutcome, CoreError> {
-        self.store.push(stamp, odom_from_camera, features)
+        if self.slic.is_some() && image.is_none() {
+            return Err(CoreError::NotEnoughData {
+                what: "keyframe images for the SLIC masks",
+                have: 0,
+                need: 1,
+            });
+        }
+        let outcome = self.store.push(stamp, odom_from_camera, features)?;
+        if let (PushOutcome::Stored, Some(slic), Some((w, h, rgb))) =
+            (outcome, self.slic.as_mut(), image)
+        {
+            if let Some(segments) = self.store.newest_segments_mut() {
+                slic.segment_rgb8(w, h, rgb, segments)?;
+            }
+        }
+        Ok(outcome)
+    }
+
+    /// `T_M` / `T_V` of keyframe `kf` from the per-patch accumulators `sums` / `weights`.
+    fn build_masks(
+        masks: &mut TerrainMasks,
+        kf: &Keyframe<'_>,
+        sums: &[f32],
+        weights: &[f32],
+        c: f32,
+    ) -> Result<MaskStats, CoreError> {
+        if kf.segments.is_empty() {
+            masks.build(kf.features, sums, weights, c)
+        } else {
+            masks.build_segments(kf.segments, sums, weights)
+        }
     }
 
     /// Projects the footprint of the window scored `score` at `stamp` (base pose
@@ -163,16 +211,25 @@ impl FrameLabeller {
             // scored build comes last: it is what `masks()` shows.
             let unscored = kf.coverage != kf.weight;
             if unscored {
-                self.masks
-                    .build(kf.features, kf.coverage, kf.coverage, self.threshold)?;
+                Self::build_masks(
+                    &mut self.masks,
+                    &kf,
+                    kf.coverage,
+                    kf.coverage,
+                    self.threshold,
+                )?;
                 for (r, v) in out.terrain.iter_mut().zip(self.masks.t_v()) {
                     *r = v.is_finite();
                 }
             }
             if kf.weight.iter().any(|w| *w > 0.0) {
-                out.mask =
-                    self.masks
-                        .build(kf.features, kf.score_sum, kf.weight, self.threshold)?;
+                out.mask = Self::build_masks(
+                    &mut self.masks,
+                    &kf,
+                    kf.score_sum,
+                    kf.weight,
+                    self.threshold,
+                )?;
                 out.t_v.copy_from_slice(self.masks.t_v());
             } else {
                 out.t_v.fill(f32::NAN);
@@ -211,7 +268,7 @@ mod tests {
         let features: Vec<f32> = (0..64).flat_map(|p| [1.0, (p % 8) as f32 * 0.01]).collect();
         let run = |score: Option<f32>| {
             let mut l = FrameLabeller::new(&cfg, &camera, [64, 64], grid, dim).unwrap();
-            l.push_frame(10.0, &camera.base_from_camera(), &features)
+            l.push_frame(10.0, &camera.base_from_camera(), &features, None)
                 .unwrap();
             let ahead = Isometry3::translation(2.5, -0.4, 0.0);
             l.label(11.0, &ahead, score).unwrap();

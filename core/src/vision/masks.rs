@@ -174,6 +174,69 @@ impl TerrainMasks {
     }
 }
 
+impl TerrainMasks {
+    /// Builds `T_M` / `T_V` from superpixels instead of feature cosine (the mask ablation's
+    /// SLIC row): `segments` holds a segment id `< h * w` per patch ([`crate::vision::Slic`]);
+    /// every patch of a segment that footprints hit takes the segment's area-weighted mean
+    /// `T_F` through the segment's first footprint patch (its [`TerrainMasks::source`]); the
+    /// other patches stay unlabelled.
+    pub fn build_segments(
+        &mut self,
+        segments: &[u32],
+        score_sum: &[f32],
+        weight: &[f32],
+    ) -> Result<MaskStats, CoreError> {
+        let n = self.patches;
+        for (what, len) in [
+            ("mask segments", segments.len()),
+            ("mask score sums", score_sum.len()),
+            ("mask weights", weight.len()),
+        ] {
+            CoreError::check_len(what, n, len)?;
+        }
+        if let Some(&bad) = segments.iter().find(|&&s| s as usize >= n) {
+            return Err(CoreError::Shape {
+                what: "mask segment id",
+                expected: n,
+                got: bad as usize,
+            });
+        }
+        self.seg_sum.fill(0.0);
+        self.seg_weight.fill(0.0);
+        // `parent[segment]`: the segment's first footprint patch.
+        self.parent.fill(UNLABELLED);
+        let mut stats = MaskStats::default();
+        for (p, (&s, &w)) in segments.iter().zip(weight).enumerate() {
+            if w > 0.0 {
+                let s = s as usize;
+                stats.footprint_patches += 1;
+                if self.parent[s] == UNLABELLED {
+                    self.parent[s] = p as u32;
+                    stats.segments += 1;
+                }
+                self.seg_sum[s] += score_sum[p];
+                self.seg_weight[s] += w;
+            }
+        }
+        for (p, &s) in segments.iter().enumerate() {
+            let s = s as usize;
+            let labelled = self.seg_weight[s] > 0.0;
+            stats.joined_patches += u32::from(labelled && weight[p] <= 0.0);
+            self.source[p] = if weight[p] > 0.0 {
+                p as u32
+            } else {
+                self.parent[s]
+            };
+            self.t_v[p] = if labelled {
+                self.seg_sum[s] / self.seg_weight[s]
+            } else {
+                f32::NAN
+            };
+        }
+        Ok(stats)
+    }
+}
+
 /// Precision: the fraction of joined patches (labelled through a footprint patch other than
 /// themselves) whose ground-truth terrain equals their source footprint patch's. Recall: of
 /// the non-footprint patches whose terrain some footprint patch has, the fraction joined
@@ -250,5 +313,51 @@ mod tests {
         assert_eq!(q.joined, 14);
         assert!((q.precision - 6.0 / 14.0).abs() < 1e-12 && q.recall == 1.0);
         assert!(masks.build(&features[1..], &sums, &weight, 0.9).is_err());
+    }
+
+    #[test]
+    fn vision_superpixel_masks_spread_footprints_over_their_segment_only() {
+        // 4 x 4 grid in three segments: left half 0, top right 1, bottom right 2.
+        let seg: Vec<u32> = (0..16u32)
+            .map(|p| match (p % 4 < 2, p / 4 < 2) {
+                (true, _) => 0,
+                (false, true) => 1,
+                (false, false) => 2,
+            })
+            .collect();
+        let mut sums = vec![0.0; 16];
+        let mut weight = vec![0.0; 16];
+        // Footprints in segment 0 (patches 4, 9) and segment 1 (patch 3); none in 2.
+        for (p, s, a) in [(4usize, 0.9f32, 0.3f32), (9, 0.6, 0.1), (3, 0.2, 0.5)] {
+            sums[p] += s * a;
+            weight[p] += a;
+        }
+        let mut masks = TerrainMasks::new(16, 8);
+        let stats = masks.build_segments(&seg, &sums, &weight).unwrap();
+        assert_eq!(
+            (
+                stats.footprint_patches,
+                stats.segments,
+                stats.joined_patches
+            ),
+            (3, 2, 8 - 2 + 4 - 1)
+        );
+        let t0 = (0.9 * 0.3 + 0.6 * 0.1) / 0.4;
+        for p in 0..16 {
+            let t = masks.t_v()[p];
+            match seg[p] {
+                0 => assert!((t - t0).abs() < 1e-6, "patch {p}"),
+                1 => assert!((t - 0.2).abs() < 1e-6, "patch {p}"),
+                _ => assert!(t.is_nan() && masks.source()[p] == UNLABELLED, "patch {p}"),
+            }
+        }
+        assert_eq!(
+            (masks.source()[0], masks.source()[9], masks.source()[2]),
+            (4, 9, 3)
+        );
+        let mut bad = seg.clone();
+        bad[0] = 16;
+        assert!(masks.build_segments(&bad, &sums, &weight).is_err());
+        assert!(masks.build_segments(&seg[1..], &sums, &weight).is_err());
     }
 }

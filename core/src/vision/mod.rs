@@ -8,6 +8,7 @@
 //! | [`keyframe`] | past frames with pose and calibration | [`KeyframeStore`] |
 //! | [`footprint`] | visual footprints `T_F` | [`FootprintProjector`] |
 //! | [`masks`] | terrain masks `T_M`, `T_V` = mean `T_F` per segment | [`TerrainMasks`], [`mask_quality`] |
+//! | [`slic`] | the mask ablation's superpixel `T_M` (SLIC, as WVN segments) | [`Slic`] |
 //! | [`head`] | conv-BN-ReLU-conv head, `C` = 64, bilinear up-sampling | [`VisualHead`], [`HeadParams`] over [`conv2d`], [`batch_norm`], [`upsample`] |
 //! | [`augment`] | "Experimental Settings": flip, colour jitter, grayscale, Gaussian blur on a keyframe's image | [`augment::ImageAugment`] |
 //! | [`align`] | `F_A`, `L_align = mean((cos(F_A, F_t) - T_V)^2)`, inference `clamp(cos, 0, 1)` | [`ReferenceFeature`], [`alignment_loss`], [`traversability_map`] |
@@ -66,6 +67,7 @@ pub mod miou;
 pub mod predictor;
 pub mod replay;
 pub mod sgd;
+pub mod slic;
 pub mod train;
 pub mod upsample;
 pub mod wvn;
@@ -76,11 +78,12 @@ pub use align::{
 pub use head::{HeadParams, HeadShape, VisualHead};
 pub use replay::{replay_loss, FeatureReplay, ReplayStats};
 pub use sgd::Sgd;
+pub use slic::Slic;
 pub use train::{HeadStepReport, HeadTrainer};
 
 pub use centroid::NearestCentroid;
 pub use config::{
-    BnStatistics, ColourStatistics, HeadLoss, ImageReplay, PhotometricNorm, ReplayLayout,
+    BnStatistics, ColourStatistics, HeadLoss, ImageReplay, MaskKind, PhotometricNorm, ReplayLayout,
     ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig,
 };
 pub use footprint::{FootprintProjector, ProjectionStats};

@@ -134,10 +134,18 @@ pub fn rows(table: Table, t_b: usize) -> Vec<Row> {
                 label: "Stego",
                 run: RowRun::NeedsWeights("Stego"),
             },
-            Row {
-                label: "SLIC superpixels",
-                run: RowRun::NotBuilt("a SLIC segmentation of the keyframe image"),
-            },
+            // WVN's superpixels (SLIC, compactness 10) at WVN's size in patches: one per 16
+            // patches (`slic_segments = 0`). Chosen on spot seed 100 against WVN's count of 200
+            // superpixels per frame (at our 15 x 20 patches about one per patch): 2-D mIoU 20.5
+            // against 18.7 %, effort 2.64 against 6.61 (footprint only 18.1 %, 6.45).
+            run(
+                "SLIC superpixels",
+                Variant {
+                    name: "cotrate-slic".into(),
+                    frames: pairs(&[("masks", "\"slic\"")]),
+                    ..Variant::of(Method::Cotrate)
+                },
+            ),
             // c just below 1: no patch joins a footprint and no two footprint patches
             // share a segment, so T_V is the footprint's own T_F.
             run(
@@ -457,7 +465,7 @@ mod tests {
             for r in &rows {
                 assert!(
                     paper::nav_row(table.name(), r.label).is_some()
-                        || r.label == "SLIC superpixels"
+                        || r.label.starts_with("SLIC superpixels")
                         || r.label == "footprint only (no mask)",
                     "{} {}",
                     table.name(),
