@@ -18,10 +18,9 @@
 use nalgebra::Isometry3;
 
 use crate::camera::CameraSpec;
-use crate::vision::MaskKind;
 use crate::vision::{
-    FootprintProjector, Keyframe, KeyframeStore, MaskStats, ProjectionStats, PushOutcome, Slic,
-    TerrainMasks, VisionConfig,
+    FootprintProjector, Keyframe, KeyframeStore, MaskKind, MaskStats, ProjectionStats, PushOutcome,
+    Slic, TerrainMasks, VisionConfig,
 };
 use crate::CoreError;
 

@@ -343,9 +343,8 @@ mod tests {
             (3, 2, 8 - 2 + 4 - 1)
         );
         let t0 = (0.9 * 0.3 + 0.6 * 0.1) / 0.4;
-        for p in 0..16 {
-            let t = masks.t_v()[p];
-            match seg[p] {
+        for (p, (&t, &s)) in masks.t_v().iter().zip(&seg).enumerate() {
+            match s {
                 0 => assert!((t - t0).abs() < 1e-6, "patch {p}"),
                 1 => assert!((t - 0.2).abs() < 1e-6, "patch {p}"),
                 _ => assert!(t.is_nan() && masks.source()[p] == UNLABELLED, "patch {p}"),

@@ -88,11 +88,6 @@ impl Slic {
         })
     }
 
-    /// The superpixel centres (the grid of seeds).
-    pub fn centres(&self) -> usize {
-        self.centres.len()
-    }
-
     /// Thumbnail `[height, width]`.
     pub fn size(&self) -> [usize; 2] {
         self.size
@@ -261,9 +256,9 @@ impl Slic {
             if self.connected[start] != NONE {
                 continue;
             }
-            let (y, x) = (start / tw, start % tw);
             // Raster order: the left and upper neighbours are already relabelled.
-            let adjacent = [(x > 0).then(|| start - 1), (y > 0).then(|| start - tw)]
+            let [left, _, up, _] = neighbours4(start, [th, tw]);
+            let adjacent = [left, up]
                 .into_iter()
                 .flatten()
                 .map(|j| self.connected[j])
@@ -275,14 +270,7 @@ impl Slic {
             while head < len {
                 let i = self.queue[head] as usize;
                 head += 1;
-                let (y, x) = (i / tw, i % tw);
-                let neighbours = [
-                    (x > 0).then(|| i - 1),
-                    (x + 1 < tw).then(|| i + 1),
-                    (y > 0).then(|| i - tw),
-                    (y + 1 < th).then(|| i + tw),
-                ];
-                for j in neighbours.into_iter().flatten() {
+                for j in neighbours4(i, [th, tw]).into_iter().flatten() {
                     if self.connected[j] == NONE && self.label[j] == own {
                         self.connected[j] = next;
                         self.queue[len] = j as u32;
@@ -327,6 +315,18 @@ impl Slic {
         }
         distinct as usize
     }
+}
+
+/// The 4-neighbours (left, right, up, down) of pixel `i` in a row-major `[height, width]`
+/// image, `None` past an edge.
+fn neighbours4(i: usize, [h, w]: [usize; 2]) -> [Option<usize>; 4] {
+    let (y, x) = (i / w, i % w);
+    [
+        (x > 0).then(|| i - 1),
+        (x + 1 < w).then(|| i + 1),
+        (y > 0).then(|| i - w),
+        (y + 1 < h).then(|| i + w),
+    ]
 }
 
 /// sRGB in [0, 1] to CIELAB (D65 white).
@@ -388,7 +388,7 @@ mod tests {
         let mut slic = Slic::new(grid, 12, 10.0).unwrap();
         let mut seg = vec![0u32; 48];
         let n = slic.segment_rgb8(w, h, &rgb, &mut seg).unwrap();
-        assert!(n >= 2 && n <= 48, "{n} segments");
+        assert!((2..=48).contains(&n), "{n} segments");
         // No segment holds patches from both sides of the edge.
         for (p, &s) in seg.iter().enumerate() {
             for (q, &t) in seg.iter().enumerate() {
@@ -416,14 +416,7 @@ mod tests {
             let mut reached = 0;
             while let Some(i) = stack.pop() {
                 reached += 1;
-                let (y, x) = (i / tw, i % tw);
-                let around = [
-                    (x > 0).then(|| i - 1),
-                    (x + 1 < tw).then(|| i + 1),
-                    (y > 0).then(|| i - tw),
-                    (y + 1 < th).then(|| i + tw),
-                ];
-                for j in around.into_iter().flatten() {
+                for j in neighbours4(i, [th, tw]).into_iter().flatten() {
                     if labels[j] == r && !seen[j] {
                         seen[j] = true;
                         stack.push(j);

@@ -1,6 +1,6 @@
 //! `cotrate ablate --table losses` (paper, "Ablation Studies", the score VAE's loss sets):
-//! the score-quality protocol ([`crate::score_eval`]) with the VAE trained on REC alone,
-//! + KL, + VIC, + INC (the full VAE), on the simulated continual world of the robot
+//! the score-quality protocol ([`crate::score_eval`]) with the VAE trained on REC alone, with
+//! KL added, then VIC, then INC (the full VAE), on the simulated continual world of the robot
 //! (`seconds` long, proprioception only) and, for Husky, on the BorealTC runs. A loss is
 //! removed by its weight: `alpha` (KL) and `gamma` (VIC) set to 0, INC switched off
 //! (`[vae] inc = false`); REC keeps its `beta`. Every other setting is the robot's profile.

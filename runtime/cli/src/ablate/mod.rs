@@ -22,7 +22,7 @@ use serde::Serialize;
 
 use crate::eval::all::{run_all, AllOptions};
 use crate::eval::EvalReport;
-use crate::eval_vision::{self, variant::pairs, Method, Variant};
+use crate::eval_vision::{self, Method, Variant};
 use cotrate_core::profile::Profile;
 use cotrate_runtime::executive::labels::LabelSource;
 use cotrate_runtime::RuntimeError;
@@ -140,21 +140,17 @@ pub fn rows(table: Table, t_b: usize) -> Vec<Row> {
             // against 18.7 %, effort 2.64 against 6.61 (footprint only 18.1 %, 6.45).
             run(
                 "SLIC superpixels",
-                Variant {
-                    name: "cotrate-slic".into(),
-                    frames: pairs(&[("masks", "\"slic\"")]),
-                    ..Variant::of(Method::Cotrate)
-                },
+                Variant::frames("cotrate-slic", Method::Cotrate, &[("masks", "\"slic\"")]),
             ),
             // c just below 1: no patch joins a footprint and no two footprint patches
             // share a segment, so T_V is the footprint's own T_F.
             run(
                 "footprint only (no mask)",
-                Variant {
-                    name: "cotrate-footprint".into(),
-                    frames: pairs(&[("mask_threshold", "0.9999")]),
-                    ..Variant::of(Method::Cotrate)
-                },
+                Variant::frames(
+                    "cotrate-footprint",
+                    Method::Cotrate,
+                    &[("mask_threshold", "0.9999")],
+                ),
             ),
             ours(),
         ],
@@ -457,6 +453,7 @@ pub fn write(path: PathBuf, text: String) -> Result<(), RuntimeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval_vision::variant::pairs;
 
     #[test]
     fn every_row_of_the_paper_has_its_values_and_names_are_unique_per_setting() {

@@ -46,6 +46,15 @@ impl Variant {
         }
     }
 
+    /// `method` under `name` with the keyframes' overrides `frames` (`key=value` pairs).
+    pub fn frames(name: &str, method: Method, frames: &[(&str, &str)]) -> Variant {
+        Variant {
+            name: name.to_string(),
+            frames: pairs(frames),
+            ..Variant::of(method)
+        }
+    }
+
     /// The keyframes this variant trains on.
     pub fn key(&self) -> FrameKey {
         FrameKey {
