@@ -1,5 +1,6 @@
 //! Forward pinhole camera: renders the heightfield with the terrain textures, Lambert shading
-//! under the run's lighting and distance haze into an `rgb8` image, and the matching
+//! under the run's lighting and distance haze, through the camera's exposure and white
+//! balance ([`Exposure`]), into an `rgb8` image, and the matching
 //! ground-truth label image (`mono8`, terrain id per pixel, [`OBSTACLE_ID`] for rocks, walls
 //! and curb faces, [`SKY_ID`] where no ground is seen).
 //!
@@ -15,8 +16,53 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vect
 
 use super::noise;
 use super::terrain::{OBSTACLE_ID, SKY_ID, TERRAINS};
-use super::world::World;
-use super::Robot;
+use super::world::{Lighting, World};
+use super::{Robot, SimError};
+
+/// How the camera sets its exposure and white balance.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Exposure {
+    /// Auto-exposure and auto white balance metered on the scene's illumination: per channel
+    /// gain `1 / ((ambient + sun * sin(elevation)) * tint)`, so flat ground of a given albedo
+    /// gives the same pixel under every run's sun, sky and tint (what a robot camera's AE and
+    /// AWB do); hills' shading and haze remain.
+    #[default]
+    Metered,
+    /// One exposure for every run: the frame's level and colour follow the run's lighting
+    /// (a brighter sun, an overcast sky or a warm tint move every terrain's colour).
+    Fixed,
+}
+
+impl std::str::FromStr for Exposure {
+    type Err = SimError;
+    fn from_str(s: &str) -> Result<Self, SimError> {
+        match s {
+            "metered" => Ok(Exposure::Metered),
+            "fixed" => Ok(Exposure::Fixed),
+            _ => Err(SimError::UnknownName {
+                what: "exposure (metered | fixed)",
+                name: s.to_string(),
+            }),
+        }
+    }
+}
+
+impl Exposure {
+    /// Per-channel gain applied to the radiance before the camera's gamma.
+    pub fn gain(self, l: &Lighting) -> [f64; 3] {
+        match self {
+            Exposure::Fixed => [1.0; 3],
+            Exposure::Metered => {
+                let e = (l.ambient + l.sun * l.sun_dir[2].max(0.0)).max(1e-3);
+                [
+                    1.0 / (e * l.tint[0]),
+                    1.0 / (e * l.tint[1]),
+                    1.0 / (e * l.tint[2]),
+                ]
+            }
+        }
+    }
+}
 
 /// Horizontal field of view of every simulated camera (deg; Alvium-like optics).
 pub const HFOV_DEG: f64 = 90.0;
@@ -122,6 +168,13 @@ pub fn surface_albedo(world: &World, id: u8, x: f64, y: f64, footprint: f64) -> 
     }
 }
 
+/// The camera's response: exposure and white balance, then gamma.
+#[derive(Clone, Copy)]
+pub struct Response<'a> {
+    pub exposure: Exposure,
+    pub gamma: &'a Gamma,
+}
+
 /// Render one frame into `rgb` (w*h*3) and `label` (w*h); both are resized as needed.
 /// The two halves of the columns are rendered on two scoped threads (pure function of the
 /// inputs, so the result does not depend on scheduling).
@@ -129,7 +182,7 @@ pub fn render(
     world: &World,
     cam: &CameraSpec,
     world_from_camera: &Isometry3<f64>,
-    gamma: &Gamma,
+    response: Response<'_>,
     rgb: &mut Vec<u8>,
     label: &mut Vec<u8>,
 ) {
@@ -140,13 +193,14 @@ pub fn render(
     label.resize(w * h, 0);
     let half = w / 2;
     let (left, right) = std::thread::scope(|s| {
-        let a = s.spawn(|| render_columns(world, cam, pos, &r_wo, gamma, 0, half));
-        let b = render_columns(world, cam, pos, &r_wo, gamma, half, w);
+        let a = s.spawn(|| render_columns(world, cam, pos, &r_wo, response, 0, half));
+        let b = render_columns(world, cam, pos, &r_wo, response, half, w);
         (a.join(), b)
     });
     // A panic in the helper thread cannot happen for finite inputs; fall back to rendering
     // the left half here rather than propagating it.
-    let left = left.unwrap_or_else(|_| render_columns(world, cam, pos, &r_wo, gamma, 0, half));
+    let left =
+        left.unwrap_or_else(|_| render_columns(world, cam, pos, &r_wo, response, 0, half));
     for (u0, cols) in [(0, &left), (half, &right)] {
         for (j, (crgb, clab)) in cols.iter().enumerate() {
             let u = u0 + j;
@@ -165,12 +219,13 @@ fn render_columns(
     cam: &CameraSpec,
     pos: [f64; 3],
     r_wo: &Matrix3<f64>,
-    gamma: &Gamma,
+    response: Response<'_>,
     u0: usize,
     u1: usize,
 ) -> Vec<(Vec<u8>, Vec<u8>)> {
     let h = cam.height as usize;
     let l = world.lighting;
+    let gain = response.exposure.gain(&l);
     let mut out = Vec::with_capacity(u1 - u0);
     for u in u0..u1 {
         let mut crgb = vec![0u8; 3 * h];
@@ -215,7 +270,7 @@ fn render_columns(
                 }
             };
             for k in 0..3 {
-                crgb[3 * v + k] = gamma.enc(color[k]);
+                crgb[3 * v + k] = response.gamma.enc(color[k] * gain[k]);
             }
         }
         out.push((crgb, clab));

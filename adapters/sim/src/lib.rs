@@ -162,6 +162,8 @@ pub struct SimConfig {
     pub camera_hz: f64,
     /// Camera image size (width, height) in pixels.
     pub camera_size: (u32, u32),
+    /// The camera's exposure and white balance (default: metered on the run's light).
+    pub exposure: camera::Exposure,
     pub lidar: LidarConfig,
 }
 
@@ -175,6 +177,7 @@ impl Default for SimConfig {
             seed: 0,
             camera_hz: 2.0,
             camera_size: (320, 240),
+            exposure: camera::Exposure::default(),
             lidar: LidarConfig::default(),
         }
     }
@@ -198,6 +201,7 @@ impl SimConfig {
             seed,
             camera_hz: sensor_hz,
             camera_size: (16, 16),
+            exposure: camera::Exposure::default(),
             lidar: LidarConfig {
                 rings: 1,
                 columns: 8,

@@ -394,7 +394,10 @@ pub fn simulate(
                 &world,
                 &cam,
                 &at,
-                &gamma,
+                camera::Response {
+                    exposure: cfg.exposure,
+                    gamma: &gamma,
+                },
                 &mut m.rgb.data,
                 &mut m.label.data,
             );

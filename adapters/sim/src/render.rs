@@ -59,7 +59,11 @@ pub fn render_contact_sheet(
         let yaw = (b[1] - a[1]).atan2(b[0] - a[0]);
         let z = world.solid_height(a[0], a[1]) + stand;
         let pose = camera::world_from_camera(&cam, [a[0], a[1], z], 0.0, 0.0, yaw);
-        camera::render(&world, &cam, &pose, &gamma, &mut rgb, &mut label);
+        let response = camera::Response {
+            exposure: camera::Exposure::default(),
+            gamma: &gamma,
+        };
+        camera::render(&world, &cam, &pose, response, &mut rgb, &mut label);
         if k == 0 {
             first_label = label.clone();
         }

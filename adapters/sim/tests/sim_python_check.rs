@@ -9,6 +9,7 @@ mod python;
 
 use std::path::Path;
 
+use cotrate_sim::camera::Exposure;
 use cotrate_sim::{simulate, LidarConfig, Robot, Scenario, SimConfig};
 
 fn check(robot: Robot, scenario: Scenario) {
@@ -21,6 +22,7 @@ fn check(robot: Robot, scenario: Scenario) {
         seed: 11,
         camera_hz: 1.0,
         camera_size: (32, 24),
+        exposure: Exposure::Metered,
         lidar: LidarConfig {
             rings: 4,
             columns: 32,

@@ -162,6 +162,10 @@ struct SimArgs {
     /// Camera resolution WxH.
     #[arg(long)]
     camera_size: Option<String>,
+    /// Camera exposure and white balance: `metered` (auto-exposure on the run's light) or
+    /// `fixed` (one exposure for every run's sun and sky).
+    #[arg(long, default_value = "metered")]
+    exposure: String,
 }
 
 #[derive(Args)]
@@ -761,6 +765,7 @@ fn bench_soak_cmd(a: &BenchSoakArgs) -> Result<()> {
                     out: out.clone(),
                     camera_hz: None,
                     camera_size: None,
+                    exposure: "metered".into(),
                 })?;
             }
             out
@@ -1009,6 +1014,7 @@ fn sim_cmd(a: &SimArgs) -> Result<()> {
         scenario: a.scenario.parse::<Scenario>()?,
         seconds: a.seconds,
         seed: a.seed,
+        exposure: a.exposure.parse()?,
         ..SimConfig::default()
     };
     if let Some(hz) = a.camera_hz {
