@@ -78,12 +78,13 @@ def gather_images(args):
         seed = int(seed)
         if seed < 5000:
             raise SystemExit(f"seed {seed}: pretraining images must come from seeds >= 5000")
-        npy = os.path.join(args.cache, f"frames_{robot}{seed}.npy")
+        tag = f"{robot}{seed}-{args.sim_exposure}"
+        npy = os.path.join(args.cache, f"frames_{tag}.npy")
         if not os.path.exists(npy):
-            mcap = os.path.join(args.cache, f"sim_{robot}{seed}.mcap")
+            mcap = os.path.join(args.cache, f"sim_{tag}.mcap")
             if not os.path.exists(mcap):
                 cmd = [args.sim, "sim", "--robot", robot, "--scenario", "continual", "--seed", str(seed),
-                       "--seconds", str(args.sim_seconds), "--out", mcap]
+                       "--seconds", str(args.sim_seconds), "--exposure", args.sim_exposure, "--out", mcap]
                 print("+", " ".join(cmd), flush=True)
                 subprocess.run(["nice", "-n", "5"] + cmd, check=True)
             fr = extract_frames(mcap, args.every)
@@ -255,6 +256,8 @@ def main():
     p.add_argument("--mcap", action="append", help="an existing MCAP log to take camera frames from")
     p.add_argument("--sim", default="target/release/cotrate", help="cotrate sim binary")
     p.add_argument("--sim-seconds", type=int, default=300)
+    p.add_argument("--sim-exposure", choices=["fixed", "metered"], default="fixed",
+                   help="the simulated camera's exposure (the committed file's frames: fixed)")
     p.add_argument("--every", type=int, default=1, help="keep every N-th camera frame")
     p.add_argument("--cache", default=os.path.join(os.environ.get("TMPDIR", "/tmp"), "cotrate_pretrain_cache"))
     p.add_argument("--keep-mcap", action="store_true")
