@@ -199,8 +199,7 @@ pub fn render(
     });
     // A panic in the helper thread cannot happen for finite inputs; fall back to rendering
     // the left half here rather than propagating it.
-    let left =
-        left.unwrap_or_else(|_| render_columns(world, cam, pos, &r_wo, response, 0, half));
+    let left = left.unwrap_or_else(|_| render_columns(world, cam, pos, &r_wo, response, 0, half));
     for (u0, cols) in [(0, &left), (half, &right)] {
         for (j, (crgb, clab)) in cols.iter().enumerate() {
             let u = u0 + j;

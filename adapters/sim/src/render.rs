@@ -42,6 +42,10 @@ pub fn render_contact_sheet(
     let (sw, world) = build_world(&cfg);
     let cam = camera_spec(robot, camera_size);
     let gamma = Gamma::new();
+    let response = camera::Response {
+        exposure: cfg.exposure,
+        gamma: &gamma,
+    };
     let (tw, th) = (camera_size.0 as usize, camera_size.1 as usize);
     let pad = 4usize;
     let (cols, rows) = (4usize, 3usize);
@@ -59,10 +63,6 @@ pub fn render_contact_sheet(
         let yaw = (b[1] - a[1]).atan2(b[0] - a[0]);
         let z = world.solid_height(a[0], a[1]) + stand;
         let pose = camera::world_from_camera(&cam, [a[0], a[1], z], 0.0, 0.0, yaw);
-        let response = camera::Response {
-            exposure: camera::Exposure::default(),
-            gamma: &gamma,
-        };
         camera::render(&world, &cam, &pose, response, &mut rgb, &mut label);
         if k == 0 {
             first_label = label.clone();
