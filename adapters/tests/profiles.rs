@@ -116,10 +116,11 @@ fn score_metric_defaults_to_cosine_and_is_validated() {
         load_profile("jackal").unwrap().score.metric,
         ScoreMetric::Cosine
     );
-    for name in ["spot-sim", "husky-sim"] {
+    // Scales chosen on tuning seeds (BENCHMARKS "Does the head reproduce its labels?").
+    for (name, scale) in [("spot-sim", 5.0), ("husky-sim", 1.5)] {
         let p = load_profile(name).unwrap();
         assert_eq!(p.score.metric, ScoreMetric::Distance, "{name}");
-        assert_eq!(p.score.scale, 5.0, "{name}");
+        assert_eq!(p.score.scale, scale, "{name}");
     }
     let sim = bundled_profile_text("spot-sim").unwrap();
     // The score scale and the sensor geometry are validated too.
@@ -265,14 +266,14 @@ fn map_and_plan_tables_default_and_are_checked() {
     );
     // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
     // and 2-5 for the reservoir-sampled B^R and for cut-mix into half the unlabelled patches;
-    // 100-102 for the closer replay targets.
+    // 100-102 for the closer replay targets, 100-101 (paths) for L_replay on the labels.
     use cotrate_core::vision::{ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
         VisionConfig {
             colour_stats_weight: 1.0,
             head_kernels: [1, 1],
-            replay_space: ReplaySpace::Traversability,
+            replay_space: ReplaySpace::Labels,
             replay_selection: ReplaySelection::Reservoir,
             replay_targets: ReplayTargets::Closer,
             head_epochs: 3,

@@ -118,7 +118,8 @@ struct EvalArgs {
     #[arg(long)]
     profile: Option<String>,
     /// A `[vision]` override for the vision methods, KEY=VALUE (JSON value), repeatable:
-    /// for tuning on seeds that are not reported.
+    /// for tuning on seeds that are not reported. A dotted KEY names another section of
+    /// their profile (`score.scale=3`).
     #[arg(long = "vision", value_parser = parse_key_value)]
     vision: Vec<(String, String)>,
     /// A folder of real camera PNGs to run through the trained `cotrate` head
@@ -317,9 +318,10 @@ struct DemoArgs {
     /// Length of the simulated world the pipeline runs on (s).
     #[arg(long, default_value_t = 120.0)]
     seconds: f64,
-    /// Length of the continual worlds and E drives of the metrics table (s).
-    #[arg(long, default_value_t = 60.0)]
-    table_seconds: f64,
+    /// Length of the continual worlds and E drives of the metrics table (s; default the
+    /// Table I protocol's: 160 s continual worlds, 200 s drives).
+    #[arg(long)]
+    table_seconds: Option<f64>,
     /// Skip the metrics table (Table I protocol on E1-E3).
     #[arg(long)]
     no_table: bool,
@@ -934,9 +936,12 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
         use cotrate::eval::all::AllOptions;
         let robot = cotrate_sim::Robot::Spot;
         let dir = a.out_dir.join("table");
+        let world_seconds = a
+            .table_seconds
+            .unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS);
+        let drive_seconds = a.table_seconds.unwrap_or(cotrate::eval::DRIVE_SECONDS);
         println!(
-            "\nThe metrics (Table I protocol): {:.0} s continual worlds, {:.0} s drives of E1-E3",
-            a.table_seconds, a.table_seconds
+            "\nThe metrics (Table I protocol): {world_seconds:.0} s continual worlds, {drive_seconds:.0} s drives of E1-E3"
         );
         let profile = load_profile(cotrate::eval::robot_profile(robot))?;
         let opts = AllOptions {
@@ -953,8 +958,8 @@ fn demo_cmd(a: &DemoArgs) -> Result<()> {
             .map(String::from)
             .to_vec(),
             model,
-            drive_seconds: a.table_seconds,
-            world_seconds: a.table_seconds,
+            drive_seconds,
+            world_seconds,
             keep_logs: false,
             vision: Vec::new(),
             real_images: None,
@@ -1274,7 +1279,7 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
         out_dir: a.out_dir.clone(),
         methods: a.methods.clone(),
         model: a.model.clone().unwrap_or_else(default_model),
-        drive_seconds: a.seconds.unwrap_or(200.0),
+        drive_seconds: a.seconds.unwrap_or(cotrate::eval::DRIVE_SECONDS),
         world_seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
         keep_logs: a.keep_logs,
         vision: a.vision.clone(),

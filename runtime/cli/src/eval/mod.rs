@@ -254,6 +254,9 @@ pub struct EvalConfig {
 /// The environments, in order.
 pub const ENVS: [Scenario; 3] = [Scenario::E1, Scenario::E2, Scenario::E3];
 
+/// Length of each E1-E3 drive of `cotrate eval` (s).
+pub const DRIVE_SECONDS: f64 = 200.0;
+
 /// The simulated-robot profile of `robot`.
 pub fn robot_profile(robot: Robot) -> &'static str {
     match robot {

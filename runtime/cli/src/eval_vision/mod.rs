@@ -187,22 +187,33 @@ pub fn fit_score_window(p: &mut Profile, block_s: f64) {
     p.trailing_min_s *= f;
 }
 
-/// Applies `key = value` overrides (JSON values) to `profile.vision` and validates it.
+/// Applies `key = value` overrides (JSON values) to `profile`, validated (a rejected one leaves
+/// it as it was). A key without a dot names a `[vision]` setting; a dotted key (`score.scale`,
+/// `plan.w_trav`) a setting of that profile section.
 pub fn override_vision(
     profile: &mut Profile,
     overrides: &[(String, String)],
 ) -> Result<(), RuntimeError> {
     let bad = |reason: String| RuntimeError::Eval { reason };
-    let mut v = serde_json::to_value(&profile.vision).map_err(|e| bad(e.to_string()))?;
+    let mut v = serde_json::to_value(&*profile).map_err(|e| bad(e.to_string()))?;
     for (key, value) in overrides {
-        let slot = v
-            .get_mut(key)
-            .ok_or_else(|| bad(format!("no [vision] setting `{key}`")))?;
+        let path: Vec<&str> = if key.contains('.') {
+            key.split('.').collect()
+        } else {
+            vec!["vision", key.as_str()]
+        };
+        let mut slot = &mut v;
+        for part in &path {
+            slot = slot
+                .get_mut(*part)
+                .ok_or_else(|| bad(format!("no profile setting `{}`", path.join("."))))?;
+        }
         *slot = serde_json::from_str(value)
-            .map_err(|e| bad(format!("[vision] {key} = {value}: {e}")))?;
+            .map_err(|e| bad(format!("{} = {value}: {e}", path.join("."))))?;
     }
-    profile.vision = serde_json::from_value(v).map_err(|e| bad(e.to_string()))?;
-    profile.validate()?;
+    let changed: Profile = serde_json::from_value(v).map_err(|e| bad(e.to_string()))?;
+    changed.validate()?;
+    *profile = changed;
     Ok(())
 }
 
@@ -731,9 +742,44 @@ fn read_test_set(
 
 #[cfg(test)]
 mod tests {
-    use super::{eval_profile, increment_at, DEFAULT_SECONDS};
+    use super::{eval_profile, increment_at, override_vision, DEFAULT_SECONDS};
     use cotrate_adapters::profile::load_profile;
     use cotrate_sim::Robot;
+
+    #[test]
+    fn overrides_reach_vision_and_dotted_sections_and_reject_unknown_keys() {
+        let mut p = load_profile("husky-sim").unwrap();
+        let kv = |k: &str, v: &str| (k.to_string(), v.to_string());
+        override_vision(
+            &mut p,
+            &[
+                kv("head_epochs", "6"),
+                kv("score.scale", "2.5"),
+                kv("plan.w_trav", "4.0"),
+            ],
+        )
+        .unwrap();
+        assert_eq!(p.vision.head_epochs, 6);
+        assert_eq!(p.score.scale, 2.5);
+        assert_eq!(p.plan.w_trav, 4.0);
+        let before = p.clone();
+        for bad in [
+            kv("no_such_key", "1"),
+            kv("score.no_such_key", "1"),
+            kv("score.scale", "x"),
+        ] {
+            let e = override_vision(&mut p, &[bad.clone()])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(&bad.0), "{bad:?}: {e}");
+        }
+        // An invalid value is caught by the profile's own validation.
+        assert!(override_vision(&mut p, &[kv("head_epochs", "0")]).is_err());
+        assert_eq!(
+            p, before,
+            "a rejected override leaves the profile as it was"
+        );
+    }
 
     #[test]
     fn the_score_window_fits_in_half_a_terrain_block() {
