@@ -13,7 +13,7 @@
 //! | `wvn` | WVN as published (Frey et al. 2023; [`cotrate_core::vision::wvn`]): its MLP with reconstruction confidence on the backbone patches, trained on the footprint patches' traction labels (no masks), low-confidence patches masked |
 //! | `joint` | every frame at once, shuffled, [`JOINT_EPOCHS`] epochs in batches of [`JOINT_BATCH`] (the paper's 30 and 16; upper bound), scored once at the end |
 //! | `wvn-traction` | as `no-replay`, on keyframes labelled with the traction score in place of the VAE's (WVN's signal, [`cotrate_runtime::executive::labels`]) |
-//! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set |
+//! | `zero-shot` | as `cotrate`, on the *other* robot's continual world of the same seed (its profile and VAE), scored on this robot's test set in this robot's label bands |
 //!
 //! The online methods make `vision.head_epochs` passes over each increment's frames, one
 //! step per two new frames (image replay's `paired` option: one per new frame).
@@ -212,8 +212,12 @@ pub struct Training<'a> {
     pub shape: HeadShape,
     pub frames: &'a [TrainFrame],
     pub names: &'a [String],
-    /// The `T_V` statistics per terrain of `frames` (the label bands).
+    /// The `T_V` statistics per terrain of `frames`: what the head trains towards (its
+    /// training ranking is scored against them).
     pub labels: &'a LabelStats,
+    /// The label bands the test world is scored in: `labels`, except for `zero-shot`, whose
+    /// head learned the other robot's labels and is judged by this robot's.
+    pub test_labels: &'a LabelStats,
     /// `1 - u` per terrain id (the simulator's effort table).
     pub truth: &'a [f64],
     /// Ground-truth majority terrain per patch of the training log's frames, by stamp (ms).
@@ -300,6 +304,7 @@ impl Training<'_> {
             frames,
             names,
             labels,
+            test_labels,
             truth,
             gts,
         } = self;
@@ -333,13 +338,14 @@ impl Training<'_> {
                 forgetting.push(ForgettingPoint {
                     after: names.get(k).cloned().unwrap_or_else(|| format!("block{k}")),
                     miou_2d: m.miou,
-                    miou_2d_label_band: test.score_in_label_bands(labels).miou,
+                    miou_2d_label_band: test.score_in_label_bands(test_labels).miou,
                     prediction_mean: means(&m),
                 });
             }
         }
         let m = test.score(trainee.predictor())?;
-        let fidelity = Fidelity::new(&m, &test.score_in_label_bands(labels), labels, truth);
+        let bands = test.score_in_label_bands(test_labels);
+        let fidelity = Fidelity::new(&m, &bands, test_labels, truth);
         let fit = train_fit(trainee.predictor(), frames)?;
         let train_spearman_pred_label = train_ranking(trainee.predictor(), frames, gts, labels)?;
         let iou_2d = test

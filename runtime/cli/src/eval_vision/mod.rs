@@ -416,6 +416,11 @@ pub fn evaluate(
             frames: &set.frames,
             names: &names,
             labels: &set.stats,
+            test_labels: if set.key.other_robot {
+                &sets[0].stats
+            } else {
+                &set.stats
+            },
             truth: &truth,
             gts: if set.key.other_robot {
                 &other_gts
