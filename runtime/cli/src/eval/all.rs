@@ -99,7 +99,7 @@ pub fn run_all(
         };
         let v = eval_vision::evaluate(&vopts, &mut |s, f| progress(s, f))?;
         let mut backbone_profile = profile.clone();
-        eval_vision::override_vision(&mut backbone_profile, &opts.vision)?;
+        eval_vision::override_profile(&mut backbone_profile, &opts.vision)?;
         let cache = FeatureCache::new(load_backbone(&backbone_profile, &opts.model)?);
         Some((
             v.report,

@@ -190,7 +190,7 @@ pub fn fit_score_window(p: &mut Profile, block_s: f64) {
 /// Applies `key = value` overrides (JSON values) to `profile`, validated (a rejected one leaves
 /// it as it was). A key without a dot names a `[vision]` setting; a dotted key (`score.scale`,
 /// `plan.w_trav`) a setting of that profile section.
-pub fn override_vision(
+pub fn override_profile(
     profile: &mut Profile,
     overrides: &[(String, String)],
 ) -> Result<(), RuntimeError> {
@@ -202,14 +202,14 @@ pub fn override_vision(
         } else {
             vec!["vision", key.as_str()]
         };
+        let name = path.join(".");
         let mut slot = &mut v;
         for part in &path {
             slot = slot
                 .get_mut(*part)
-                .ok_or_else(|| bad(format!("no profile setting `{}`", path.join("."))))?;
+                .ok_or_else(|| bad(format!("no profile setting `{name}`")))?;
         }
-        *slot = serde_json::from_str(value)
-            .map_err(|e| bad(format!("{} = {value}: {e}", path.join("."))))?;
+        *slot = serde_json::from_str(value).map_err(|e| bad(format!("{name} = {value}: {e}")))?;
     }
     let changed: Profile = serde_json::from_value(v).map_err(|e| bad(e.to_string()))?;
     changed.validate()?;
@@ -277,7 +277,7 @@ pub fn evaluate(
         source: e,
     })?;
     let mut profile = eval_profile(opts.robot, opts.seconds)?;
-    override_vision(&mut profile, &opts.vision)?;
+    override_profile(&mut profile, &opts.vision)?;
     let runs = variants(opts)?;
     let other = other_robot(opts.robot);
     let mut logs = vec![
@@ -326,7 +326,7 @@ pub fn evaluate(
         } else {
             profile.clone()
         };
-        override_vision(&mut p, &key.vision)?;
+        override_profile(&mut p, &key.vision)?;
         let log = &logs[if key.other_robot { 2 } else { 0 }].0;
         let what = format!("train log ({})", key.timing_key());
         let frames = training_frames(&p, log, opts, key.labels, &mut |f| progress(&what, f))?;
@@ -401,7 +401,7 @@ pub fn evaluate(
             .find(|s| s.key == run.key())
             .expect("every variant's keyframes were made");
         let mut p = set.profile.clone();
-        override_vision(&mut p, &run.head)?;
+        override_profile(&mut p, &run.head)?;
         // A variant may change the head's layers and loss, not what the test set holds.
         let run_shape = HeadShape::new(&p.vision, [gh, gw], backbone.dim())?;
         if run_shape.label_scale != shape.label_scale {
@@ -747,7 +747,7 @@ fn read_test_set(
 
 #[cfg(test)]
 mod tests {
-    use super::{eval_profile, increment_at, override_vision, DEFAULT_SECONDS};
+    use super::{eval_profile, increment_at, override_profile, DEFAULT_SECONDS};
     use cotrate_adapters::profile::load_profile;
     use cotrate_sim::Robot;
 
@@ -755,7 +755,7 @@ mod tests {
     fn overrides_reach_vision_and_dotted_sections_and_reject_unknown_keys() {
         let mut p = load_profile("husky-sim").unwrap();
         let kv = |k: &str, v: &str| (k.to_string(), v.to_string());
-        override_vision(
+        override_profile(
             &mut p,
             &[
                 kv("head_epochs", "6"),
@@ -773,13 +773,13 @@ mod tests {
             kv("score.no_such_key", "1"),
             kv("score.scale", "x"),
         ] {
-            let e = override_vision(&mut p, &[bad.clone()])
+            let e = override_profile(&mut p, &[bad.clone()])
                 .unwrap_err()
                 .to_string();
             assert!(e.contains(&bad.0), "{bad:?}: {e}");
         }
         // An invalid value is caught by the profile's own validation.
-        assert!(override_vision(&mut p, &[kv("head_epochs", "0")]).is_err());
+        assert!(override_profile(&mut p, &[kv("head_epochs", "0")]).is_err());
         assert_eq!(
             p, before,
             "a rejected override leaves the profile as it was"
