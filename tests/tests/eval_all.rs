@@ -54,7 +54,7 @@ fn a_short_eval_with_every_method_writes_every_key() {
             assert_eq!(e["paths"].as_array().unwrap().len(), 3, "{name} {env}");
             assert_eq!(e["miou_25d"].is_null(), name == "euclidean", "{name} {env}");
         }
-        let learned = !["euclidean", "oracle"].contains(&name);
+        let learned = !["euclidean", "oracle", "label-oracle"].contains(&name);
         for key in ["miou_2d", "iou_2d", "forgetting"] {
             assert_eq!(m.get(key).is_some(), learned, "{name}: {key}");
         }
@@ -146,4 +146,22 @@ fn a_short_eval_with_every_method_writes_every_key() {
     ] {
         assert!(out.join(png).metadata().unwrap().len() > 1000, "{png}");
     }
+}
+
+#[test]
+fn the_label_oracle_needs_a_learned_method_for_its_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = cotrate::eval::EvalConfig {
+        robot: Robot::Spot,
+        seed: 0,
+        out_dir: dir.path().join("eval"),
+        methods: vec!["euclidean".into(), "label-oracle".into()],
+        model: None,
+        seconds: 12.0,
+        keep_logs: false,
+        envs: cotrate::eval::ENVS.to_vec(),
+    };
+    let profile = load_profile("spot-sim").unwrap();
+    let e = cotrate::eval::run_eval(&cfg, &profile, None, &mut |_, _, _| {}).unwrap_err();
+    assert!(e.to_string().contains("name a learned method"), "{e}");
 }

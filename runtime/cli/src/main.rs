@@ -93,13 +93,15 @@ struct EvalArgs {
     seed: u64,
     #[arg(long)]
     out_dir: PathBuf,
-    /// Methods, comma separated: euclidean, oracle (navigation only); cotrate, no-replay,
-    /// image-replay, i-most, vae-replay, wvn, joint, wvn-traction, zero-shot (learned: trained
-    /// on the continual world, then driven through E1-E3).
+    /// Methods, comma separated: euclidean, oracle (navigation only); label-oracle (the
+    /// ground truth painted with the training world's per-terrain mean labels: needs a learned
+    /// method beside it); cotrate, no-replay, image-replay, i-most, vae-replay, wvn, joint,
+    /// wvn-traction, zero-shot (learned: trained on the continual world, then driven through
+    /// E1-E3).
     #[arg(
         long,
         value_delimiter = ',',
-        default_value = "euclidean,oracle,cotrate,no-replay,image-replay,i-most,vae-replay,wvn,joint,wvn-traction,zero-shot"
+        default_value = "euclidean,oracle,label-oracle,cotrate,no-replay,image-replay,i-most,vae-replay,wvn,joint,wvn-traction,zero-shot"
     )]
     methods: Vec<String>,
     /// Backbone ONNX of the learned methods (default: the committed self-supervised tiny

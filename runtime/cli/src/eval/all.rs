@@ -21,9 +21,10 @@ use cotrate_runtime::RuntimeError;
 use cotrate_sim::Scenario;
 
 /// Every method, in the default order.
-pub const ALL_METHODS: [&str; 11] = [
+pub const ALL_METHODS: [&str; 12] = [
     "euclidean",
     "oracle",
+    "label-oracle",
     "cotrate",
     "no-replay",
     "image-replay",
@@ -98,6 +99,12 @@ pub fn run_all(
             variants: opts.variants.clone(),
         };
         let v = eval_vision::evaluate(&vopts, &mut |s, f| progress(s, f))?;
+        let label_means = v
+            .report
+            .labels_per_increment
+            .iter()
+            .map(|(t, l)| (t.clone(), l.mean_t_v))
+            .collect();
         let mut backbone_profile = profile.clone();
         eval_vision::override_profile(&mut backbone_profile, &opts.vision)?;
         let cache = FeatureCache::new(load_backbone(&backbone_profile, &opts.model)?);
@@ -106,6 +113,7 @@ pub fn run_all(
             LearnedHeads {
                 cache,
                 heads: v.heads,
+                label_means,
             },
         ))
     };

@@ -162,6 +162,9 @@ pub struct MethodResult {
 pub struct LearnedHeads {
     pub cache: learned::FeatureCache,
     pub heads: BTreeMap<String, Predictor>,
+    /// Each terrain's mean `T_V` on the training world (`labels_per_increment`), for
+    /// `label-oracle`.
+    pub label_means: BTreeMap<String, f64>,
 }
 
 /// How the learned methods' features were computed (`eval.json` `features`).
@@ -231,8 +234,13 @@ pub fn fill_capture(methods: &mut BTreeMap<String, MethodResult>) {
     }
 }
 
-/// The methods `cotrate eval` knows without a model.
-pub const METHODS: [&str; 2] = ["euclidean", "oracle"];
+/// The methods `cotrate eval` knows without a head of their own (`label-oracle` takes the
+/// labels of the learned methods' training run: it needs one of them beside it).
+pub const METHODS: [&str; 3] = ["euclidean", "oracle", LABEL_ORACLE];
+
+/// The method planning on the training world's per-terrain mean labels painted on the
+/// ground truth ([`oracle::Oracle::from_labels`]).
+pub const LABEL_ORACLE: &str = "label-oracle";
 
 /// Settings of one `cotrate eval`.
 #[derive(Debug, Clone)]
@@ -277,6 +285,14 @@ pub fn run_eval(
 ) -> Result<EvalReport, RuntimeError> {
     for m in &cfg.methods {
         let has_head = learned.as_ref().is_some_and(|l| l.heads.contains_key(m));
+        if m == LABEL_ORACLE && learned.is_none() {
+            return Err(RuntimeError::Eval {
+                reason: format!(
+                    "`{LABEL_ORACLE}` plans on the learned methods' training labels: \
+                     name a learned method beside it"
+                ),
+            });
+        }
         if !METHODS.contains(&m.as_str()) && !has_head {
             return Err(RuntimeError::Eval {
                 reason: format!(
@@ -336,11 +352,14 @@ pub fn run_eval(
             } else {
                 profile.plan
             };
-            let mut oracle = oracle::Oracle::new(&gt);
+            let mut oracle = match (name.as_str(), learned.as_deref()) {
+                (LABEL_ORACLE, Some(l)) => oracle::Oracle::from_labels(&gt, &l.label_means),
+                _ => oracle::Oracle::new(&gt),
+            };
             let mut head;
             let source: Option<&mut dyn TravSource> = match name.as_str() {
                 "euclidean" => None,
-                "oracle" => Some(&mut oracle),
+                "oracle" | LABEL_ORACLE => Some(&mut oracle),
                 _ => {
                     let l = learned.as_deref_mut().ok_or_else(|| RuntimeError::Eval {
                         reason: format!("no head for `{name}`"),

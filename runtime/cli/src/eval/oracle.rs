@@ -2,10 +2,17 @@
 //! ground-truth label image (`/gt/terrain_label`, terrain id per pixel) and the effort table,
 //! the upper bound a learned method can reach with this map and planner.
 //!
+//! The `label-oracle` method renders the same label image with each terrain's mean
+//! self-supervised label `T_V` on the training world ([`Oracle::from_labels`]) in place of
+//! `1 - u`: the paths a head that reproduced its labels exactly would give, so a method's
+//! shortfall splits into what the labels lose and what the head loses.
+//!
 //! `T = 1 - u` (`u` the table's min-max effort in [0, 1]: the easiest terrain 1, the hardest 0), obstacle pixels 0, sky pixels
 //! NaN (not predicted). With it the edge cost `sqrt(l^2 + dz^2) (1 + (1 - T) w_trav)` is, on
 //! flat ground, `ds (1 + w_trav u)`: the planner minimises `length + w_trav U` on the map,
 //! while `euclidean` minimises the length alone.
+
+use std::collections::BTreeMap;
 
 use cotrate_core::CoreError;
 
@@ -24,6 +31,20 @@ impl Oracle {
         let mut table = [f32::NAN; 256];
         for id in gt.terrain_ids() {
             table[id as usize] = (1.0 - gt.effort_of(id)).clamp(0.0, 1.0) as f32;
+        }
+        table[OBSTACLE_ID as usize] = 0.0;
+        Oracle { table }
+    }
+
+    /// Each terrain's `T` from `labels` (terrain name -> mean label); a terrain without a
+    /// finite label is NaN (not predicted: the map's other cells stand in for it).
+    pub fn from_labels(gt: &GroundTruth, labels: &BTreeMap<String, f64>) -> Self {
+        let mut table = [f32::NAN; 256];
+        for id in gt.terrain_ids() {
+            let name = gt.names.get(id as usize).map(String::as_str).unwrap_or("");
+            if let Some(&t) = labels.get(name).filter(|t| t.is_finite()) {
+                table[id as usize] = t.clamp(0.0, 1.0) as f32;
+            }
         }
         table[OBSTACLE_ID as usize] = 0.0;
         Oracle { table }
@@ -61,5 +82,50 @@ impl TravSource for Oracle {
             *t = self.table[id as usize];
         }
         Ok(true)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Terrains 0 ("asphalt", u 0) and 1 ("sand", u 1) and 2 ("grass", u 0.4).
+    fn truth() -> GroundTruth {
+        let mut effort = vec![f64::NAN; 256];
+        let mut names = vec![String::new(); 256];
+        for (id, (name, u)) in [("asphalt", 0.0), ("sand", 1.0), ("grass", 0.4)]
+            .into_iter()
+            .enumerate()
+        {
+            effort[id] = u;
+            names[id] = name.to_string();
+        }
+        GroundTruth {
+            origin: [0.0, 0.0],
+            resolution: 1.0,
+            width: 3,
+            height: 1,
+            terrain: vec![0, 1, 2],
+            names,
+            effort,
+            goals: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_label_oracle_paints_each_terrain_with_its_mean_label() {
+        let gt = truth();
+        let labels: BTreeMap<String, f64> = [("asphalt", 0.9), ("sand", 1.7), ("grass", f64::NAN)]
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        let o = Oracle::from_labels(&gt, &labels);
+        assert_eq!(o.of(0), 0.9);
+        assert_eq!(o.of(1), 1.0, "clamped to [0, 1]");
+        assert!(o.of(2).is_nan(), "no finite label: not predicted");
+        assert_eq!(o.of(OBSTACLE_ID), 0.0);
+        let truth = Oracle::new(&gt);
+        assert_eq!((truth.of(0), truth.of(1)), (1.0, 0.0));
+        assert!((truth.of(2) - 0.6).abs() < 1e-6);
     }
 }

@@ -4,8 +4,9 @@
 //!
 //! As in the paper, the best value of a column is **bold** and the second best underlined
 //! (`<u>..</u>`, which Markdown renderers show), among the methods that learn without the
-//! test world's ground truth: the upper bounds `oracle` (label images) and `joint` (all
-//! terrains at once) come first and take no marks, as the paper's Joint row. A missing
+//! test world's ground truth: the upper bounds `oracle` (label images), `label-oracle` (label
+//! images painted with the training labels) and `joint` (all terrains at once) come first and
+//! take no marks, as the paper's Joint row. A missing
 //! value (no traversability layer, no visual model) is `-`.
 //!
 //! A second table, "Labels and capture", has per method whether its head reproduces its
@@ -16,9 +17,10 @@
 use super::{EvalReport, MethodResult};
 
 /// Rows in the paper's order (methods not in the report are skipped, unknown ones appended).
-pub const ROW_ORDER: [&str; 11] = [
+pub const ROW_ORDER: [&str; 12] = [
     "euclidean",
     "oracle",
+    "label-oracle",
     "joint",
     "wvn",
     "wvn-traction",
@@ -31,7 +33,7 @@ pub const ROW_ORDER: [&str; 11] = [
 ];
 
 /// The rows that take no marks (upper bounds).
-pub const UNRANKED: [&str; 2] = ["oracle", "joint"];
+pub const UNRANKED: [&str; 3] = ["oracle", "label-oracle", "joint"];
 
 /// Columns: effort, EPL and 2.5-D mIoU per environment, then 2-D mIoU.
 const COLUMNS: usize = 10;
@@ -47,6 +49,7 @@ fn training_data(method: &str, robot: &str) -> String {
     match method {
         "euclidean" => String::new(),
         "oracle" => "ground truth".into(),
+        "label-oracle" => format!("ground truth, {this}_i labels"),
         "joint" => this.into(),
         "zero-shot" => format!("{other}_i"),
         _ => format!("{this}_i"),
