@@ -898,6 +898,13 @@ impl Executive {
         if st.collecting.push(&self.window, meta).is_err() {
             st.counters.job_windows_dropped += 1;
         }
+        // The footprint goes where the window's ground was (`[vision] label_time`).
+        let window_s = self.profile.window.rows as f64 / self.profile.window.base_rate_hz;
+        let footprint_t = t - self
+            .profile
+            .vision
+            .label_time
+            .delay_s(window_s, self.profile.trailing_min_s);
         if st.scoring {
             normalize_window(&st.norm, self.vae_row.len(), &self.window, &mut self.normed);
             if self
@@ -919,7 +926,7 @@ impl Executive {
             };
             let score = st.tmin.push(t, raw);
             if let Some(v) = self.perception.as_mut() {
-                v.send(PerceptionCmd::Window(t, score))?;
+                v.send(PerceptionCmd::Window(footprint_t, score))?;
             }
             st.counters.windows_scored += 1;
             st.digest.f64(t);
@@ -933,7 +940,7 @@ impl Executive {
             // No score before the VAE's reference exists, but the footprint still marks
             // which keyframe patches the robot walked on: the terrain regions `F_A` is
             // sampled from (the reference interval usually ends before base training).
-            v.send(PerceptionCmd::Window(t, f32::NAN))?;
+            v.send(PerceptionCmd::Window(footprint_t, f32::NAN))?;
         }
         Ok(())
     }

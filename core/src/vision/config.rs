@@ -26,6 +26,36 @@ pub enum ReplaySpace {
     Labels,
 }
 
+/// Where a scored window's footprint is placed. A window's score describes the rows of the
+/// window (`rows / base_rate_hz` seconds) and, through the trailing minimum, the windows
+/// before it, but exists only at the window's end, when the robot has moved on: on a terrain
+/// boundary the first metres of the new terrain take the old terrain's score.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LabelTime {
+    /// The pose at the window's end, when its score exists (the paper's: the robot's pose
+    /// when the label is made).
+    #[default]
+    End,
+    /// The pose at the centre of the window: the ground its rows were recorded on.
+    WindowCentre,
+    /// The pose at the centre of the span the trailing minimum looks back over (the window
+    /// and the trailing-minimum length before its end).
+    SpanCentre,
+}
+
+impl LabelTime {
+    /// How long before the window's end its footprint is placed (s), for a window of
+    /// `window_s` seconds and a trailing minimum of `trailing_min_s`.
+    pub fn delay_s(self, window_s: f64, trailing_min_s: f64) -> f64 {
+        match self {
+            LabelTime::End => 0.0,
+            LabelTime::WindowCentre => 0.5 * window_s,
+            LabelTime::SpanCentre => 0.5 * (window_s + trailing_min_s),
+        }
+    }
+}
+
 /// How footprints grow into the terrain masks `T_M` (paper, the `T_S` and `T_M` table).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -179,6 +209,8 @@ pub struct VisionConfig {
     /// Footprints are projected only into keyframes at most this much older than the
     /// scored window (s). Default 10 s.
     pub label_horizon_s: f64,
+    /// Where a scored window's footprint is placed ([`LabelTime`]). Default `end`.
+    pub label_time: LabelTime,
     /// Terrain-mask cosine threshold `c`. Paper: 0.95 (ViT-B, full resolution).
     pub mask_threshold: f32,
     /// Head feature width `C`. Paper: 64.
@@ -289,6 +321,7 @@ impl Default for VisionConfig {
             keyframe_spacing_s: 0.5,
             keyframe_spacing_m: 0.5,
             label_horizon_s: 10.0,
+            label_time: LabelTime::End,
             mask_threshold: 0.95,
             head_channels: 64,
             head_kernels: [3, 1],
@@ -472,5 +505,16 @@ mod tests {
             ..VisionConfig::default()
         };
         assert!(cfg.validate().is_err());
+    }
+
+    #[test]
+    fn the_label_time_places_a_footprint_where_the_windows_ground_was() {
+        // A 1 s window with a 2.5 s trailing minimum (Spot's): the end, 0.5 s and 1.75 s back.
+        assert_eq!(VisionConfig::default().label_time, LabelTime::End);
+        assert_eq!(LabelTime::End.delay_s(1.0, 2.5), 0.0);
+        assert_eq!(LabelTime::WindowCentre.delay_s(1.0, 2.5), 0.5);
+        assert_eq!(LabelTime::SpanCentre.delay_s(1.0, 2.5), 1.75);
+        let cfg: VisionConfig = toml::from_str("label_time = \"window-centre\"").unwrap();
+        assert_eq!(cfg.label_time, LabelTime::WindowCentre);
     }
 }

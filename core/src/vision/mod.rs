@@ -83,8 +83,8 @@ pub use train::{HeadStepReport, HeadTrainer};
 
 pub use centroid::NearestCentroid;
 pub use config::{
-    BnStatistics, ColourStatistics, HeadLoss, ImageReplay, MaskKind, PhotometricNorm, ReplayLayout,
-    ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig,
+    BnStatistics, ColourStatistics, HeadLoss, ImageReplay, LabelTime, MaskKind, PhotometricNorm,
+    ReplayLayout, ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig,
 };
 pub use footprint::{FootprintProjector, ProjectionStats};
 pub use keyframe::{Keyframe, KeyframeStore, PushOutcome};
