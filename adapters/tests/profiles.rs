@@ -266,7 +266,8 @@ fn map_and_plan_tables_default_and_are_checked() {
     );
     // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
     // and 2-5 for the reservoir-sampled B^R and for cut-mix into half the unlabelled patches;
-    // 100-102 for the closer replay targets, 100-101 (paths) for L_replay on the labels.
+    // 100-102 for the closer replay targets, 100-101 (paths) for L_replay on the labels,
+    // 103-112 (head) and 103-108 (paths) for a B^R of 2000.
     use cotrate_core::vision::{ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
@@ -278,6 +279,7 @@ fn map_and_plan_tables_default_and_are_checked() {
             replay_targets: ReplayTargets::Closer,
             head_epochs: 3,
             cut_mix_fraction: 0.5,
+            replay_features: 2000,
             ..VisionConfig::default()
         }
     );
@@ -286,9 +288,10 @@ fn map_and_plan_tables_default_and_are_checked() {
         (
             husky.replay_targets,
             husky.replay_selection,
-            husky.cut_mix_fraction
+            husky.cut_mix_fraction,
+            husky.replay_features
         ),
-        (ReplayTargets::Closer, ReplaySelection::Reservoir, 0.5)
+        (ReplayTargets::Closer, ReplaySelection::Reservoir, 0.5, 200)
     );
     let base = bundled_profile_text("jackal").unwrap();
     let with =

@@ -196,7 +196,11 @@ pub fn rows(table: Table, t_b: usize) -> Vec<Row> {
                     "|B^R| = 20",
                     head("cotrate-br20", "replay_features", "20".into()),
                 ),
-                run("|B^R| = 200", Variant::of(Method::Cotrate)),
+                // Set, not the profile's: spot-sim keeps 2000.
+                run(
+                    "|B^R| = 200",
+                    head("cotrate-br200", "replay_features", "200".into()),
+                ),
                 run(
                     "|B^R| = 2000",
                     head("cotrate-br2000", "replay_features", "2000".into()),
