@@ -262,6 +262,8 @@ pub struct Executive {
     clouds: Option<BufferPool<PointsBuf>>,
     /// The vision group's counters, as of its last command (readable without waiting).
     vision_counters: Arc<Mutex<VisionCounters>>,
+    /// How long before a window's end its footprint is placed (s, `[vision] label_time`).
+    footprint_delay_s: f64,
     /// The map lane: the LiDAR and planning rate groups (profiles with a `[lidar]`).
     map: Option<Lane<MapLane>>,
     /// Perception's maps on their way to the map lane.
@@ -348,6 +350,10 @@ impl Executive {
             frames: lanes.frames,
             clouds: lanes.clouds,
             vision_counters: lanes.vision_counters,
+            footprint_delay_s: profile.vision.label_time.delay_s(
+                profile.window.rows as f64 / profile.window.base_rate_hz,
+                profile.trailing_min_s,
+            ),
             map: lanes.map,
             handoff: lanes.handoff,
             release: None,
@@ -899,12 +905,7 @@ impl Executive {
             st.counters.job_windows_dropped += 1;
         }
         // The footprint goes where the window's ground was (`[vision] label_time`).
-        let window_s = self.profile.window.rows as f64 / self.profile.window.base_rate_hz;
-        let footprint_t = t - self
-            .profile
-            .vision
-            .label_time
-            .delay_s(window_s, self.profile.trailing_min_s);
+        let footprint_t = t - self.footprint_delay_s;
         if st.scoring {
             normalize_window(&st.norm, self.vae_row.len(), &self.window, &mut self.normed);
             if self

@@ -28,23 +28,24 @@ pub struct Oracle {
 
 impl Oracle {
     pub fn new(gt: &GroundTruth) -> Self {
-        let mut table = [f32::NAN; 256];
-        for id in gt.terrain_ids() {
-            table[id as usize] = (1.0 - gt.effort_of(id)).clamp(0.0, 1.0) as f32;
-        }
-        table[OBSTACLE_ID as usize] = 0.0;
-        Oracle { table }
+        Self::painted(gt, |id| 1.0 - gt.effort_of(id))
     }
 
     /// Each terrain's `T` from `labels` (terrain name -> mean label); a terrain without a
     /// finite label is NaN (not predicted: the map's other cells stand in for it).
     pub fn from_labels(gt: &GroundTruth, labels: &BTreeMap<String, f64>) -> Self {
+        Self::painted(gt, |id| {
+            let name = gt.names.get(id as usize).map(String::as_str).unwrap_or("");
+            labels.get(name).copied().unwrap_or(f64::NAN)
+        })
+    }
+
+    /// Every terrain of `gt` at `t_of(id)` clamped to [0, 1] (NaN stays NaN: not
+    /// predicted), obstacles at 0.
+    fn painted(gt: &GroundTruth, t_of: impl Fn(u8) -> f64) -> Self {
         let mut table = [f32::NAN; 256];
         for id in gt.terrain_ids() {
-            let name = gt.names.get(id as usize).map(String::as_str).unwrap_or("");
-            if let Some(&t) = labels.get(name).filter(|t| t.is_finite()) {
-                table[id as usize] = t.clamp(0.0, 1.0) as f32;
-            }
+            table[id as usize] = t_of(id).clamp(0.0, 1.0) as f32;
         }
         table[OBSTACLE_ID as usize] = 0.0;
         Oracle { table }
