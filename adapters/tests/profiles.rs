@@ -267,7 +267,8 @@ fn map_and_plan_tables_default_and_are_checked() {
     // spot-sim's [vision] is what the tuning seeds chose (BENCHMARKS "Vision"): 2 and 3,
     // and 2-5 for the reservoir-sampled B^R and for cut-mix into half the unlabelled patches;
     // 100-102 for the closer replay targets, 100-101 (paths) for L_replay on the labels,
-    // 103-112 (head) and 103-108 (paths) for a B^R of 2000.
+    // 103-112 (head) and 103-108 (paths) for a B^R of 2000; 113-118 (paths, both robots) for six
+    // passes over each job.
     use cotrate_core::vision::{ReplaySelection, ReplaySpace, ReplayTargets, VisionConfig};
     assert_eq!(
         p.vision,
@@ -277,7 +278,7 @@ fn map_and_plan_tables_default_and_are_checked() {
             replay_space: ReplaySpace::Labels,
             replay_selection: ReplaySelection::Reservoir,
             replay_targets: ReplayTargets::Closer,
-            head_epochs: 3,
+            head_epochs: 6,
             cut_mix_fraction: 0.5,
             replay_features: 2000,
             ..VisionConfig::default()
@@ -289,9 +290,10 @@ fn map_and_plan_tables_default_and_are_checked() {
             husky.replay_targets,
             husky.replay_selection,
             husky.cut_mix_fraction,
-            husky.replay_features
+            husky.replay_features,
+            husky.head_epochs
         ),
-        (ReplayTargets::Closer, ReplaySelection::Reservoir, 0.5, 200)
+        (ReplayTargets::Closer, ReplaySelection::Reservoir, 0.5, 200, 6)
     );
     let base = bundled_profile_text("jackal").unwrap();
     let with =
