@@ -293,7 +293,13 @@ fn map_and_plan_tables_default_and_are_checked() {
             husky.replay_features,
             husky.head_epochs
         ),
-        (ReplayTargets::Closer, ReplaySelection::Reservoir, 0.5, 200, 6)
+        (
+            ReplayTargets::Closer,
+            ReplaySelection::Reservoir,
+            0.5,
+            200,
+            6
+        )
     );
     let base = bundled_profile_text("jackal").unwrap();
     let with =
