@@ -112,6 +112,10 @@ struct EvalArgs {
     /// for the continual worlds).
     #[arg(long)]
     seconds: Option<f64>,
+    /// Length of the continual worlds alone (s; overrides `--seconds` for them, the E drives
+    /// keep theirs).
+    #[arg(long)]
+    world_seconds: Option<f64>,
     /// Keep the simulated logs DIR/E1.mcap ...
     #[arg(long)]
     keep_logs: bool,
@@ -121,7 +125,8 @@ struct EvalArgs {
     profile: Option<String>,
     /// A `[vision]` override for the vision methods, KEY=VALUE (JSON value), repeatable:
     /// for tuning on seeds that are not reported. A dotted KEY names another section of
-    /// their profile (`score.scale=3`).
+    /// their profile (`score.scale=3`), `profile.KEY` a top-level setting
+    /// (`profile.vae_channels=[...]`).
     #[arg(long = "vision", value_parser = parse_key_value)]
     vision: Vec<(String, String)>,
     /// A folder of real camera PNGs to run through the trained `cotrate` head
@@ -1205,7 +1210,10 @@ fn eval_vision_only(a: &EvalArgs, robot: cotrate_sim::Robot) -> Result<()> {
         out_dir: a.out_dir.clone(),
         methods: cotrate::eval::all::learned_methods(&a.methods)?,
         model: a.model.clone().unwrap_or_else(default_model),
-        seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
+        seconds: a
+            .world_seconds
+            .or(a.seconds)
+            .unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
         vision: a.vision.clone(),
         keep_logs: a.keep_logs,
         real_images: a.real_images.clone(),
@@ -1282,7 +1290,10 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
         methods: a.methods.clone(),
         model: a.model.clone().unwrap_or_else(default_model),
         drive_seconds: a.seconds.unwrap_or(cotrate::eval::DRIVE_SECONDS),
-        world_seconds: a.seconds.unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
+        world_seconds: a
+            .world_seconds
+            .or(a.seconds)
+            .unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
         keep_logs: a.keep_logs,
         vision: a.vision.clone(),
         real_images: a.real_images.clone(),

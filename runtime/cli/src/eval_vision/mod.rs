@@ -189,7 +189,8 @@ pub fn fit_score_window(p: &mut Profile, block_s: f64) {
 
 /// Applies `key = value` overrides (JSON values) to `profile`, validated (a rejected one leaves
 /// it as it was). A key without a dot names a `[vision]` setting; a dotted key (`score.scale`,
-/// `plan.w_trav`) a setting of that profile section.
+/// `plan.w_trav`) a setting of that profile section; `profile.KEY` a top-level setting
+/// (`profile.vae_channels`).
 pub fn override_profile(
     profile: &mut Profile,
     overrides: &[(String, String)],
@@ -197,12 +198,18 @@ pub fn override_profile(
     let bad = |reason: String| RuntimeError::Eval { reason };
     let mut v = serde_json::to_value(&*profile).map_err(|e| bad(e.to_string()))?;
     for (key, value) in overrides {
-        let path: Vec<&str> = if key.contains('.') {
+        let path: Vec<&str> = if let Some(top) = key.strip_prefix("profile.") {
+            vec![top]
+        } else if key.contains('.') {
             key.split('.').collect()
         } else {
             vec!["vision", key.as_str()]
         };
-        let name = path.join(".");
+        let name = if key.starts_with("profile.") {
+            key.clone()
+        } else {
+            path.join(".")
+        };
         let mut slot = &mut v;
         for part in &path {
             slot = slot
@@ -761,9 +768,14 @@ mod tests {
                 kv("head_epochs", "6"),
                 kv("score.scale", "2.5"),
                 kv("plan.w_trav", "4.0"),
+                kv("profile.vae_channels", r#"["imu_az", "cmd_vx"]"#),
             ],
         )
         .unwrap();
+        assert_eq!(
+            p.vae_channels,
+            Some(vec!["imu_az".to_string(), "cmd_vx".to_string()])
+        );
         assert_eq!(p.vision.head_epochs, 6);
         assert_eq!(p.score.scale, 2.5);
         assert_eq!(p.plan.w_trav, 4.0);
@@ -771,6 +783,7 @@ mod tests {
         for bad in [
             kv("no_such_key", "1"),
             kv("score.no_such_key", "1"),
+            kv("profile.no_such_key", "1"),
             kv("score.scale", "x"),
         ] {
             let e = override_profile(&mut p, &[bad.clone()])
