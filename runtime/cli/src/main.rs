@@ -144,6 +144,16 @@ struct EvalArgs {
     head_seeds: usize,
 }
 
+impl EvalArgs {
+    /// Length of the continual worlds: `--world-seconds`, else `--seconds`, else the vision
+    /// evaluation's default.
+    fn continual_seconds(&self) -> f64 {
+        self.world_seconds
+            .or(self.seconds)
+            .unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS)
+    }
+}
+
 fn parse_key_value(s: &str) -> Result<(String, String), String> {
     s.split_once('=')
         .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
@@ -1210,10 +1220,7 @@ fn eval_vision_only(a: &EvalArgs, robot: cotrate_sim::Robot) -> Result<()> {
         out_dir: a.out_dir.clone(),
         methods: cotrate::eval::all::learned_methods(&a.methods)?,
         model: a.model.clone().unwrap_or_else(default_model),
-        seconds: a
-            .world_seconds
-            .or(a.seconds)
-            .unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
+        seconds: a.continual_seconds(),
         vision: a.vision.clone(),
         keep_logs: a.keep_logs,
         real_images: a.real_images.clone(),
@@ -1290,10 +1297,7 @@ fn eval_cmd(a: &EvalArgs) -> Result<()> {
         methods: a.methods.clone(),
         model: a.model.clone().unwrap_or_else(default_model),
         drive_seconds: a.seconds.unwrap_or(cotrate::eval::DRIVE_SECONDS),
-        world_seconds: a
-            .world_seconds
-            .or(a.seconds)
-            .unwrap_or(cotrate::eval_vision::DEFAULT_SECONDS),
+        world_seconds: a.continual_seconds(),
         keep_logs: a.keep_logs,
         vision: a.vision.clone(),
         real_images: a.real_images.clone(),
