@@ -198,17 +198,10 @@ pub fn override_profile(
     let bad = |reason: String| RuntimeError::Eval { reason };
     let mut v = serde_json::to_value(&*profile).map_err(|e| bad(e.to_string()))?;
     for (key, value) in overrides {
-        let path: Vec<&str> = if let Some(top) = key.strip_prefix("profile.") {
-            vec![top]
-        } else if key.contains('.') {
-            key.split('.').collect()
-        } else {
-            vec!["vision", key.as_str()]
-        };
-        let name = if key.starts_with("profile.") {
-            key.clone()
-        } else {
-            path.join(".")
+        let (path, name): (Vec<&str>, String) = match key.strip_prefix("profile.") {
+            Some(top) => (vec![top], key.clone()),
+            None if key.contains('.') => (key.split('.').collect(), key.clone()),
+            None => (vec!["vision", key.as_str()], format!("vision.{key}")),
         };
         let mut slot = &mut v;
         for part in &path {
